@@ -1,0 +1,7 @@
+//! The `ornithopter` command line.
+
+mod plot;
+mod report;
+mod yaw_cmd;
+
+fn main() {}

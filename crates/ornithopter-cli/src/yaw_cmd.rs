@@ -1,0 +1,1 @@
+//! `ornithopter yaw ...` (issue 4, in progress).

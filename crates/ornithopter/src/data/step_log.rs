@@ -1,0 +1,1 @@
+//! Yaw-plane work in progress (issue 4).

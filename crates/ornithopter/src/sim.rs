@@ -1,0 +1,1 @@
+//! The sagittal simulation loop.
