@@ -1,5 +1,6 @@
 //! File formats and ingestion. Everything that touches the file system lives here.
 
 pub mod io;
+pub mod reconstruct;
 pub mod scenario;
 pub mod step_log;

@@ -1,4 +1,6 @@
 //! Equations of motion: the sagittal rigid body (report eq. 1.1), the first-order
 //! heading model (eq. 1.2) and the Dubins car (eq. 1.3).
 
+pub mod frames;
+pub mod sagittal;
 pub mod yaw;

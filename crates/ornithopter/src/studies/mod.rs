@@ -3,5 +3,7 @@
 
 pub mod montecarlo;
 pub mod reachability;
+pub mod sweep;
 pub mod sysid;
+pub mod trim;
 pub mod window;

@@ -1,0 +1,156 @@
+//! The report's free-flight corrections of the wind-tunnel tables, as named, ordered,
+//! recorded steps (report Section 2.3).
+
+use serde::{Deserialize, Serialize};
+
+use super::model::AeroError;
+use super::table::Table3;
+use crate::dynamics::sagittal::BodyParams;
+
+/// One correction of the combined table.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Correction {
+    /// Shift every node by a constant so that the free-flight point becomes an exact
+    /// equilibrium of equation 1.1: at (`duty_pct`, `aoa_rad`, `airspeed_mps`) thrust
+    /// equals `W sin(pitch)`, lift equals `W cos(pitch)` and the moment is zero.
+    ///
+    /// The report subtracts "the values provided by the wind tunnel at the free flight
+    /// provided equilibrium point"; read literally that zeroes the forces, which cannot
+    /// balance the weight. We read it as moving the zero of the *net* force and moment
+    /// there, which is the only reading under which the point is an equilibrium. The
+    /// shift is computed from the table as it stands when the step runs, so it is exact
+    /// only if no later step changes the table at that point.
+    EquilibriumShift {
+        /// Duty cycle of the free-flight point, percent. H2Bird: 85.
+        duty_pct: f64,
+        /// Angle of attack of the free-flight point, rad. H2Bird: 53 degrees.
+        aoa_rad: f64,
+        /// Airspeed of the free-flight point, m/s. H2Bird: 1.3.
+        airspeed_mps: f64,
+        /// Pitch of the free-flight point, rad (fixes the flight-path angle there).
+        pitch_rad: f64,
+    },
+    /// Add `moment_nm_at_reference * airspeed / reference_airspeed_mps` to the pitch
+    /// moment: the report's elevator-like term `7 * windspeed / 3.0` N mm, which makes the
+    /// moment rise with airspeed as free flight shows.
+    PitchMomentAirspeedTerm {
+        /// Moment added at the reference airspeed, N m. Report: 7 N mm = 0.007 N m.
+        moment_nm_at_reference: f64,
+        /// Reference airspeed, m/s. Report: 3.0.
+        reference_airspeed_mps: f64,
+    },
+}
+
+impl Correction {
+    /// The name of the kind as written in model files.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Correction::EquilibriumShift { .. } => "equilibrium_shift",
+            Correction::PitchMomentAirspeedTerm { .. } => "pitch_moment_airspeed_term",
+        }
+    }
+}
+
+/// A correction with its name and on/off switch.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CorrectionStep {
+    /// Free-form name shown in reports.
+    pub name: String,
+    /// Off: recorded as skipped, table unchanged.
+    pub enabled: bool,
+    /// What the step does.
+    pub correction: Correction,
+}
+
+/// What a step did to the table.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct AppliedCorrection {
+    /// The step as given.
+    pub step: CorrectionStep,
+    /// Whether it changed the table (false when disabled).
+    pub applied: bool,
+    /// Constant added to every thrust node, N (equilibrium shift), else 0.
+    pub thrust_offset_n: f64,
+    /// Constant added to every lift node, N, else 0.
+    pub lift_offset_n: f64,
+    /// Constant added to every moment node, N m (the airspeed term is not constant and
+    /// reports 0 here).
+    pub moment_offset_nm: f64,
+}
+
+/// Applies `steps` in order to `table`, returning the record of each.
+pub fn apply_steps(
+    table: &mut Table3,
+    steps: &[CorrectionStep],
+    body: &BodyParams,
+) -> Result<Vec<AppliedCorrection>, AeroError> {
+    let mut out = Vec::with_capacity(steps.len());
+    for step in steps {
+        let mut rec = AppliedCorrection {
+            step: step.clone(),
+            applied: false,
+            thrust_offset_n: 0.0,
+            lift_offset_n: 0.0,
+            moment_offset_nm: 0.0,
+        };
+        if step.enabled {
+            match step.correction {
+                Correction::EquilibriumShift {
+                    duty_pct,
+                    aoa_rad,
+                    airspeed_mps,
+                    pitch_rad,
+                } => {
+                    let r = table.lookup([duty_pct, aoa_rad, airspeed_mps]);
+                    if r.outside != 0 {
+                        return Err(AeroError::Correction {
+                            name: step.name.clone(),
+                            reason: format!(
+                                "the free-flight point ({duty_pct} %, {:.1} deg, {airspeed_mps} m/s) \
+                                 is outside the table's grid",
+                                aoa_rad.to_degrees()
+                            ),
+                        });
+                    }
+                    let w = body.weight_n();
+                    rec.thrust_offset_n = w * pitch_rad.sin() - r.values[0];
+                    rec.lift_offset_n = w * pitch_rad.cos() - r.values[1];
+                    rec.moment_offset_nm = -r.values[2];
+                    let d = [rec.thrust_offset_n, rec.lift_offset_n, rec.moment_offset_nm];
+                    for v in table.values_mut() {
+                        for c in 0..3 {
+                            v[c] += d[c];
+                        }
+                    }
+                }
+                Correction::PitchMomentAirspeedTerm {
+                    moment_nm_at_reference,
+                    reference_airspeed_mps,
+                } => {
+                    if !(reference_airspeed_mps > 0.0 && moment_nm_at_reference.is_finite()) {
+                        return Err(AeroError::Correction {
+                            name: step.name.clone(),
+                            reason: "reference airspeed must be positive and the moment finite"
+                                .into(),
+                        });
+                    }
+                    let gain = moment_nm_at_reference / reference_airspeed_mps;
+                    let axes = table.axes().clone();
+                    let (n0, n1, n2) = (axes[0].len(), axes[1].len(), axes[2].len());
+                    for i in 0..n0 {
+                        for j in 0..n1 {
+                            for (k, &v) in axes[2].nodes().iter().enumerate().take(n2) {
+                                let f = table.flat(i, j, k);
+                                table.values_mut()[f][2] += gain * v;
+                            }
+                        }
+                    }
+                }
+            }
+            rec.applied = true;
+        }
+        out.push(rec);
+    }
+    Ok(out)
+}
