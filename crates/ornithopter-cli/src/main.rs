@@ -1,7 +1,98 @@
-//! The `ornithopter` command line.
+//! The `ornithopter` command line: reproduce the report's studies, simulate, trim and
+//! inspect models. Physics lives in the `ornithopter` library; this crate parses
+//! arguments, draws figures and writes reports.
 
+mod commands;
 mod plot;
 mod report;
+mod reproduce;
 mod yaw_cmd;
 
-fn main() {}
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand, ValueEnum};
+
+/// The bundled, reconstructed H2Bird model.
+pub const BUNDLED_MODEL: &str =
+    concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/h2bird/model.toml");
+
+/// Flight simulation of flapping-wing micro air vehicles (after Rose & Fearing,
+/// UCB/EECS-2013-60). SI units inside; angles in degrees and moments in N mm at the
+/// command line and in files.
+#[derive(Parser, Debug)]
+#[command(name = "ornithopter", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+/// Output format of the inspection commands.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Format {
+    /// Human-readable text.
+    Text,
+    /// JSON on standard output.
+    Json,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Reproduce every study of the report into a folder of figures (SVG + PNG), CSV data,
+    /// summary.json and index.html.
+    Reproduce(reproduce::ReproduceArgs),
+    /// Fly one sagittal-plane flight and write its time history as CSV.
+    Simulate(commands::SimulateArgs),
+    /// Solve the equilibrium (trim) at a duty cycle and its linear modes.
+    Trim(commands::TrimArgs),
+    /// Inspect or export an aerodynamic model.
+    Model {
+        #[command(subcommand)]
+        command: commands::ModelCommand,
+    },
+    /// Regenerate the bundled reconstructed data set.
+    Data {
+        #[command(subcommand)]
+        command: commands::DataCommand,
+    },
+    /// Yaw-plane studies: heading model, system identification, window traversal.
+    Yaw(yaw_cmd::YawArgs),
+}
+
+/// `--model` flag shared by the commands.
+#[derive(clap::Args, Debug, Clone)]
+pub struct ModelArg {
+    /// Model file: a model.toml, or a long-form CSV as written by `model export`.
+    /// [default: the bundled reconstructed H2Bird, data/h2bird/model.toml]
+    #[arg(long, value_name = "FILE")]
+    pub model: Option<PathBuf>,
+}
+
+impl ModelArg {
+    /// The model path to load.
+    pub fn path(&self) -> PathBuf {
+        self.model.clone().unwrap_or_else(|| {
+            let p = PathBuf::from(BUNDLED_MODEL);
+            std::fs::canonicalize(&p).unwrap_or(p)
+        })
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Reproduce(a) => reproduce::run(a),
+        Command::Simulate(a) => commands::simulate(a),
+        Command::Trim(a) => commands::trim(a),
+        Command::Model { command } => commands::model(command),
+        Command::Data { command } => commands::data(command),
+        Command::Yaw(a) => yaw_cmd::run(a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

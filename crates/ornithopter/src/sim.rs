@@ -247,9 +247,7 @@ pub fn simulate(
         if let Some(zg) = cfg.ground_z_m {
             if y[1] < zg && prev[1] >= zg {
                 let frac = (prev[1] - zg) / (prev[1] - y[1]);
-                termination = Termination::GroundContact {
-                    t_s: t + frac * h,
-                };
+                termination = Termination::GroundContact { t_s: t + frac * h };
                 record(t_next, &y, duty, &mut samples);
                 break;
             }

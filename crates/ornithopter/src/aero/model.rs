@@ -117,7 +117,11 @@ pub struct OutOfGridCounts {
 impl OutOfGridCounts {
     /// Total out-of-grid look-ups (a look-up outside two axes counts twice).
     pub fn total(&self) -> u64 {
-        self.duty.iter().chain(&self.aoa).chain(&self.airspeed).sum()
+        self.duty
+            .iter()
+            .chain(&self.aoa)
+            .chain(&self.airspeed)
+            .sum()
     }
 
     /// Adds one look-up's flags.

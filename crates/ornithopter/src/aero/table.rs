@@ -173,9 +173,19 @@ mod tests {
     use proptest::prelude::*;
 
     fn grid(f: impl Fn([f64; 3]) -> [f64; 3], m: Interpolation) -> Table3 {
-        let a0 = Axis::new("d", vec![50.0, 60.0, 70.0, 80.0, 90.0, 100.0], OutOfGrid::Clamp).unwrap();
+        let a0 = Axis::new(
+            "d",
+            vec![50.0, 60.0, 70.0, 80.0, 90.0, 100.0],
+            OutOfGrid::Clamp,
+        )
+        .unwrap();
         let a1 = Axis::new("a", vec![-1.2, -0.5, 0.0, 0.3, 0.9, 1.5], OutOfGrid::Clamp).unwrap();
-        let a2 = Axis::new("v", vec![0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0], OutOfGrid::Clamp).unwrap();
+        let a2 = Axis::new(
+            "v",
+            vec![0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0],
+            OutOfGrid::Clamp,
+        )
+        .unwrap();
         let mut vals = Vec::new();
         for &d in a0.nodes() {
             for &a in a1.nodes() {
@@ -275,7 +285,10 @@ mod tests {
         let a = || Axis::new("a", vec![0.0, 1.0], OutOfGrid::Clamp).unwrap();
         assert_eq!(
             Table3::new([a(), a(), a()], vec![[0.0; 3]; 7], Interpolation::Linear).unwrap_err(),
-            GridError::WrongSize { expected: 8, got: 7 }
+            GridError::WrongSize {
+                expected: 8,
+                got: 7
+            }
         );
         let mut v = vec![[0.0; 3]; 8];
         v[5][1] = f64::NAN;

@@ -80,7 +80,9 @@ impl ScheduledDuty {
             }
         }
         if points.iter().any(|p| !(p.0.is_finite() && p.1.is_finite())) {
-            return Err(ControlError::InvalidSetting("schedule values must be finite".into()));
+            return Err(ControlError::InvalidSetting(
+                "schedule values must be finite".into(),
+            ));
         }
         Ok(Self { points })
     }
@@ -128,7 +130,12 @@ impl PidAltitudeHold {
     }
 
     /// Replaces the gains.
-    pub fn with_gains(mut self, kp_pct_per_m: f64, ki_pct_per_m_s: f64, kd_pct_per_mps: f64) -> Self {
+    pub fn with_gains(
+        mut self,
+        kp_pct_per_m: f64,
+        ki_pct_per_m_s: f64,
+        kd_pct_per_mps: f64,
+    ) -> Self {
         self.kp_pct_per_m = kp_pct_per_m;
         self.ki_pct_per_m_s = ki_pct_per_m_s;
         self.kd_pct_per_mps = kd_pct_per_mps;
@@ -149,7 +156,9 @@ impl Controller for PidAltitudeHold {
         let candidate = self.integral_m_s + err_m * dt;
         let out = unsat(candidate);
         // Clamp anti-windup: integrate only while it does not drive further into a limit.
-        if (0.0..=100.0).contains(&out) || (out > 100.0 && err_m < 0.0) || (out < 0.0 && err_m > 0.0)
+        if (0.0..=100.0).contains(&out)
+            || (out > 100.0 && err_m < 0.0)
+            || (out < 0.0 && err_m > 0.0)
         {
             self.integral_m_s = candidate;
         }

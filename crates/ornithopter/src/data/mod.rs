@@ -1,6 +1,12 @@
 //! File formats and ingestion. Everything that touches the file system lives here.
 
+pub mod csv_table;
+pub mod error;
 pub mod io;
+pub mod model_file;
 pub mod reconstruct;
 pub mod scenario;
 pub mod step_log;
+
+pub use error::DataError;
+pub use model_file::{load_model, LoadedModel};

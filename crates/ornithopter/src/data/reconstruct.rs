@@ -225,7 +225,8 @@ fn closed_wing_interpolator(c: &ClosedWingTable) -> Table3 {
     let axes = [
         Axis::new("duty_pct", vec![0.0, 1.0], OutOfGrid::Clamp).expect("fixed axis"),
         Axis::new("aoa_rad", c.aoa_rad.clone(), OutOfGrid::Clamp).expect("generator grid"),
-        Axis::new("airspeed_mps", c.airspeed_mps.clone(), OutOfGrid::Clamp).expect("generator grid"),
+        Axis::new("airspeed_mps", c.airspeed_mps.clone(), OutOfGrid::Clamp)
+            .expect("generator grid"),
     ];
     let mut vals = c.values.clone();
     vals.extend_from_slice(&c.values);

@@ -11,6 +11,7 @@ use serde::{Deserialize, Serialize};
 
 /// Mass properties and damping of the vehicle.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct BodyParams {
     /// Mass, kg. H2Bird: 0.0136 (report, measured on a scale).
     pub mass_kg: f64,

@@ -83,7 +83,12 @@ pub enum TrimError {
 
 /// Normalised equilibrium residuals at (aoa, airspeed): force magnitude minus weight
 /// over the weight, and moment over (weight x 1 cm).
-fn residual(v: &Vehicle, duty_pct: f64, aoa_rad: f64, airspeed_mps: f64) -> ([f64; 2], AeroForces, u8) {
+fn residual(
+    v: &Vehicle,
+    duty_pct: f64,
+    aoa_rad: f64,
+    airspeed_mps: f64,
+) -> ([f64; 2], AeroForces, u8) {
     let (f, outside) = v.aero.forces(duty_pct, aoa_rad, airspeed_mps);
     let w = v.body.weight_n();
     (
@@ -142,9 +147,9 @@ pub fn find_equilibria(v: &Vehicle, duty_pct: f64) -> Vec<TrimPoint> {
             }
             let (a0, s0) = at(i, j);
             if let Some((a, s)) = newton(v, duty_pct, a0, s0) {
-                let dup = found.iter().any(|p| {
-                    (p.aoa_rad - a).abs() < 1e-6 && (p.airspeed_mps - s).abs() < 1e-6
-                });
+                let dup = found
+                    .iter()
+                    .any(|p| (p.aoa_rad - a).abs() < 1e-6 && (p.airspeed_mps - s).abs() < 1e-6);
                 if !dup {
                     found.push(build_point(v, duty_pct, a, s));
                 }
@@ -265,7 +270,11 @@ fn build_point(v: &Vehicle, duty_pct: f64, aoa_rad: f64, airspeed_mps: f64) -> T
 
 /// Jacobians `A = df/dx` (6 x 6) and `B = df/d duty` (per percent) of equation 1.1 at
 /// `state`, by central differences of the interpolated model.
-pub fn linearize(v: &Vehicle, duty_pct: f64, state: &SagittalState) -> (Matrix6<f64>, Vector6<f64>) {
+pub fn linearize(
+    v: &Vehicle,
+    duty_pct: f64,
+    state: &SagittalState,
+) -> (Matrix6<f64>, Vector6<f64>) {
     let x0 = state.to_array();
     let mut a = Matrix6::zeros();
     for k in 0..6 {

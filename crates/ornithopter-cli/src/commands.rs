@@ -1,0 +1,507 @@
+//! `simulate`, `trim`, `model` and `data` commands.
+
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+use anyhow::{bail, Context, Result};
+use clap::{Args, Subcommand, ValueEnum};
+use ornithopter::control::{ConstantDuty, Controller, PidAltitudeHold, ScheduledDuty};
+use ornithopter::data::io::write_atomic;
+use ornithopter::data::model_file::{effective_csv, write_h2bird_bundle};
+use ornithopter::data::reconstruct::H2BirdReconstruction;
+use ornithopter::data::{load_model, LoadedModel};
+use ornithopter::dynamics::sagittal::SagittalState;
+use ornithopter::integrate::Integrator;
+use ornithopter::sim::{simulate as run_sim, SimConfig, SimOutcome, Vehicle};
+use ornithopter::studies::trim::{solve_trim, TrimPoint};
+use serde_json::json;
+
+use crate::{Format, ModelArg};
+
+/// Which controller flies a `simulate` run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ControllerKind {
+    /// Constant duty `--duty-pct`.
+    Constant,
+    /// Piecewise-constant duty from `--schedule`.
+    Schedule,
+    /// PID altitude hold of `--target-z-m` around `--duty-pct`.
+    Pid,
+}
+
+/// Integration method.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum IntegratorKind {
+    /// Fixed-step RK4 (step `--step-s`).
+    Rk4,
+    /// Adaptive Dormand-Prince 5(4), sampled every `--step-s`.
+    Dopri,
+}
+
+/// Arguments of `simulate`.
+#[derive(Args, Debug)]
+pub struct SimulateArgs {
+    /// Wing-drive duty cycle, percent (0 to 100); the feed-forward duty under `--controller pid`.
+    #[arg(long, value_name = "P")]
+    pub duty_pct: f64,
+    /// Simulated time, s.
+    #[arg(long, value_name = "T", default_value_t = 15.0)]
+    pub duration_s: f64,
+    /// Initial horizontal position, m.
+    #[arg(long, default_value_t = 0.0)]
+    pub x_m: f64,
+    /// Initial height, m (up positive).
+    #[arg(long, default_value_t = 0.0)]
+    pub z_m: f64,
+    /// Initial horizontal (world) speed, m/s. The report: 0.85.
+    #[arg(long, default_value_t = 0.85)]
+    pub vx_mps: f64,
+    /// Initial vertical (world) speed, m/s, up positive.
+    #[arg(long, default_value_t = 0.0)]
+    pub vz_mps: f64,
+    /// Initial pitch, degrees, nose-up positive. The report: 40.
+    #[arg(long, default_value_t = 40.0)]
+    pub pitch_deg: f64,
+    /// Initial pitch rate, degrees/s.
+    #[arg(long, default_value_t = 0.0)]
+    pub q_dps: f64,
+    /// Controller.
+    #[arg(long, value_enum, default_value_t = ControllerKind::Constant)]
+    pub controller: ControllerKind,
+    /// Duty schedule for `--controller schedule`: `t_s:duty_pct` pairs, e.g. `0:70,5:90`.
+    #[arg(long, value_name = "LIST")]
+    pub schedule: Option<String>,
+    /// Altitude set-point for `--controller pid`, m.
+    #[arg(long, default_value_t = 0.0)]
+    pub target_z_m: f64,
+    /// PID proportional gain, percent per m.
+    #[arg(long, default_value_t = 20.0)]
+    pub kp_pct_per_m: f64,
+    /// PID integral gain, percent per (m s).
+    #[arg(long, default_value_t = 4.0)]
+    pub ki_pct_per_m_s: f64,
+    /// PID derivative gain on climb rate, percent per (m/s).
+    #[arg(long, default_value_t = 15.0)]
+    pub kd_pct_per_mps: f64,
+    /// Controller period, s.
+    #[arg(long, default_value_t = 0.001)]
+    pub control_period_s: f64,
+    #[command(flatten)]
+    pub model: ModelArg,
+    /// Integrator.
+    #[arg(long, value_enum, default_value_t = IntegratorKind::Rk4)]
+    pub integrator: IntegratorKind,
+    /// Integration (RK4) or sample (Dormand-Prince) step, s. The report: 0.001 (1 kHz).
+    #[arg(long, default_value_t = 0.001)]
+    pub step_s: f64,
+    /// Interval between written rows, s.
+    #[arg(long, default_value_t = 0.01)]
+    pub record_every_s: f64,
+    /// Stop when the vehicle descends through this height, m. Default: no ground.
+    #[arg(long, value_name = "Z")]
+    pub ground_z_m: Option<f64>,
+    /// Output CSV file.
+    #[arg(long, value_name = "FILE.csv")]
+    pub out: PathBuf,
+}
+
+/// Loads the model named by `--model`, with context.
+pub fn load(m: &ModelArg) -> Result<LoadedModel> {
+    let p = m.path();
+    load_model(&p).context("cannot load the model")
+}
+
+fn parse_schedule(s: &str) -> Result<Vec<(f64, f64)>> {
+    s.split(',')
+        .map(|pair| {
+            let (t, d) = pair
+                .split_once(':')
+                .with_context(|| format!("--schedule: expected `t_s:duty_pct`, found `{pair}`"))?;
+            let t: f64 = t
+                .trim()
+                .parse()
+                .with_context(|| format!("--schedule: `{t}` is not a time in s"))?;
+            let d: f64 = d
+                .trim()
+                .parse()
+                .with_context(|| format!("--schedule: `{d}` is not a duty in %"))?;
+            Ok((t, d))
+        })
+        .collect()
+}
+
+/// `ornithopter simulate`.
+pub fn simulate(a: SimulateArgs) -> Result<()> {
+    if !(0.0..=100.0).contains(&a.duty_pct) {
+        bail!("--duty-pct must be between 0 and 100, got {}", a.duty_pct);
+    }
+    let m = load(&a.model)?;
+    let vehicle = Vehicle {
+        body: m.body,
+        aero: m.aero.clone(),
+    };
+    let mut controller: Box<dyn Controller> = match a.controller {
+        ControllerKind::Constant => Box::new(ConstantDuty {
+            duty_pct: a.duty_pct,
+        }),
+        ControllerKind::Schedule => {
+            let s = a
+                .schedule
+                .as_deref()
+                .context("--controller schedule needs --schedule")?;
+            Box::new(ScheduledDuty::new(parse_schedule(s)?)?)
+        }
+        ControllerKind::Pid => Box::new(PidAltitudeHold::new(a.target_z_m, a.duty_pct).with_gains(
+            a.kp_pct_per_m,
+            a.ki_pct_per_m_s,
+            a.kd_pct_per_mps,
+        )),
+    };
+    let cfg = SimConfig {
+        duration_s: a.duration_s,
+        integrator: match a.integrator {
+            IntegratorKind::Rk4 => Integrator::rk4_with_fixed_step_s(a.step_s),
+            IntegratorKind::Dopri => Integrator::dormand_prince(),
+        },
+        control_period_s: a.control_period_s,
+        record_every_s: a.record_every_s,
+        ground_z_m: a.ground_z_m,
+        ..SimConfig::default()
+    };
+    let init = SagittalState::from_world_velocity(
+        a.x_m,
+        a.z_m,
+        a.vx_mps,
+        a.vz_mps,
+        a.pitch_deg.to_radians(),
+        a.q_dps.to_radians(),
+    );
+    let out = run_sim(&vehicle, controller.as_mut(), init, &cfg)
+        .context("simulation failed; nothing written")?;
+    write_atomic(&a.out, flight_csv(&out).as_bytes())
+        .with_context(|| format!("cannot write {}", a.out.display()))?;
+    let last = out
+        .samples
+        .last()
+        .expect("a run records its final state")
+        .state;
+    println!(
+        "wrote {} ({} rows). Final: t = {:.3} s, x = {:.3} m, z = {:.3} m, airspeed {:.3} m/s, angle of attack {:.2} deg, pitch {:.2} deg",
+        a.out.display(),
+        out.samples.len(),
+        out.samples.last().map_or(0.0, |s| s.t_s),
+        last.x_m,
+        last.z_m,
+        last.airspeed_mps(),
+        last.aoa_rad().to_degrees(),
+        last.theta_rad.to_degrees()
+    );
+    report_run_flags(&out);
+    Ok(())
+}
+
+/// Prints the out-of-grid counts, saturations and termination of a run to stderr.
+pub fn report_run_flags(out: &SimOutcome) {
+    let g = out.out_of_grid;
+    if g.total() > 0 {
+        eprintln!(
+            "warning: {} look-ups fell outside the model grid (duty below/above {:?}, angle of attack {:?}, airspeed {:?}); the model's policies applied",
+            g.total(),
+            g.duty,
+            g.aoa,
+            g.airspeed
+        );
+    }
+    if out.saturated_commands > 0 {
+        eprintln!(
+            "note: {} controller outputs were saturated to 0-100 %",
+            out.saturated_commands
+        );
+    }
+    if let ornithopter::sim::Termination::GroundContact { t_s } = out.termination {
+        eprintln!("note: ground contact at t = {t_s:.3} s; the run stopped there");
+    }
+}
+
+/// The time history as CSV with unit-bearing headers.
+pub fn flight_csv(out: &SimOutcome) -> String {
+    let mut s = String::from(
+        "t_s,x_m,z_m,u_mps,w_mps,theta_deg,q_dps,airspeed_mps,aoa_deg,duty_pct,thrust_n,lift_n,moment_nmm,flight_path_deg\n",
+    );
+    for p in &out.samples {
+        let st = p.state;
+        let _ = writeln!(
+            s,
+            "{:.4},{:.6},{:.6},{:.6},{:.6},{:.4},{:.4},{:.6},{:.4},{:.3},{:.6},{:.6},{:.5},{:.4}",
+            p.t_s,
+            st.x_m,
+            st.z_m,
+            st.u_mps,
+            st.w_mps,
+            st.theta_rad.to_degrees(),
+            st.q_radps.to_degrees(),
+            st.airspeed_mps(),
+            st.aoa_rad().to_degrees(),
+            p.duty_pct,
+            p.forces.thrust_n,
+            p.forces.lift_n,
+            p.forces.moment_nm * 1e3,
+            st.flight_path_rad().to_degrees()
+        );
+    }
+    s
+}
+
+/// Arguments of `trim`.
+#[derive(Args, Debug)]
+pub struct TrimArgs {
+    /// Duty cycle, percent.
+    #[arg(long, value_name = "P")]
+    pub duty_pct: f64,
+    #[command(flatten)]
+    pub model: ModelArg,
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = Format::Text)]
+    pub format: Format,
+}
+
+/// A trim point as JSON with file units.
+pub fn trim_json(t: &TrimPoint) -> serde_json::Value {
+    json!({
+        "duty_pct": t.duty_pct,
+        "airspeed_mps": t.airspeed_mps,
+        "aoa_deg": t.aoa_rad.to_degrees(),
+        "pitch_deg": t.pitch_rad.to_degrees(),
+        "flight_path_deg": t.flight_path_rad.to_degrees(),
+        "u_mps": t.u_mps,
+        "w_mps": t.w_mps,
+        "thrust_n": t.forces.thrust_n,
+        "lift_n": t.forces.lift_n,
+        "moment_nmm": t.forces.moment_nm * 1e3,
+        "residual": t.residual,
+        "passively_stable": t.passively_stable,
+        "eigenvalues": t.modes.iter().flat_map(|m| {
+            let mut v = vec![json!({"re_per_s": m.re_per_s, "im_radps": m.im_radps})];
+            if m.im_radps > 0.0 { v.push(json!({"re_per_s": m.re_per_s, "im_radps": -m.im_radps})); }
+            v
+        }).collect::<Vec<_>>(),
+        "modes": t.modes.iter().map(|m| json!({
+            "re_per_s": m.re_per_s, "im_radps": m.im_radps, "damping_ratio": m.damping_ratio, "period_s": m.period_s
+        })).collect::<Vec<_>>(),
+        "neutral_states": "x and z do not feed back: two zero eigenvalues, omitted",
+    })
+}
+
+/// `ornithopter trim`.
+pub fn trim(a: TrimArgs) -> Result<()> {
+    let m = load(&a.model)?;
+    let v = Vehicle {
+        body: m.body,
+        aero: m.aero,
+    };
+    let t = solve_trim(&v, a.duty_pct)?;
+    match a.format {
+        Format::Json => println!("{}", serde_json::to_string_pretty(&trim_json(&t))?),
+        Format::Text => {
+            println!("Trim at {} % duty ({}):", t.duty_pct, m.name);
+            println!("  airspeed          {:.4} m/s", t.airspeed_mps);
+            println!("  angle of attack   {:.3} deg", t.aoa_rad.to_degrees());
+            println!("  pitch             {:.3} deg", t.pitch_rad.to_degrees());
+            println!(
+                "  flight-path angle {:.3} deg",
+                t.flight_path_rad.to_degrees()
+            );
+            println!("  u, w              {:.4}, {:.4} m/s", t.u_mps, t.w_mps);
+            println!("  residual          {:.2e}", t.residual);
+            println!("  modes of (u, w, theta, Q) (x and z add two zero eigenvalues):");
+            for md in &t.modes {
+                match md.period_s {
+                    Some(p) => println!(
+                        "    {:+.4} +/- {:.4}i 1/s  damping ratio {:.3}, period {:.3} s",
+                        md.re_per_s, md.im_radps, md.damping_ratio, p
+                    ),
+                    None => println!(
+                        "    {:+.4} 1/s (real; time constant {:.3} s)",
+                        md.re_per_s,
+                        -1.0 / md.re_per_s
+                    ),
+                }
+            }
+            println!(
+                "  passively stable: {}",
+                if t.passively_stable {
+                    "yes (every mode decays)"
+                } else {
+                    "NO (a mode grows)"
+                }
+            );
+        }
+    }
+    Ok(())
+}
+
+/// `model` subcommands.
+#[derive(Subcommand, Debug)]
+pub enum ModelCommand {
+    /// Print the body parameters, the table grid and policies, and the correction steps.
+    Show {
+        #[command(flatten)]
+        model: ModelArg,
+        /// Output format.
+        #[arg(long, value_enum, default_value_t = Format::Text)]
+        format: Format,
+    },
+    /// Write the effective model (corrections applied) on its grid in long form:
+    /// duty_pct,aoa_deg,airspeed_mps,thrust_n,lift_n,moment_nmm.
+    Export {
+        #[command(flatten)]
+        model: ModelArg,
+        /// Output CSV file.
+        #[arg(long, value_name = "FILE.csv")]
+        out: PathBuf,
+    },
+}
+
+/// `data` subcommands.
+#[derive(Subcommand, Debug)]
+pub enum DataCommand {
+    /// Regenerate the reconstructed H2Bird data set (model.toml and its CSV tables).
+    Generate {
+        /// Output folder.
+        #[arg(long, value_name = "DIR", default_value = "data/h2bird")]
+        out: PathBuf,
+    },
+}
+
+fn model_json(m: &LoadedModel) -> serde_json::Value {
+    let axes = m.aero.table().axes();
+    json!({
+        "name": m.name,
+        "path": m.path,
+        "reconstructed": m.reconstructed,
+        "source": m.source,
+        "mass_kg": m.body.mass_kg,
+        "iyy_kgm2": m.body.iyy_kgm2,
+        "pitch_damping_per_s": m.body.pitch_damping_per_s,
+        "gravity_mps2": m.body.gravity_mps2,
+        "interpolation": m.interpolation.as_str(),
+        "grid": {
+            "duty_pct": axes[0].nodes(),
+            "aoa_deg": axes[1].nodes().iter().map(|a| (a.to_degrees() * 1e9).round() / 1e9).collect::<Vec<_>>(),
+            "airspeed_mps": axes[2].nodes(),
+        },
+        "out_of_grid": {
+            "duty": m.policies.duty.as_str(),
+            "aoa": m.policies.aoa.as_str(),
+            "airspeed": m.policies.airspeed.as_str(),
+        },
+        "corrections": m.aero.applied_corrections().iter().map(|c| json!({
+            "name": c.step.name,
+            "kind": c.step.correction.kind(),
+            "enabled": c.step.enabled,
+            "applied": c.applied,
+            "parameters": serde_json::to_value(ornithopter::data::model_file::CorrectionEntry::from_step(&c.step).kind).unwrap_or_default(),
+            "thrust_offset_n": c.thrust_offset_n,
+            "lift_offset_n": c.lift_offset_n,
+            "moment_offset_nmm": c.moment_offset_nm * 1e3,
+        })).collect::<Vec<_>>(),
+    })
+}
+
+/// `ornithopter model ...`.
+pub fn model(c: ModelCommand) -> Result<()> {
+    match c {
+        ModelCommand::Show { model, format } => {
+            let m = load(&model)?;
+            let j = model_json(&m);
+            match format {
+                Format::Json => println!("{}", serde_json::to_string_pretty(&j)?),
+                Format::Text => {
+                    println!(
+                        "{}{}",
+                        m.name,
+                        if m.reconstructed {
+                            "  [RECONSTRUCTED data, not measurements]"
+                        } else {
+                            ""
+                        }
+                    );
+                    println!("  file: {}", m.path.display());
+                    if !m.source.is_empty() {
+                        println!("  source: {}", m.source);
+                    }
+                    println!(
+                        "  mass_kg {}  iyy_kgm2 {}  gravity_mps2 {}  pitch_damping_per_s {}",
+                        m.body.mass_kg,
+                        m.body.iyy_kgm2,
+                        m.body.gravity_mps2,
+                        m.body.pitch_damping_per_s
+                    );
+                    let g = &j["grid"];
+                    println!(
+                        "  grid: duty_pct {}  aoa_deg {}  airspeed_mps {}",
+                        g["duty_pct"], g["aoa_deg"], g["airspeed_mps"]
+                    );
+                    println!(
+                        "  interpolation {}; out of grid: duty {}, aoa {}, airspeed {}",
+                        m.interpolation.as_str(),
+                        m.policies.duty.as_str(),
+                        m.policies.aoa.as_str(),
+                        m.policies.airspeed.as_str()
+                    );
+                    if m.aero.applied_corrections().is_empty() {
+                        println!(
+                            "  corrections: none (an effective table has them applied already)"
+                        );
+                    }
+                    for (i, c) in m.aero.applied_corrections().iter().enumerate() {
+                        println!(
+                            "  correction {}: {} [{}]{}",
+                            i + 1,
+                            c.step.name,
+                            c.step.correction.kind(),
+                            if c.applied { "" } else { "  (disabled)" }
+                        );
+                        if c.applied && c.step.correction.kind() == "equilibrium_shift" {
+                            println!("      offsets added: thrust {:+.5} N, lift {:+.5} N, moment {:+.4} N mm",
+                                c.thrust_offset_n, c.lift_offset_n, c.moment_offset_nm * 1e3);
+                        }
+                    }
+                }
+            }
+        }
+        ModelCommand::Export { model, out } => {
+            let m = load(&model)?;
+            let comment = format!(
+                "# effective model exported from {}{}",
+                m.path.display(),
+                if m.reconstructed {
+                    " (RECONSTRUCTED H2Bird data, not measurements)"
+                } else {
+                    ""
+                }
+            );
+            write_atomic(&out, effective_csv(&m.aero, Some(&comment)).as_bytes())
+                .with_context(|| format!("cannot write {}", out.display()))?;
+            println!(
+                "wrote {} ({} grid nodes)",
+                out.display(),
+                m.aero.nodes().count()
+            );
+        }
+    }
+    Ok(())
+}
+
+/// `ornithopter data ...`.
+pub fn data(c: DataCommand) -> Result<()> {
+    match c {
+        DataCommand::Generate { out } => {
+            let files = write_h2bird_bundle(&out, &H2BirdReconstruction::default())?;
+            for f in files {
+                println!("wrote {}", f.display());
+            }
+        }
+    }
+    Ok(())
+}

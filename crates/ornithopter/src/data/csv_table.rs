@@ -1,0 +1,270 @@
+//! Numeric CSV tables with unit-bearing headers.
+//!
+//! Lines starting with `#` are comments (the bundled files use one to say they are
+//! reconstructed); pandas reads them with `comment="#"`.
+
+use std::path::Path;
+
+use super::error::DataError;
+
+/// A parsed numeric table: one `Vec<f64>` per record, with the record's line number.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NumericTable {
+    /// Column names as in the header.
+    pub columns: Vec<String>,
+    /// `(line, values)` per record.
+    pub rows: Vec<(u64, Vec<f64>)>,
+}
+
+/// Parses CSV text whose header must be exactly `expected` (extra trailing columns are
+/// refused, so a misspelt unit is caught). Every value must be a finite number.
+pub fn parse_numeric_csv(
+    path: &Path,
+    text: &str,
+    expected: &[&str],
+) -> Result<NumericTable, DataError> {
+    let mut rdr = csv::ReaderBuilder::new()
+        .comment(Some(b'#'))
+        .trim(csv::Trim::All)
+        .flexible(true)
+        .from_reader(text.as_bytes());
+    let header = rdr.headers().map_err(|e| DataError::Record {
+        path: path.into(),
+        line: e.position().map_or(1, |p| p.line()),
+        message: e.to_string(),
+    })?;
+    let header_line = header.position().map_or(1, |p| p.line());
+    let found: Vec<String> = header.iter().map(str::to_owned).collect();
+    if found
+        .iter()
+        .map(String::as_str)
+        .ne(expected.iter().copied())
+    {
+        let missing: Vec<&str> = expected
+            .iter()
+            .copied()
+            .filter(|e| !found.iter().any(|f| f == e))
+            .collect();
+        let detail = if missing.is_empty() {
+            String::new()
+        } else {
+            format!(" (missing `{}`)", missing.join("`, `"))
+        };
+        return Err(DataError::Header {
+            path: path.into(),
+            line: header_line,
+            expected: expected.join(","),
+            found: found.join(","),
+            detail,
+        });
+    }
+    let mut rows = Vec::new();
+    for rec in rdr.records() {
+        let rec = rec.map_err(|e| DataError::Record {
+            path: path.into(),
+            line: e.position().map_or(0, |p| p.line()),
+            message: e.to_string(),
+        })?;
+        let line = rec.position().map_or(0, |p| p.line());
+        if rec.len() != expected.len() {
+            return Err(DataError::Record {
+                path: path.into(),
+                line,
+                message: format!(
+                    "expected {} fields ({}), found {}",
+                    expected.len(),
+                    expected.join(","),
+                    rec.len()
+                ),
+            });
+        }
+        let mut vals = Vec::with_capacity(rec.len());
+        for (i, field) in rec.iter().enumerate() {
+            let v: f64 = field.parse().map_err(|_| DataError::Field {
+                path: path.into(),
+                line,
+                column: expected[i].into(),
+                message: format!("expected a number, found `{field}`"),
+            })?;
+            if !v.is_finite() {
+                return Err(DataError::Field {
+                    path: path.into(),
+                    line,
+                    column: expected[i].into(),
+                    message: format!("expected a finite number, found `{field}`"),
+                });
+            }
+            vals.push(v);
+        }
+        rows.push((line, vals));
+    }
+    if rows.is_empty() {
+        return Err(DataError::file(
+            path,
+            "the table has a header but no data rows",
+        ));
+    }
+    Ok(NumericTable {
+        columns: found,
+        rows,
+    })
+}
+
+/// Reads and parses a numeric CSV file.
+pub fn read_numeric_csv(path: &Path, expected: &[&str]) -> Result<NumericTable, DataError> {
+    let text = std::fs::read_to_string(path).map_err(|e| DataError::io(path, e))?;
+    parse_numeric_csv(path, &text, expected)
+}
+
+/// Recovers a rectilinear grid from a long-form table whose first `nkeys` columns are
+/// grid coordinates, in canonical order (first key slowest, last fastest, every axis
+/// increasing). Returns the axes and the remaining columns per row.
+pub fn grid_from_long_form(
+    path: &Path,
+    table: &NumericTable,
+    nkeys: usize,
+) -> Result<(Vec<Vec<f64>>, Vec<Vec<f64>>), DataError> {
+    let mut axes: Vec<Vec<f64>> = vec![Vec::new(); nkeys];
+    for (_, r) in &table.rows {
+        for k in 0..nkeys {
+            if !axes[k].contains(&r[k]) {
+                axes[k].push(r[k]);
+            }
+        }
+    }
+    for a in &mut axes {
+        a.sort_by(f64::total_cmp);
+    }
+    let expected: usize = axes.iter().map(Vec::len).product();
+    let dims: Vec<String> = axes
+        .iter()
+        .zip(&table.columns)
+        .map(|(a, n)| format!("{} {n}", a.len()))
+        .collect();
+    // Check the order first, so that a non-increasing axis is reported at its line
+    // rather than as a missing cell.
+    for (i, (line, r)) in table.rows.iter().enumerate() {
+        let mut rem = i;
+        let mut idx = vec![0; nkeys];
+        for k in (0..nkeys).rev() {
+            idx[k] = rem % axes[k].len();
+            rem /= axes[k].len();
+        }
+        for k in 0..nkeys {
+            let want = axes[k].get(idx[k]).copied().unwrap_or(f64::NAN);
+            if r[k] != want {
+                let name = &table.columns[k];
+                let prev = (i > 0).then(|| table.rows[i - 1].1[k]);
+                let message = match prev {
+                    Some(p) if k == nkeys - 1 && r[k] <= p && idx[k] != 0 => format!(
+                        "`{name}` must increase within each block: {} follows {p}",
+                        r[k]
+                    ),
+                    _ => format!(
+                        "expected {name} = {want} at this row of a full grid ({}; rows ordered with `{}` slowest and `{}` fastest, each increasing), found {}",
+                        dims.join(" x "),
+                        table.columns[0],
+                        table.columns[nkeys - 1],
+                        r[k]
+                    ),
+                };
+                return Err(DataError::Field {
+                    path: path.into(),
+                    line: *line,
+                    column: name.clone(),
+                    message,
+                });
+            }
+        }
+    }
+    if table.rows.len() != expected {
+        return Err(DataError::file(
+            path,
+            format!(
+                "wrong grid size: {} rows, but the axes found ({}) need {expected}, one per grid node",
+                table.rows.len(),
+                dims.join(" x ")
+            ),
+        ));
+    }
+    for (k, a) in axes.iter().enumerate() {
+        if a.len() < 2 {
+            return Err(DataError::file(
+                path,
+                format!(
+                    "axis `{}` has {} node(s); at least 2 are needed",
+                    table.columns[k],
+                    a.len()
+                ),
+            ));
+        }
+    }
+    let values = table
+        .rows
+        .iter()
+        .map(|(_, r)| r[nkeys..].to_vec())
+        .collect();
+    Ok((axes, values))
+}
+
+/// Formats a value for a CSV file: the shortest text that reads back to the same f64.
+pub fn fmt_value(v: f64) -> String {
+    if v == 0.0 {
+        "0".into()
+    } else {
+        format!("{v}")
+    }
+}
+
+/// Formats a grid coordinate after a unit conversion, dropping conversion noise below
+/// 1e-9 (so -70 degrees prints as -70, not -70.00000000000001).
+pub fn fmt_axis(v: f64) -> String {
+    fmt_value((v * 1e9).round() / 1e9)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn p() -> &'static Path {
+        Path::new("t.csv")
+    }
+
+    #[test]
+    fn regress_missing_column_names_the_file_line_and_column() {
+        let e = parse_numeric_csv(p(), "a_m,c_s\n1,2\n", &["a_m", "b_s", "c_s"]).unwrap_err();
+        let s = e.to_string();
+        assert!(s.contains("t.csv, line 1"), "{s}");
+        assert!(s.contains("b_s"), "{s}");
+    }
+
+    #[test]
+    fn regress_nan_and_text_are_refused_with_their_line() {
+        let e = parse_numeric_csv(p(), "# c\na_m,b_s\n1,2\n3,NaN\n", &["a_m", "b_s"]).unwrap_err();
+        let s = e.to_string();
+        assert!(
+            s.contains("line 4") && s.contains("b_s") && s.contains("finite"),
+            "{s}"
+        );
+        let e = parse_numeric_csv(p(), "a_m,b_s\n1,x\n", &["a_m", "b_s"]).unwrap_err();
+        assert!(e.to_string().contains("expected a number, found `x`"));
+    }
+
+    #[test]
+    fn regress_grid_errors_are_located() {
+        let cols = ["a", "b", "v"];
+        let ok = "a,b,v\n0,0,1\n0,1,2\n1,0,3\n1,1,4\n";
+        let t = parse_numeric_csv(p(), ok, &cols).unwrap();
+        let (axes, vals) = grid_from_long_form(p(), &t, 2).unwrap();
+        assert_eq!(axes, vec![vec![0.0, 1.0], vec![0.0, 1.0]]);
+        assert_eq!(vals[3], vec![4.0]);
+        let bad_order = "a,b,v\n0,1,1\n0,0,2\n1,0,3\n1,1,4\n";
+        let t = parse_numeric_csv(p(), bad_order, &cols).unwrap();
+        let e = grid_from_long_form(p(), &t, 2).unwrap_err().to_string();
+        assert!(e.contains("line 2"), "{e}");
+        let short = "a,b,v\n0,0,1\n0,1,2\n1,0,3\n";
+        let t = parse_numeric_csv(p(), short, &cols).unwrap();
+        let e = grid_from_long_form(p(), &t, 2).unwrap_err().to_string();
+        assert!(e.contains("wrong grid size") && e.contains("need 4"), "{e}");
+    }
+}

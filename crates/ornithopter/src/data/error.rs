@@ -1,0 +1,78 @@
+//! Errors of file ingestion: each names the file, the line and what was expected.
+
+use std::path::PathBuf;
+use thiserror::Error;
+
+/// An error reading or writing a data file.
+#[derive(Debug, Error)]
+pub enum DataError {
+    /// The file could not be read or written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// The header does not have the expected columns.
+    #[error("{path}, line {line}: expected columns `{expected}`, found `{found}`{detail}")]
+    Header {
+        /// The file.
+        path: PathBuf,
+        /// Line of the header.
+        line: u64,
+        /// Expected header.
+        expected: String,
+        /// Header found.
+        found: String,
+        /// Which expected columns are missing, if any.
+        detail: String,
+    },
+    /// A field is not what it should be.
+    #[error("{path}, line {line}, column `{column}`: {message}")]
+    Field {
+        /// The file.
+        path: PathBuf,
+        /// Line of the record.
+        line: u64,
+        /// Column name.
+        column: String,
+        /// What was expected and what was found.
+        message: String,
+    },
+    /// A record is malformed (wrong number of fields, bad CSV quoting).
+    #[error("{path}, line {line}: {message}")]
+    Record {
+        /// The file.
+        path: PathBuf,
+        /// Line of the record.
+        line: u64,
+        /// What is wrong.
+        message: String,
+    },
+    /// The file as a whole is inconsistent (e.g. the grid is incomplete).
+    #[error("{path}: {message}")]
+    File {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+impl DataError {
+    /// An I/O error on `path`.
+    pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+        DataError::Io {
+            path: path.into(),
+            source,
+        }
+    }
+    /// A whole-file error on `path`.
+    pub fn file(path: impl Into<PathBuf>, message: impl Into<String>) -> Self {
+        DataError::File {
+            path: path.into(),
+            message: message.into(),
+        }
+    }
+}
