@@ -15,3 +15,42 @@ pub struct FigureEntry {
     /// CSV files (relative to the output folder) holding the figure's data.
     pub csv: Vec<String>,
 }
+
+fn esc(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+}
+
+/// The `index.html` that shows every figure with its caption and data.
+pub fn index_html(m: &ornithopter::data::LoadedModel, figs: &[FigureEntry]) -> String {
+    let mut s = String::from(
+        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>ornithopter: reproduced studies</title>\n<style>body{font-family:sans-serif;max-width:1000px;margin:2em auto;padding:0 1em}figure{margin:2em 0;border-top:1px solid #ccc;padding-top:1em}img{max-width:100%}figcaption{margin-top:.5em}.warn{background:#fff3cd;padding:.7em;border:1px solid #e0c060}</style></head><body>\n",
+    );
+    s.push_str("<h1>Flight Simulation of an Ornithopter: reproduced studies</h1>\n");
+    s.push_str("<p>After C. Rose and R. S. Fearing, <i>Flight Simulation of an Ornithopter</i>, UC Berkeley EECS-2013-60 (2013). Produced by <code>ornithopter reproduce</code>. Numbers: <a href=\"summary.json\">summary.json</a>.</p>\n");
+    s.push_str(&format!(
+        "<p>Model: <b>{}</b> ({})</p>\n",
+        esc(&m.name),
+        esc(&m.path.display().to_string())
+    ));
+    if m.reconstructed {
+        s.push_str("<p class=\"warn\"><b>Reconstructed data.</b> The report's measurements are not public; every figure here is computed from the bundled <i>reconstructed</i> H2Bird data set (documented generator: docs/data.md), not from the report's measurements.</p>\n");
+    }
+    for f in figs {
+        let links: Vec<String> = f
+            .csv
+            .iter()
+            .map(|c| format!("<a href=\"{0}\">{0}</a>", esc(c)))
+            .collect();
+        s.push_str(&format!(
+            "<figure id=\"fig{id}\"><img src=\"{stem}.svg\" alt=\"Figure {id}\"><figcaption><b>Figure {id}.</b> {cap} <br><small>Data: {links} &middot; <a href=\"{stem}.png\">PNG</a></small></figcaption></figure>\n",
+            id = esc(&f.id),
+            stem = esc(&f.stem),
+            cap = esc(&f.caption),
+            links = links.join(", ")
+        ));
+    }
+    s.push_str("</body></html>\n");
+    s
+}

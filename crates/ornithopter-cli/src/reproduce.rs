@@ -1,8 +1,658 @@
-//! reproduce
+//! `ornithopter reproduce`: every study of the report, as figures (SVG + PNG), CSV data,
+//! `summary.json` and an `index.html` that shows them.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+use ornithopter::aero::{AeroModel, Correction};
+use ornithopter::data::io::write_atomic;
+use ornithopter::data::model_file::read_free_flight;
+use ornithopter::data::reconstruct::FreeFlightPoint;
+use ornithopter::data::LoadedModel;
+use ornithopter::dynamics::sagittal::SagittalState;
+use ornithopter::sim::{SimConfig, Vehicle};
+use ornithopter::studies::sweep::{
+    net_loads, net_loads_at_free_flight, open_loop_sweep, report_duties_pct, SweepFlight,
+};
+use ornithopter::studies::trim::{solve_trim, TrimPoint};
+use serde_json::json;
+
+use crate::commands::{load, trim_json};
+use crate::plot::{
+    write_line_plot, write_surface_plot, LinePlot, Series, Style, SurfacePlot, RECONSTRUCTED_NOTE,
+};
+use crate::report::FigureEntry;
+use crate::ModelArg;
+
 /// Arguments of `reproduce`.
 #[derive(clap::Args, Debug)]
-pub struct ReproduceArgs {}
-/// Runs it.
-pub fn run(_a: ReproduceArgs) -> anyhow::Result<()> {
+pub struct ReproduceArgs {
+    /// Output folder (created if missing; files in it are replaced one by one, atomically).
+    #[arg(long, value_name = "DIR", default_value = "results")]
+    pub out: PathBuf,
+    #[command(flatten)]
+    pub model: ModelArg,
+    /// Only the sagittal-plane studies (Chapters 2 and 3).
+    #[arg(long)]
+    pub sagittal_only: bool,
+}
+
+/// Collects figures and writes their files.
+struct Report<'a> {
+    out: &'a Path,
+    figures: Vec<FigureEntry>,
+    note: Option<String>,
+    pb: ProgressBar,
+}
+
+impl Report<'_> {
+    fn stem(id: &str) -> String {
+        format!("fig{}", id.replace('.', "_"))
+    }
+
+    fn csv(&self, name: &str, header: &str, rows: &[Vec<f64>]) -> Result<String> {
+        let mut s = String::with_capacity(rows.len() * 64);
+        if self.note.is_some() {
+            s.push_str("# RECONSTRUCTED H2Bird data set (not the report's measurements)\n");
+        }
+        s.push_str(header);
+        s.push('\n');
+        for r in rows {
+            for (i, v) in r.iter().enumerate() {
+                if i > 0 {
+                    s.push(',');
+                }
+                let _ = write!(s, "{}", (v * 1e9).round() / 1e9);
+            }
+            s.push('\n');
+        }
+        let p = self.out.join(name);
+        write_atomic(&p, s.as_bytes()).with_context(|| format!("cannot write {}", p.display()))?;
+        Ok(name.to_string())
+    }
+
+    fn line(
+        &mut self,
+        id: &str,
+        title: &str,
+        caption: &str,
+        mut plot: LinePlot,
+        csv: Vec<String>,
+    ) -> Result<()> {
+        let stem = Self::stem(id);
+        plot.title = format!("Figure {id}: {title}");
+        plot.note = self.note.clone();
+        write_line_plot(&plot, &self.out.join(&stem)).with_context(|| format!("Figure {id}"))?;
+        self.push(id, title, caption, stem, csv);
+        Ok(())
+    }
+
+    fn surface(
+        &mut self,
+        id: &str,
+        title: &str,
+        caption: &str,
+        mut plot: SurfacePlot,
+        csv: Vec<String>,
+    ) -> Result<()> {
+        let stem = Self::stem(id);
+        plot.title = format!("Figure {id}: {title}");
+        plot.note = self.note.clone();
+        write_surface_plot(&plot, &self.out.join(&stem)).with_context(|| format!("Figure {id}"))?;
+        self.push(id, title, caption, stem, csv);
+        Ok(())
+    }
+
+    fn push(&mut self, id: &str, title: &str, caption: &str, stem: String, csv: Vec<String>) {
+        self.figures.push(FigureEntry {
+            id: id.into(),
+            title: title.into(),
+            caption: caption.into(),
+            stem,
+            csv,
+        });
+        self.pb.inc(1);
+    }
+}
+
+fn series(label: &str, points: Vec<(f64, f64)>, style: Style) -> Series {
+    Series {
+        label: label.into(),
+        points,
+        style,
+    }
+}
+
+fn plot(x: &str, y: &str, s: Vec<Series>) -> LinePlot {
+    LinePlot {
+        x_label: x.into(),
+        y_label: y.into(),
+        series: s,
+        ..LinePlot::default()
+    }
+}
+
+/// Surface of `f(aoa_rad, airspeed_mps)` on the model's grid nodes: x = airspeed, y = aoa.
+fn grid_surface(
+    model: &AeroModel,
+    z_label: &str,
+    f: impl Fn(f64, f64) -> f64,
+) -> (SurfacePlot, Vec<Vec<f64>>) {
+    let axes = model.table().axes();
+    let xs: Vec<f64> = axes[2].nodes().to_vec();
+    let ys_rad: Vec<f64> = axes[1].nodes().to_vec();
+    let mut z = Vec::new();
+    let mut rows = Vec::new();
+    for &a in &ys_rad {
+        let mut row = Vec::new();
+        for &v in &xs {
+            let val = f(a, v);
+            row.push(val);
+            rows.push(vec![a.to_degrees(), v, val]);
+        }
+        z.push(row);
+    }
+    (
+        SurfacePlot {
+            x_label: "Wind speed [m/s]".into(),
+            y_label: "AoA [deg]".into(),
+            z_label: z_label.into(),
+            xs,
+            ys: ys_rad.iter().map(|a| a.to_degrees()).collect(),
+            z,
+            ..SurfacePlot::default()
+        },
+        rows,
+    )
+}
+
+/// `ornithopter reproduce`.
+pub fn run(a: ReproduceArgs) -> Result<()> {
+    let m = load(&a.model)?;
+    std::fs::create_dir_all(&a.out)
+        .with_context(|| format!("cannot create {}", a.out.display()))?;
+    let ff = match &m.free_flight {
+        Some(ff) => ff.clone(),
+        None => {
+            let p = PathBuf::from(crate::BUNDLED_MODEL).with_file_name("free_flight.csv");
+            eprintln!(
+                "note: the model names no free-flight table; comparing with the bundled reconstructed one ({})",
+                p.display()
+            );
+            read_free_flight(&p)?
+        }
+    };
+    let pb = ProgressBar::new(29);
+    pb.set_style(
+        ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} {msg}")
+            .expect("static template")
+            .progress_chars("=> "),
+    );
+    pb.set_prefix("sagittal studies");
+    let mut r = Report {
+        out: &a.out,
+        figures: Vec::new(),
+        note: m.reconstructed.then(|| RECONSTRUCTED_NOTE.to_string()),
+        pb,
+    };
+    let summary = sagittal(&m, &ff, &mut r)?;
+    r.pb.finish_and_clear();
+    if !a.sagittal_only {
+        r.figures.extend(crate::yaw_cmd::reproduce(&a.out)?);
+    }
+    let figure_ids: Vec<&str> = r.figures.iter().map(|f| f.id.as_str()).collect();
+    let mut summary = summary;
+    summary["figures"] = json!(figure_ids);
+    let p = a.out.join("summary.json");
+    write_atomic(&p, serde_json::to_string_pretty(&summary)?.as_bytes())?;
+    let p = a.out.join("index.html");
+    write_atomic(&p, crate::report::index_html(&m, &r.figures).as_bytes())?;
+    println!(
+        "wrote {} figures (SVG + PNG), their CSV data, summary.json and index.html to {}",
+        r.figures.len(),
+        a.out.display()
+    );
+    Ok(())
+}
+
+fn sagittal(m: &LoadedModel, ff: &[FreeFlightPoint], r: &mut Report) -> Result<serde_json::Value> {
+    let vehicle = Vehicle {
+        body: m.body,
+        aero: m.aero.clone(),
+    };
+    chapter2(m, ff, r)?;
+
+    r.pb.set_message("open-loop flights (Figures 3.1 to 3.4)");
+    let duties = report_duties_pct();
+    let flights = open_loop_sweep(
+        &vehicle,
+        &duties,
+        SagittalState::report_initial(),
+        &SimConfig::default(),
+    )
+    .context("open-loop sweep")?;
+    chapter3_flights(&flights, r)?;
+    let trims: Vec<Option<TrimPoint>> = duties
+        .iter()
+        .map(|&d| solve_trim(&vehicle, d).ok())
+        .collect();
+    chapter3_steady(&vehicle, &flights, ff, r)?;
+
+    let ff_at = |d: f64| ff.iter().find(|p| (p.duty_pct - d).abs() < 1e-9);
+    let rows: Vec<serde_json::Value> = flights
+        .iter()
+        .zip(&trims)
+        .map(|(f, t)| {
+            let s = f.steady;
+            let reference = ff_at(f.duty_pct);
+            json!({
+                "duty_pct": f.duty_pct,
+                "simulated": {
+                    "airspeed_mps": s.airspeed_mps,
+                    "aoa_deg": s.aoa_rad.to_degrees(),
+                    "pitch_deg": s.pitch_rad.to_degrees(),
+                    "flight_path_deg": s.flight_path_rad.to_degrees(),
+                    "settled": s.settled,
+                    "airspeed_spread_mps": s.airspeed_spread_mps,
+                    "out_of_grid_lookups": f.outcome.out_of_grid.total(),
+                },
+                "free_flight": reference.map(|p| json!({
+                    "airspeed_mps": p.airspeed_mps,
+                    "aoa_deg": p.aoa_rad.to_degrees(),
+                    "pitch_deg": p.pitch_rad.to_degrees(),
+                })),
+                "speed_error_mps": reference.map(|p| s.airspeed_mps - p.airspeed_mps),
+                "aoa_error_deg": reference.map(|p| (s.aoa_rad - p.aoa_rad).to_degrees()),
+                "pitch_error_deg": reference.map(|p| (s.pitch_rad - p.pitch_rad).to_degrees()),
+                "trim": t.as_ref().map(trim_json),
+            })
+        })
+        .collect();
+    let err = |lo: f64, hi: f64| {
+        flights
+            .iter()
+            .filter(|f| f.duty_pct >= lo && f.duty_pct <= hi)
+            .filter_map(|f| {
+                ff_at(f.duty_pct).map(|p| (f.steady.airspeed_mps - p.airspeed_mps).abs())
+            })
+            .fold(0.0_f64, f64::max)
+    };
+    Ok(json!({
+        "model": { "name": m.name, "path": m.path, "reconstructed": m.reconstructed, "source": m.source },
+        "note": if m.reconstructed { RECONSTRUCTED_NOTE } else { "" },
+        "initial_condition": { "vx_mps": 0.85, "vz_mps": 0.0, "pitch_deg": 40.0, "duration_s": 15.0, "step_s": 0.001 },
+        "duty_cycles": rows,
+        "findings": {
+            "max_speed_error_up_to_85_pct_mps": err(0.0, 85.0),
+            "max_speed_error_above_85_pct_mps": err(85.0 + 1e-9, 100.0),
+            "all_flights_settled": flights.iter().all(|f| f.steady.settled),
+        },
+    }))
+}
+
+fn chapter2(m: &LoadedModel, ff: &[FreeFlightPoint], r: &mut Report) -> Result<()> {
+    r.pb.set_message("model surfaces (Chapter 2)");
+    if let Some(raw) = &m.raw {
+        let closed = AeroModel::from_raw(
+            &ornithopter::aero::RawAero {
+                closed: raw.closed.clone(),
+                flapping: ornithopter::aero::FlappingTable {
+                    duty_pct: vec![0.0, 1.0],
+                    values: vec![[0.0; 3]; 2],
+                },
+            },
+            &[],
+            &m.body,
+            m.interpolation,
+            m.policies,
+        )?;
+        // In the tunnel the body axis is pitched by the angle of attack against a
+        // horizontal wind, so world components use theta = alpha.
+        let world = |a: f64, v: f64| {
+            let (f, _) = closed.forces(0.0, a, v);
+            let (s, c) = a.sin_cos();
+            (
+                f.thrust_n * c - f.lift_n * s,
+                f.thrust_n * s + f.lift_n * c,
+                f.moment_nm * 1e3,
+            )
+        };
+        let (p1, rows) = grid_surface(&closed, "Horizontal force [N]", |a, v| world(a, v).0);
+        let all: Vec<Vec<f64>> = rows
+            .iter()
+            .map(|row| {
+                let w = world(row[0].to_radians(), row[1]);
+                vec![row[0], row[1], w.0, w.1, w.2]
+            })
+            .collect();
+        let c = r.csv(
+            "closed_wing_world.csv",
+            "aoa_deg,airspeed_mps,horizontal_force_n,vertical_force_n,moment_nmm",
+            &all,
+        )?;
+        r.surface("2.2", "Closed-wing horizontal force, world frame", "Aerodynamic horizontal force of the closed, stationary wings over angle of attack and wind speed, in world coordinates, weight absent (report Figure 2.2).", p1, vec![c.clone()])?;
+        let (p2, _) = grid_surface(&closed, "Vertical force [N]", |a, v| world(a, v).1);
+        r.surface("2.3", "Closed-wing vertical force, world frame", "Aerodynamic vertical force of the closed wings, world coordinates, weight absent (report Figure 2.3).", p2, vec![c.clone()])?;
+        let (p3, _) = grid_surface(&closed, "Pitch moment [N mm]", |a, v| world(a, v).2);
+        r.surface(
+            "2.4",
+            "Closed-wing pitch moment",
+            "Aerodynamic pitch moment of the closed wings (report Figure 2.4).",
+            p3,
+            vec![c],
+        )?;
+
+        let fl = &raw.flapping;
+        let rows: Vec<Vec<f64>> = fl
+            .duty_pct
+            .iter()
+            .zip(&fl.values)
+            .map(|(d, v)| vec![*d, v[0], v[1], v[2] * 1e3])
+            .collect();
+        let c = r.csv("flapping.csv", "duty_pct,thrust_n,lift_n,moment_nmm", &rows)?;
+        let pts = |k: usize| rows.iter().map(|r| (r[0], r[k])).collect::<Vec<_>>();
+        r.line("2.5", "Flapping thrust and lift in still air", "Thrust (blue) and lift (green) of the flapping wings in still air against duty cycle (report Figure 2.5).",
+            plot("Duty cycle [%]", "Force [N]", vec![series("Thrust", pts(1), Style::LineMarkers), series("Lift", pts(2), Style::LineMarkers)]), vec![c.clone()])?;
+        r.line("2.6", "Flapping pitch moment in still air", "Pitch moment of the flapping wings in still air against duty cycle (report Figure 2.6).",
+            plot("Duty cycle [%]", "Pitch moment [N mm]", vec![series("", pts(3), Style::LineMarkers)]), vec![c])?;
+    } else {
+        eprintln!("note: the model is an effective table; Figures 2.2 to 2.6 and 2.12 to 2.16 need the raw tables and are skipped");
+    }
+
+    let rows: Vec<Vec<f64>> = ff
+        .iter()
+        .map(|p| {
+            vec![
+                p.duty_pct,
+                p.airspeed_mps,
+                p.aoa_rad.to_degrees(),
+                p.pitch_rad.to_degrees(),
+            ]
+        })
+        .collect();
+    let c = r.csv(
+        "free_flight.csv",
+        "duty_pct,airspeed_mps,aoa_deg,pitch_deg",
+        &rows,
+    )?;
+    let pts = |k: usize| rows.iter().map(|r| (r[0], r[k])).collect::<Vec<_>>();
+    let rng = Some((60.0, 110.0));
+    let mut p = plot(
+        "Duty cycle [%]",
+        "Pitch [deg]",
+        vec![series("", pts(3), Style::Markers)],
+    );
+    p.x_range = rng;
+    r.line(
+        "2.9",
+        "Free-flight pitch",
+        "Free-flight pitch angle against duty cycle (report Figure 2.9).",
+        p,
+        vec![c.clone()],
+    )?;
+    let mut p = plot(
+        "Duty cycle [%]",
+        "Angle of attack [deg]",
+        vec![series("", pts(2), Style::Markers)],
+    );
+    p.x_range = rng;
+    r.line(
+        "2.10",
+        "Free-flight angle of attack",
+        "Free-flight angle of attack against duty cycle (report Figure 2.10).",
+        p,
+        vec![c.clone()],
+    )?;
+    let mut p = plot(
+        "Duty cycle [%]",
+        "Velocity [m/s]",
+        vec![series("", pts(1), Style::Markers)],
+    );
+    p.x_range = rng;
+    r.line(
+        "2.11",
+        "Free-flight velocity",
+        "Free-flight velocity magnitude against duty cycle (report Figure 2.11).",
+        p,
+        vec![c],
+    )?;
+
+    if m.raw.is_some() {
+        let shift_only = |i: usize| {
+            matches!(
+                m.corrections[i].correction,
+                Correction::EquilibriumShift { .. }
+            )
+        };
+        let initial = m.stage(|_| false).expect("raw tables present")?;
+        let shifted = m.stage(shift_only).expect("raw tables present")?;
+        let finale = &m.aero;
+        let (d, a) = (85.0, 53f64.to_radians());
+        let speeds: Vec<f64> = (0..=60).map(|i| i as f64 * 0.05).collect();
+        let curve = |mm: &AeroModel| {
+            speeds
+                .iter()
+                .map(|&v| (v, mm.forces(d, a, v).0.moment_nm * 1e3))
+                .collect::<Vec<_>>()
+        };
+        let (c0, c1) = (curve(&initial), curve(finale));
+        let rows: Vec<Vec<f64>> = c0
+            .iter()
+            .zip(&c1)
+            .map(|(p, q)| vec![p.0, p.1, q.1])
+            .collect();
+        let c = r.csv(
+            "pitch_moment_85pct_53deg.csv",
+            "airspeed_mps,original_moment_nmm,adjusted_moment_nmm",
+            &rows,
+        )?;
+        r.line("2.12", "Original pitch moment at 85 % duty, 53 deg", "Uncorrected total pitch moment (closed wings + flapping) at 85 % duty and 53 degrees angle of attack against wind speed: it falls as the speed rises (report Figure 2.12).",
+            plot("Wind speed [m/s]", "Pitch moment [N mm]", vec![series("", c0, Style::Line)]), vec![c.clone()])?;
+        r.line("2.13", "Adjusted pitch moment at 85 % duty, 53 deg", "Corrected pitch moment at the same point: the airspeed term makes it rise with speed, and the shift puts its zero at 1.3 m/s (report Figure 2.13).",
+            plot("Wind speed [m/s]", "Pitch moment [N mm]", vec![series("", c1, Style::Line)]), vec![c])?;
+        let stages: [(&str, &str, &str, &AeroModel); 3] = [
+            ("2.14", "Initial total pitch moment (85 % duty)", "Total pitch moment at 85 % duty before any correction (report Figure 2.14).", &initial),
+            ("2.15", "Equilibrium-shifted total pitch moment (85 % duty)", "Total pitch moment after the equilibrium shift alone (report Figure 2.15; the airspeed term switched off).", &shifted),
+            ("2.16", "Final adjusted total pitch moment (85 % duty)", "Total pitch moment with every correction step applied, as simulated (report Figure 2.16).", finale),
+        ];
+        let mut all = Vec::new();
+        let mut plots = Vec::new();
+        for (_, _, _, mm) in &stages {
+            let (p, rows) = grid_surface(mm, "Pitch moment [N mm]", |a, v| {
+                mm.forces(d, a, v).0.moment_nm * 1e3
+            });
+            plots.push(p);
+            all.push(rows);
+        }
+        let rows: Vec<Vec<f64>> = (0..all[0].len())
+            .map(|i| {
+                vec![
+                    all[0][i][0],
+                    all[0][i][1],
+                    all[0][i][2],
+                    all[1][i][2],
+                    all[2][i][2],
+                ]
+            })
+            .collect();
+        let c = r.csv(
+            "pitch_moment_stages_85pct.csv",
+            "aoa_deg,airspeed_mps,initial_moment_nmm,shifted_moment_nmm,final_moment_nmm",
+            &rows,
+        )?;
+        for ((id, title, caption, _), p) in stages.iter().zip(plots) {
+            r.surface(id, title, caption, p, vec![c.clone()])?;
+        }
+    }
+    Ok(())
+}
+
+fn chapter3_flights(flights: &[SweepFlight], r: &mut Report) -> Result<()> {
+    let mut rows = Vec::new();
+    for f in flights {
+        for s in &f.outcome.samples {
+            let st = s.state;
+            rows.push(vec![
+                f.duty_pct,
+                s.t_s,
+                st.x_m,
+                st.z_m,
+                st.airspeed_mps(),
+                st.aoa_rad().to_degrees(),
+                st.theta_rad.to_degrees(),
+            ]);
+        }
+    }
+    let c = r.csv(
+        "open_loop_flights.csv",
+        "duty_pct,t_s,x_m,z_m,airspeed_mps,aoa_deg,pitch_deg",
+        &rows,
+    )?;
+    let per = |f: &dyn Fn(&ornithopter::sim::Sample) -> (f64, f64)| -> Vec<Series> {
+        flights
+            .iter()
+            .map(|fl| {
+                series(
+                    &format!("{}", fl.duty_pct),
+                    fl.outcome.samples.iter().map(f).collect(),
+                    Style::Line,
+                )
+            })
+            .collect()
+    };
+    r.line("3.1", "Simulated paths", "Simulated paths in the sagittal plane for duty cycles 70 to 100 % from the report's initial condition (0.85 m/s level, 40 degrees pitch), open loop, no ground (report Figure 3.1).",
+        plot("x [m]", "z [m]", per(&|s| (s.state.x_m, s.state.z_m))), vec![c.clone()])?;
+    r.line(
+        "3.2",
+        "Simulated pitch angle",
+        "Pitch angle against time for each duty cycle (report Figure 3.2).",
+        plot(
+            "Time [s]",
+            "Pitch [deg]",
+            per(&|s| (s.t_s, s.state.theta_rad.to_degrees())),
+        ),
+        vec![c.clone()],
+    )?;
+    r.line(
+        "3.3",
+        "Simulated velocity",
+        "Velocity magnitude against time for each duty cycle (report Figure 3.3).",
+        plot(
+            "Time [s]",
+            "Velocity [m/s]",
+            per(&|s| (s.t_s, s.state.airspeed_mps())),
+        ),
+        vec![c.clone()],
+    )?;
+    r.line(
+        "3.4",
+        "Simulated angle of attack",
+        "Angle of attack against time for each duty cycle (report Figure 3.4).",
+        plot(
+            "Time [s]",
+            "Angle of attack [deg]",
+            per(&|s| (s.t_s, s.state.aoa_rad().to_degrees())),
+        ),
+        vec![c],
+    )?;
+    Ok(())
+}
+
+fn chapter3_steady(
+    v: &Vehicle,
+    flights: &[SweepFlight],
+    ff: &[FreeFlightPoint],
+    r: &mut Report,
+) -> Result<()> {
+    let rows: Vec<Vec<f64>> = flights
+        .iter()
+        .map(|f| {
+            let s = f.steady;
+            let p = ff.iter().find(|p| (p.duty_pct - f.duty_pct).abs() < 1e-9);
+            vec![
+                f.duty_pct,
+                s.airspeed_mps,
+                s.aoa_rad.to_degrees(),
+                s.pitch_rad.to_degrees(),
+                p.map_or(f64::NAN, |p| p.airspeed_mps),
+                p.map_or(f64::NAN, |p| p.aoa_rad.to_degrees()),
+                p.map_or(f64::NAN, |p| p.pitch_rad.to_degrees()),
+            ]
+        })
+        .collect();
+    let c = r.csv(
+        "steady_state.csv",
+        "duty_pct,sim_airspeed_mps,sim_aoa_deg,sim_pitch_deg,free_flight_airspeed_mps,free_flight_aoa_deg,free_flight_pitch_deg",
+        &rows,
+    )?;
+    let ffp =
+        |f: fn(&FreeFlightPoint) -> f64| ff.iter().map(|p| (p.duty_pct, f(p))).collect::<Vec<_>>();
+    let sim = |k: usize| rows.iter().map(|r| (r[0], r[k])).collect::<Vec<_>>();
+    let cmp = |y: &str, a: Vec<(f64, f64)>, b: Vec<(f64, f64)>| {
+        plot(
+            "Duty cycle [%]",
+            y,
+            vec![
+                series("Free flight (Vicon)", a, Style::LineMarkers),
+                series("Simulation", b, Style::LineMarkers),
+            ],
+        )
+    };
+    r.line("3.5", "Angle of attack: free flight and simulation", "Steady-state angle of attack, free flight against simulation (mean of the last 3 s of each 15 s flight) (report Figure 3.5).",
+        cmp("Angle of attack [deg]", ffp(|p| p.aoa_rad.to_degrees()), sim(2)), vec![c.clone()])?;
+    r.line("3.6", "Velocity: free flight and simulation", "Steady-state velocity magnitude, free flight against simulation: within 0.3 m/s up to 85 % duty, diverging above, where the simulated speed falls and the real one rises (report Figure 3.6).",
+        cmp("Velocity [m/s]", ffp(|p| p.airspeed_mps), sim(1)), vec![c.clone()])?;
+    r.line(
+        "3.7",
+        "Pitch: free flight and simulation",
+        "Steady-state pitch angle, free flight against simulation (report Figure 3.7).",
+        cmp("Pitch [deg]", ffp(|p| p.pitch_rad.to_degrees()), sim(3)),
+        vec![c],
+    )?;
+
+    let at_ff = net_loads_at_free_flight(v, ff);
+    let at_sim: Vec<_> = flights
+        .iter()
+        .map(|f| {
+            net_loads(
+                v,
+                f.duty_pct,
+                f.steady.aoa_rad,
+                f.steady.airspeed_mps,
+                f.steady.pitch_rad,
+            )
+        })
+        .collect();
+    let rows: Vec<Vec<f64>> = at_sim
+        .iter()
+        .map(|s| {
+            let p = at_ff
+                .iter()
+                .find(|p| (p.duty_pct - s.duty_pct).abs() < 1e-9);
+            vec![
+                s.duty_pct,
+                p.map_or(f64::NAN, |p| p.horizontal_n),
+                p.map_or(f64::NAN, |p| p.vertical_net_n),
+                p.map_or(f64::NAN, |p| p.moment_nm * 1e3),
+                s.horizontal_n,
+                s.vertical_net_n,
+                s.moment_nm * 1e3,
+            ]
+        })
+        .collect();
+    let c = r.csv(
+        "equilibrium_loads.csv",
+        "duty_pct,free_flight_horizontal_n,free_flight_vertical_net_n,free_flight_moment_nmm,sim_horizontal_n,sim_vertical_net_n,sim_moment_nmm",
+        &rows,
+    )?;
+    let col = |k: usize| rows.iter().map(|r| (r[0], r[k])).collect::<Vec<_>>();
+    r.line("3.8", "Horizontal force at equilibrium", "Net horizontal force from the look-up table at the free-flight equilibria (Vicon) and at the simulated ones (report Figure 3.8).",
+        cmp("Forward force [N]", col(1), col(4)), vec![c.clone()])?;
+    r.line("3.9", "Vertical force at equilibrium", "Net vertical force (aerodynamic force minus weight) at the free-flight and simulated equilibria (report Figure 3.9).",
+        cmp("Vertical force [N]", col(2), col(5)), vec![c.clone()])?;
+    r.line("3.10", "Pitch moment at equilibrium", "Pitch moment at the free-flight and simulated equilibria: zero in simulation, clearly non-zero in free flight above 85 % (report Figure 3.10).",
+        cmp("Pitch moment [N mm]", col(3), col(6)), vec![c])?;
     Ok(())
 }
