@@ -83,14 +83,14 @@ pub struct H2BirdReconstruction {
     pub axial_coefficient: f64,
     /// Reference length of the pitch moment, m. Default 0.08.
     pub moment_length_m: f64,
-    /// Constant pitch-moment coefficient `C_m0`. Default -0.29.
+    /// Constant pitch-moment coefficient `C_m0`. Default -0.25.
     pub moment_coefficient_zero: f64,
     /// Pitch-stiffness amplitude `C_ma`. Default 1.0.
     pub moment_coefficient_slope: f64,
     /// Angle where the stiffness term vanishes, `alpha_n`, rad. Default 60 degrees.
     pub moment_neutral_aoa_rad: f64,
     /// What the fixed mount misses, added to every flapping node:
-    /// `[thrust_n, lift_n, moment_nm]`. Default `[-0.004, -0.008, 0.00125]`.
+    /// `[thrust_n, lift_n, moment_nm]`. Default `[-0.004, -0.008, 0.0013]`.
     pub tunnel_bias: [f64; 3],
     /// Angle-of-attack nodes, degrees. Default -70 to 90 in 10-degree steps (report).
     pub aoa_nodes_deg: Vec<f64>,
@@ -108,10 +108,10 @@ impl Default for H2BirdReconstruction {
             normal_coefficient: 1.8,
             axial_coefficient: 0.5,
             moment_length_m: 0.08,
-            moment_coefficient_zero: -0.29,
+            moment_coefficient_zero: -0.25,
             moment_coefficient_slope: 1.0,
             moment_neutral_aoa_rad: 60f64.to_radians(),
-            tunnel_bias: [-0.004, -0.008, 0.00125],
+            tunnel_bias: [-0.004, -0.008, 0.0013],
             aoa_nodes_deg: (0..17).map(|i| -70.0 + 10.0 * i as f64).collect(),
             airspeed_nodes_mps: (0..7).map(|i| 0.5 * i as f64).collect(),
             body: BodyParams::h2bird(),
