@@ -75,13 +75,13 @@ pub struct SimulateArgs {
     #[arg(long, default_value_t = 0.0)]
     pub target_z_m: f64,
     /// PID proportional gain, percent per m.
-    #[arg(long, default_value_t = 20.0)]
+    #[arg(long, default_value_t = 40.0)]
     pub kp_pct_per_m: f64,
     /// PID integral gain, percent per (m s).
-    #[arg(long, default_value_t = 4.0)]
+    #[arg(long, default_value_t = 0.3)]
     pub ki_pct_per_m_s: f64,
     /// PID derivative gain on climb rate, percent per (m/s).
-    #[arg(long, default_value_t = 15.0)]
+    #[arg(long, default_value_t = 60.0)]
     pub kd_pct_per_mps: f64,
     /// Controller period, s.
     #[arg(long, default_value_t = 0.001)]

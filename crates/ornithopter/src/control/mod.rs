@@ -105,11 +105,12 @@ pub struct PidAltitudeHold {
     pub target_z_m: f64,
     /// Feed-forward duty (e.g. the trim duty), percent. Default 85.
     pub trim_duty_pct: f64,
-    /// Proportional gain, percent per m. Default 20.
+    /// Proportional gain, percent per m. Default 40.
     pub kp_pct_per_m: f64,
-    /// Integral gain, percent per (m s). Default 4.
+    /// Integral gain, percent per (m s). Default 0.3 (the feed-forward carries the trim,
+    /// so the integrator only removes model error, slowly, without winding up).
     pub ki_pct_per_m_s: f64,
-    /// Derivative gain on climb rate, percent per (m/s). Default 15.
+    /// Derivative gain on climb rate, percent per (m/s). Default 60.
     pub kd_pct_per_mps: f64,
     integral_m_s: f64,
     last_t_s: Option<f64>,
@@ -121,9 +122,9 @@ impl PidAltitudeHold {
         Self {
             target_z_m,
             trim_duty_pct,
-            kp_pct_per_m: 20.0,
-            ki_pct_per_m_s: 4.0,
-            kd_pct_per_mps: 15.0,
+            kp_pct_per_m: 40.0,
+            ki_pct_per_m_s: 0.3,
+            kd_pct_per_mps: 60.0,
             integral_m_s: 0.0,
             last_t_s: None,
         }
@@ -185,7 +186,7 @@ mod tests {
         let mut pid = PidAltitudeHold::new(1.0, 85.0);
         let st = SagittalState::default();
         let d0 = pid.duty_pct(0.0, &st).unwrap();
-        assert!((d0 - (85.0 + 20.0)).abs() < 1e-12);
+        assert!((d0 - (85.0 + 40.0)).abs() < 1e-12);
         let d1 = pid.duty_pct(1.0, &st).unwrap();
         // Saturated high and still below target: the integrator must not wind up.
         assert_eq!(d1, d0);

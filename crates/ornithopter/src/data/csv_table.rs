@@ -33,7 +33,11 @@ pub fn parse_numeric_csv(
         line: e.position().map_or(1, |p| p.line()),
         message: e.to_string(),
     })?;
-    let header_line = header.position().map_or(1, |p| p.line());
+    // The csv crate reports the header at line 1 even after skipped comment lines.
+    let header_line = text
+        .lines()
+        .position(|l| !l.trim_start().starts_with('#') && !l.trim().is_empty())
+        .map_or(1, |i| i as u64 + 1);
     let found: Vec<String> = header.iter().map(str::to_owned).collect();
     if found
         .iter()

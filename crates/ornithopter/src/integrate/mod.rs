@@ -319,18 +319,22 @@ where
         if !norm.is_finite() {
             return Err(IntegrateError::NonFinite { t_s: t + h });
         }
-        if norm <= 1.0 {
-            t += h;
-            y = yn;
-        }
         let factor = if norm == 0.0 {
             5.0
         } else {
             (0.9 * norm.powf(-0.2)).clamp(0.2, 5.0)
         };
-        h *= factor;
-        if h < min_step_s {
-            return Err(IntegrateError::StepTooSmall { t_s: t, min_step_s });
+        if norm <= 1.0 {
+            t += h;
+            y = yn;
+            // The last step is cut to land on the interval end; its size says nothing
+            // about stiffness, so the next step grows from the controller's estimate.
+            h = (h * factor).max(min_step_s);
+        } else {
+            h *= factor;
+            if h < min_step_s {
+                return Err(IntegrateError::StepTooSmall { t_s: t, min_step_s });
+            }
         }
     }
     Ok(y)
@@ -349,7 +353,9 @@ mod tests {
     fn integrate_rk4(h: f64) -> f64 {
         let mut f = |t: f64, y: &[f64; 1]| [-y[0] + t.sin()];
         let mut y = [1.0];
-        let n = (2.0 / h).round() as usize;
+        // At t = 2 the leading error term nearly cancels for this ODE, which hides the
+        // order; t = 3 does not.
+        let n = (3.0 / h).round() as usize;
         for i in 0..n {
             y = rk4_step(&mut f, i as f64 * h, &y, h);
         }
@@ -358,9 +364,9 @@ mod tests {
 
     #[test]
     fn val_rk4_converges_at_fourth_order_on_smooth_linear_ode() {
-        let e1 = (integrate_rk4(0.1) - exact(2.0)).abs();
-        let e2 = (integrate_rk4(0.05) - exact(2.0)).abs();
-        let e3 = (integrate_rk4(0.025) - exact(2.0)).abs();
+        let e1 = (integrate_rk4(0.1) - exact(3.0)).abs();
+        let e2 = (integrate_rk4(0.05) - exact(3.0)).abs();
+        let e3 = (integrate_rk4(0.025) - exact(3.0)).abs();
         let p1 = (e1 / e2).log2();
         let p2 = (e2 / e3).log2();
         assert!((p1 - 4.0).abs() < 0.15, "observed order {p1}");

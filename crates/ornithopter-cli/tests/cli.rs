@@ -1,0 +1,189 @@
+//! End-to-end tests of the `ornithopter` command.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_ornithopter"))
+}
+
+fn run(args: &[&str]) -> Output {
+    bin().args(args).output().expect("runs")
+}
+
+fn scratch(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("ornithopter-cli-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+#[test]
+fn val_trim_json_has_the_documented_fields_and_the_report_point() {
+    let o = run(&["trim", "--duty-pct", "85", "--format", "json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let j: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    for k in [
+        "airspeed_mps",
+        "aoa_deg",
+        "pitch_deg",
+        "flight_path_deg",
+        "u_mps",
+        "w_mps",
+        "eigenvalues",
+    ] {
+        assert!(j.get(k).is_some(), "missing {k}");
+    }
+    assert!((j["airspeed_mps"].as_f64().unwrap() - 1.3).abs() < 1e-6);
+    assert!((j["aoa_deg"].as_f64().unwrap() - 53.0).abs() < 1e-5);
+    assert_eq!(j["eigenvalues"].as_array().unwrap().len(), 4);
+}
+
+#[test]
+fn val_simulate_writes_the_documented_columns() {
+    let d = scratch("sim");
+    let out = d.join("flight.csv");
+    let o = run(&[
+        "simulate",
+        "--duty-pct",
+        "80",
+        "--duration-s",
+        "2",
+        "--record-every-s",
+        "0.1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&out).unwrap();
+    let header = text.lines().next().unwrap();
+    assert!(header.starts_with(
+        "t_s,x_m,z_m,u_mps,w_mps,theta_deg,q_dps,airspeed_mps,aoa_deg,duty_pct,thrust_n,lift_n,moment_nmm"
+    ));
+    assert_eq!(text.lines().count(), 1 + 21);
+    let first: Vec<f64> = text
+        .lines()
+        .nth(1)
+        .unwrap()
+        .split(',')
+        .map(|v| v.parse().unwrap())
+        .collect();
+    assert_eq!(first[0], 0.0);
+    assert!((first[5] - 40.0).abs() < 1e-9, "initial pitch");
+    assert!((first[7] - 0.85).abs() < 1e-9, "initial airspeed");
+    let _ = std::fs::remove_dir_all(d);
+}
+
+#[test]
+fn val_model_export_round_trips_through_model_flag() {
+    let d = scratch("export");
+    let csv = d.join("effective.csv");
+    let o = run(&["model", "export", "--out", csv.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let header = std::fs::read_to_string(&csv).unwrap();
+    assert!(header
+        .lines()
+        .any(|l| l == "duty_pct,aoa_deg,airspeed_mps,thrust_n,lift_n,moment_nmm"));
+    let a = run(&["trim", "--duty-pct", "90", "--format", "json"]);
+    let b = run(&[
+        "trim",
+        "--duty-pct",
+        "90",
+        "--format",
+        "json",
+        "--model",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(b.status.success(), "{}", stderr(&b));
+    let ja: serde_json::Value = serde_json::from_str(&stdout(&a)).unwrap();
+    let jb: serde_json::Value = serde_json::from_str(&stdout(&b)).unwrap();
+    let d_speed = ja["airspeed_mps"].as_f64().unwrap() - jb["airspeed_mps"].as_f64().unwrap();
+    assert!(d_speed.abs() < 1e-9);
+    let _ = std::fs::remove_dir_all(d);
+}
+
+#[test]
+fn val_model_show_json_lists_body_and_corrections() {
+    let o = run(&["model", "show", "--format", "json"]);
+    assert!(o.status.success());
+    let j: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(j["mass_kg"].as_f64(), Some(0.0136));
+    assert_eq!(j["iyy_kgm2"].as_f64(), Some(3.0e-5));
+    assert_eq!(j["gravity_mps2"].as_f64(), Some(9.81));
+    assert!(j["pitch_damping_per_s"].as_f64().unwrap() > 0.0);
+    let c = j["corrections"].as_array().unwrap();
+    assert_eq!(c.len(), 2);
+    assert_eq!(c[1]["kind"], "equilibrium_shift");
+    assert_eq!(j["reconstructed"], true);
+}
+
+#[test]
+fn regress_malformed_model_exits_non_zero_and_writes_nothing() {
+    let d = scratch("bad");
+    let bad = d.join("bad.csv");
+    std::fs::write(
+        &bad,
+        "duty_pct,aoa_deg,airspeed_mps,thrust_n,lift_n\n50,0,0,0,0\n",
+    )
+    .unwrap();
+    let out = d.join("never.csv");
+    let o = run(&[
+        "simulate",
+        "--duty-pct",
+        "80",
+        "--model",
+        bad.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(
+        e.contains("bad.csv, line 1") && e.contains("moment_nmm"),
+        "{e}"
+    );
+    assert!(!out.exists());
+    let _ = std::fs::remove_dir_all(d);
+}
+
+#[test]
+fn regress_out_of_range_duty_is_refused() {
+    let o = run(&["simulate", "--duty-pct", "120", "--out", "/tmp/x.csv"]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("between 0 and 100"));
+}
+
+#[test]
+fn val_reproduce_writes_figures_data_summary_and_index() {
+    let d = scratch("repro");
+    let o = run(&["reproduce", "--out", d.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let index = std::fs::read_to_string(d.join("index.html")).unwrap();
+    for id in [
+        "2.2", "2.3", "2.4", "2.5", "2.6", "2.9", "2.10", "2.11", "2.12", "2.13", "2.14", "2.15",
+        "2.16", "3.1", "3.2", "3.3", "3.4", "3.5", "3.6", "3.7", "3.8", "3.9", "3.10",
+    ] {
+        let stem = format!("fig{}", id.replace('.', "_"));
+        assert!(d.join(format!("{stem}.svg")).exists(), "{stem}.svg");
+        assert!(d.join(format!("{stem}.png")).exists(), "{stem}.png");
+        assert!(index.contains(&format!("Figure {id}.")), "caption of {id}");
+    }
+    assert!(index.contains("Reconstructed data"));
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("summary.json")).unwrap()).unwrap();
+    let rows = s["duty_cycles"].as_array().unwrap();
+    assert_eq!(rows.len(), 7);
+    for r in rows {
+        assert!(r["simulated"]["airspeed_mps"].is_f64());
+        assert!(r["free_flight"]["airspeed_mps"].is_f64());
+        assert_eq!(r["simulated"]["settled"], true);
+    }
+    let _ = std::fs::remove_dir_all(d);
+}
