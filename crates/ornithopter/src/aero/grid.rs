@@ -214,17 +214,20 @@ impl Axis {
         } else {
             x
         };
-        let index = match self.uniform {
-            Some((x0, inv)) => {
-                let f = ((xc - x0) * inv).floor();
-                if f <= 0.0 {
-                    0
-                } else {
-                    (f as usize).min(n - 2)
-                }
-            }
-            None => self.nodes.partition_point(|&v| v <= xc).clamp(1, n - 1) - 1,
-        };
+        if let Some((x0, inv)) = self.uniform {
+            // Evenly spaced nodes: the cell and the fraction come from one multiply,
+            // with no search and no division (this is the simulator's hot path).
+            // Truncation equals floor for u > 0, and unlike `floor` it needs no libm call
+            // on the baseline x86-64 target (no SSE4.1 rounding instruction).
+            let u = (xc - x0) * inv;
+            let index = if u <= 0.0 { 0 } else { (u as usize).min(n - 2) };
+            return Located {
+                index,
+                frac: u - index as f64,
+                outside,
+            };
+        }
+        let index = self.nodes.partition_point(|&v| v <= xc).clamp(1, n - 1) - 1;
         let a = self.nodes[index];
         let b = self.nodes[index + 1];
         Located {

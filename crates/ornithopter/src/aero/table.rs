@@ -117,15 +117,20 @@ impl Table3 {
         let s1 = n2;
         let s0 = n1 * n2;
         let (t0, t1, t2) = (l0.frac, l1.frac, l2.frac);
-        let v = &self.values;
+        // One bounds check for the whole cell, then plain indexing inside it.
+        let v = &self.values[base..=base + s0 + s1 + 1];
+        let (c000, c001) = (v[0], v[1]);
+        let (c010, c011) = (v[s1], v[s1 + 1]);
+        let (c100, c101) = (v[s0], v[s0 + 1]);
+        let (c110, c111) = (v[s0 + s1], v[s0 + s1 + 1]);
         let mut out = [0.0; 3];
         for (c, o) in out.iter_mut().enumerate() {
             let lerp = |a: f64, b: f64, t: f64| a + (b - a) * t;
-            let c00 = lerp(v[base][c], v[base + 1][c], t2);
-            let c01 = lerp(v[base + s1][c], v[base + s1 + 1][c], t2);
-            let c10 = lerp(v[base + s0][c], v[base + s0 + 1][c], t2);
-            let c11 = lerp(v[base + s0 + s1][c], v[base + s0 + s1 + 1][c], t2);
-            *o = lerp(lerp(c00, c01, t1), lerp(c10, c11, t1), t0);
+            let a00 = lerp(c000[c], c001[c], t2);
+            let a01 = lerp(c010[c], c011[c], t2);
+            let a10 = lerp(c100[c], c101[c], t2);
+            let a11 = lerp(c110[c], c111[c], t2);
+            *o = lerp(lerp(a00, a01, t1), lerp(a10, a11, t1), t0);
         }
         out
     }
