@@ -172,6 +172,7 @@ impl Table3 {
 }
 
 #[cfg(test)]
+#[allow(clippy::needless_range_loop)] // parallel arrays read clearer by index
 mod tests {
     use super::super::grid::OutOfGrid;
     use super::*;

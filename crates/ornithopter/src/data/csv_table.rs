@@ -120,6 +120,9 @@ pub fn read_numeric_csv(path: &Path, expected: &[&str]) -> Result<NumericTable, 
     parse_numeric_csv(path, &text, expected)
 }
 
+/// Grid axes and the value columns of each row, as recovered from a long-form table.
+pub type LongFormGrid = (Vec<Vec<f64>>, Vec<Vec<f64>>);
+
 /// Recovers a rectilinear grid from a long-form table whose first `nkeys` columns are
 /// grid coordinates, in canonical order (first key slowest, last fastest, every axis
 /// increasing). Returns the axes and the remaining columns per row.
@@ -127,7 +130,7 @@ pub fn grid_from_long_form(
     path: &Path,
     table: &NumericTable,
     nkeys: usize,
-) -> Result<(Vec<Vec<f64>>, Vec<Vec<f64>>), DataError> {
+) -> Result<LongFormGrid, DataError> {
     let mut axes: Vec<Vec<f64>> = vec![Vec::new(); nkeys];
     for (_, r) in &table.rows {
         for k in 0..nkeys {
