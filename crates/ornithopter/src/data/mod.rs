@@ -3,3 +3,4 @@
 pub mod io;
 pub mod scenario;
 pub mod step_log;
+pub mod yaw_reconstruction;

@@ -1,1 +1,1015 @@
-//! Yaw-plane work in progress (issue 4).
+//! The window-traversal scenario (report Section 1.2, Figures 1.4 and 1.5, Chapter 4):
+//! its parameters, the closed-loop flight, and the Monte Carlo success map.
+//!
+//! # Coordinate frame of the scenario
+//!
+//! Seen from above, as in the report's Figures 4.2 to 4.5: the origin is the
+//! ground-station camera's centre of projection, `+y` points from the camera towards
+//! the window along the camera's optical axis, and `+x` is to the right of a vehicle
+//! flying towards the window. The window lies in the plane `y = window.plane_y_m`
+//! (3.66 m by default: Figure 1.4's dimension read as the camera-to-window distance)
+//! centred on `x = window.center_x_m`; the room is the side `y < plane`. Headings
+//! follow the report (from `+y`, clockwise positive, `x' = v sin theta`,
+//! `y' = v cos theta`): `0` flies straight at the window plane, `-90` degrees parallel
+//! to it towards `-x` (left), `+90` towards `+x` (right), the report's description of
+//! its Monte Carlo headings. The vehicle is launched in front of the camera and flies
+//! away from it, so the camera sees it from behind: its image angle tells the
+//! direction of the vehicle, never its distance.
+//!
+//! # Timing
+//!
+//! Everything runs on the inner-loop clock (300 Hz by default): camera frames, the
+//! 10 Hz guidance and the latencies are rounded to whole inner steps, so a flight is a
+//! deterministic integer schedule. A frame captured at step `k` is available to the
+//! guidance at `k + camera latency`; a command sent at step `k` reaches the vehicle at
+//! `k + radio latency`. Until the first command arrives the vehicle holds its launch
+//! heading (its on-board command is initialised to `theta0 / K`).
+
+use rand::{Rng, SeedableRng};
+use serde::{Deserialize, Serialize};
+
+use crate::control::guidance::{estimate_pose, Camera, PdGuidance};
+use crate::dynamics::yaw::{HeadingModel, TurnLimit, YawModel, YawModelError, YawState};
+
+/// Errors in a scenario's parameters.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ScenarioParamError {
+    /// A parameter is out of range.
+    #[error("scenario parameter `{field}` = {value}: expected {expected}")]
+    Invalid {
+        /// Dotted name as in the scenario file, e.g. `camera.hfov_deg`.
+        field: &'static str,
+        /// The offending value (as text).
+        value: String,
+        /// What was expected.
+        expected: &'static str,
+    },
+    /// A vehicle-model parameter is invalid.
+    #[error(transparent)]
+    Model(#[from] YawModelError),
+}
+
+/// Vehicle: heading model (eq. 1.2) and Dubins car (eq. 1.3).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct VehicleParams {
+    /// Heading-model gain K, dimensionless. Default 0.95 (report eq. 4.1).
+    pub k: f64,
+    /// Heading-model time constant R, s. Default 0.62 (report eq. 4.1).
+    pub r_s: f64,
+    /// Forward speed, m/s. Default 1.2 (report Section 1.2).
+    pub speed_mps: f64,
+    /// Minimum turning radius, m. Default 1.07 (report Section 4.1).
+    pub min_turn_radius_m: f64,
+    /// If set, bounds the turn rate by `tan(max_steering_deg)` rad/s instead (the
+    /// literal eq. 1.3) and `min_turn_radius_m` is ignored. Default unset.
+    pub max_steering_deg: Option<f64>,
+    /// On-board loop rate, Hz; also the simulation step. Default 300 (Figure 1.5).
+    pub inner_loop_hz: f64,
+}
+
+impl Default for VehicleParams {
+    fn default() -> Self {
+        Self {
+            k: crate::dynamics::yaw::DEFAULT_K,
+            r_s: crate::dynamics::yaw::DEFAULT_R_S,
+            speed_mps: crate::dynamics::yaw::DEFAULT_SPEED_MPS,
+            min_turn_radius_m: crate::dynamics::yaw::DEFAULT_MIN_TURN_RADIUS_M,
+            max_steering_deg: None,
+            inner_loop_hz: 300.0,
+        }
+    }
+}
+
+impl VehicleParams {
+    /// The turn-rate bound these parameters select.
+    pub fn turn_limit(&self) -> TurnLimit {
+        match self.max_steering_deg {
+            Some(max_steering_deg) => TurnLimit::MaxSteering { max_steering_deg },
+            None => TurnLimit::MinTurnRadius {
+                radius_m: self.min_turn_radius_m,
+            },
+        }
+    }
+
+    /// Minimum turning radius at the nominal speed, m.
+    pub fn min_radius_m(&self) -> f64 {
+        self.turn_limit().min_radius_m(self.speed_mps)
+    }
+}
+
+/// The window opening (Figure 1.4).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct WindowParams {
+    /// x of the opening's centre, m. Default 0.
+    pub center_x_m: f64,
+    /// y of the window plane, m. Default 3.66 (Figure 1.4's dimension read as the
+    /// camera-to-window distance).
+    pub plane_y_m: f64,
+    /// Width of the opening, m. Default 0.66 (report Section 4.2).
+    pub width_m: f64,
+    /// Height of the opening, m; not used in the yaw plane (altitude is assumed
+    /// matched). Default 0.94.
+    pub height_m: f64,
+    /// Clearance the vehicle needs on each side of its centre line when crossing, m.
+    /// Default 0 (a point vehicle, as the report's Dubins car; the H2Bird's half span
+    /// is 0.1325 m).
+    pub clearance_m: f64,
+}
+
+impl Default for WindowParams {
+    fn default() -> Self {
+        Self {
+            center_x_m: 0.0,
+            plane_y_m: 3.66,
+            width_m: 0.66,
+            height_m: 0.94,
+            clearance_m: 0.0,
+        }
+    }
+}
+
+impl WindowParams {
+    /// Half the usable opening, `width / 2 - clearance`, m.
+    pub fn usable_half_width_m(&self) -> f64 {
+        0.5 * self.width_m - self.clearance_m
+    }
+}
+
+/// The room's walls. The wall containing the window is the window plane.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RoomParams {
+    /// Left wall, m. Default -2.5 (the report's figures show x = -2..2 m of view; the
+    /// walls are put just outside it).
+    pub x_min_m: f64,
+    /// Right wall, m. Default 2.5.
+    pub x_max_m: f64,
+    /// Back wall, behind the camera, m. Default -0.5.
+    pub y_min_m: f64,
+}
+
+impl Default for RoomParams {
+    fn default() -> Self {
+        Self {
+            x_min_m: -2.5,
+            x_max_m: 2.5,
+            y_min_m: -0.5,
+        }
+    }
+}
+
+/// The ground-station camera (a USB webcam in the report).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CameraParams {
+    /// Centre of projection x, m. Default 0 (the frame's origin).
+    pub x_m: f64,
+    /// Centre of projection y, m. Default 0 (the frame's origin).
+    pub y_m: f64,
+    /// Optical-axis heading, degrees. Default 0 (looking at the window).
+    pub heading_deg: f64,
+    /// Full horizontal field of view, degrees. Default 60 (a typical webcam; the
+    /// report does not give it).
+    pub hfov_deg: f64,
+    /// Image width, pixels. Default 640.
+    pub width_px: u32,
+    /// Image height, pixels. Default 480.
+    pub height_px: u32,
+    /// Frame rate, Hz. Default 30.
+    pub frame_rate_hz: f64,
+    /// Standard deviation of the detected column, pixels. Default 2.
+    pub pixel_noise_std_px: f64,
+    /// Capture-to-estimate latency, s. Default 0.1.
+    pub latency_s: f64,
+    /// How long the vehicle may stay out of the view before the ground station gives
+    /// up (the flight fails as `left_view`), s. Meanwhile no commands are sent and the
+    /// vehicle holds the last one; a crossing in that time still counts. Default 0.2
+    /// (a tracker coasting a few frames).
+    pub lost_track_timeout_s: f64,
+}
+
+impl Default for CameraParams {
+    fn default() -> Self {
+        Self {
+            x_m: 0.0,
+            y_m: 0.0,
+            heading_deg: 0.0,
+            hfov_deg: 60.0,
+            width_px: 640,
+            height_px: 480,
+            frame_rate_hz: 30.0,
+            pixel_noise_std_px: 2.0,
+            latency_s: 0.1,
+            lost_track_timeout_s: 0.2,
+        }
+    }
+}
+
+impl CameraParams {
+    /// The runtime camera, SI units.
+    pub fn camera(&self) -> Camera {
+        Camera {
+            x_m: self.x_m,
+            y_m: self.y_m,
+            heading_rad: self.heading_deg.to_radians(),
+            hfov_rad: self.hfov_deg.to_radians(),
+            width_px: self.width_px,
+            height_px: self.height_px,
+        }
+    }
+}
+
+/// The ground station's P-D guidance (external loop, Figure 1.5).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct GuidanceParams {
+    /// Guidance rate, Hz. Default 10 (Figure 1.5).
+    pub rate_hz: f64,
+    /// Proportional gain, degrees of heading per degree of image error. Default 3
+    /// (tuned so the simulated edge protocol gives the report's 50 %; see docs/yaw.md).
+    pub kp: f64,
+    /// Derivative gain, s. Default 0.5.
+    pub kd_s: f64,
+    /// Largest heading command off the window normal, degrees. Default 90.
+    pub max_command_deg: f64,
+    /// Range at which the station places the approach line in the image, m (it
+    /// cannot measure depth). Default 2.0; irrelevant when the camera is on the
+    /// approach line, as by default.
+    pub assumed_range_m: f64,
+    /// Ground-station-to-vehicle radio latency, s. Default 0.02.
+    pub radio_latency_s: f64,
+}
+
+impl Default for GuidanceParams {
+    fn default() -> Self {
+        Self {
+            rate_hz: 10.0,
+            kp: 3.0,
+            kd_s: 0.5,
+            max_command_deg: 90.0,
+            assumed_range_m: 2.0,
+            radio_latency_s: 0.02,
+        }
+    }
+}
+
+/// Random variation of a hand launch, applied to every Monte Carlo trial.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct LaunchNoiseParams {
+    /// Standard deviation of the launch position in x and in y, m. Default 0.05.
+    pub position_std_m: f64,
+    /// Standard deviation added to the launch heading, degrees. Default 10 (hand launch).
+    pub heading_std_deg: f64,
+    /// Standard deviation of the forward speed, m/s. Default 0.1.
+    pub speed_std_mps: f64,
+}
+
+impl Default for LaunchNoiseParams {
+    fn default() -> Self {
+        Self {
+            position_std_m: 0.05,
+            heading_std_deg: 10.0,
+            speed_std_mps: 0.1,
+        }
+    }
+}
+
+/// Where launches may start, and the studies' defaults.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct StudyParams {
+    /// Nearest start to the window plane, m. Default 0.1.
+    pub min_distance_m: f64,
+    /// Starts must be at least this far from the side and back walls, m. Default 0.1.
+    pub wall_margin_m: f64,
+    /// Starts must be inside the camera's view. Default true.
+    pub inside_view: bool,
+    /// Longest flight before it counts as a timeout, s. Default 8.
+    pub max_flight_s: f64,
+    /// Grid spacing of the reachable-set study (Figure 4.4), m. Default 0.05.
+    pub reachable_grid_m: f64,
+    /// Grid spacing of the Monte Carlo map (Figure 4.5), m. Default 0.1.
+    pub montecarlo_grid_m: f64,
+    /// Monte Carlo trials per cell. Default 40 (report Section 4.2).
+    pub trials: u64,
+    /// Seed of the Monte Carlo generator. Default 2013.
+    pub seed: u64,
+    /// Lowest Monte Carlo launch heading, degrees. Default -90 (report Section 4.2).
+    pub heading_min_deg: f64,
+    /// Highest Monte Carlo launch heading, degrees. Default 90.
+    pub heading_max_deg: f64,
+}
+
+impl Default for StudyParams {
+    fn default() -> Self {
+        Self {
+            min_distance_m: 0.1,
+            wall_margin_m: 0.1,
+            inside_view: true,
+            max_flight_s: 8.0,
+            reachable_grid_m: 0.05,
+            montecarlo_grid_m: 0.1,
+            trials: 40,
+            seed: 2013,
+            heading_min_deg: -90.0,
+            heading_max_deg: 90.0,
+        }
+    }
+}
+
+/// A complete window-traversal scenario. Every field has a documented default, so an
+/// empty scenario file is the report's set-up.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct WindowScenario {
+    /// The vehicle.
+    pub vehicle: VehicleParams,
+    /// The window.
+    pub window: WindowParams,
+    /// The room.
+    pub room: RoomParams,
+    /// The camera.
+    pub camera: CameraParams,
+    /// The guidance law.
+    pub guidance: GuidanceParams,
+    /// Launch noise.
+    pub launch: LaunchNoiseParams,
+    /// Start region and study settings.
+    pub study: StudyParams,
+}
+
+/// One launch.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Launch {
+    /// Start x, m.
+    pub x_m: f64,
+    /// Start y, m.
+    pub y_m: f64,
+    /// Launch heading, rad.
+    pub heading_rad: f64,
+    /// Forward speed, m/s.
+    pub speed_mps: f64,
+}
+
+/// How a flight ended.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(tag = "outcome", rename_all = "snake_case")]
+pub enum Outcome {
+    /// Crossed the window plane inside the opening.
+    Success {
+        /// Time of the crossing, s.
+        time_s: f64,
+        /// x at the crossing, m.
+        cross_x_m: f64,
+    },
+    /// The camera lost the vehicle (outside the field of view at a frame) and did not
+    /// see it again within the lost-track timeout.
+    LeftView {
+        /// Time of the first frame without the vehicle, s.
+        time_s: f64,
+        /// Position at that frame, m.
+        x_m: f64,
+        /// Position at that frame, m.
+        y_m: f64,
+    },
+    /// Crossed the window plane outside the opening (hit the window's wall).
+    Missed {
+        /// Time of the crossing, s.
+        time_s: f64,
+        /// x at the crossing, m.
+        cross_x_m: f64,
+    },
+    /// Hit a side or the back wall.
+    Wall {
+        /// Time of the impact, s.
+        time_s: f64,
+        /// Position at the impact, m.
+        x_m: f64,
+        /// Position at the impact, m.
+        y_m: f64,
+    },
+    /// Still flying at the time limit.
+    Timeout {
+        /// The limit, s.
+        time_s: f64,
+    },
+}
+
+impl Outcome {
+    /// Whether the flight went through the window.
+    pub fn is_success(&self) -> bool {
+        matches!(self, Outcome::Success { .. })
+    }
+
+    /// Short reason as used in files: `success`, `left_view`, `missed`, `wall`, `timeout`.
+    pub fn reason(&self) -> &'static str {
+        match self {
+            Outcome::Success { .. } => "success",
+            Outcome::LeftView { .. } => "left_view",
+            Outcome::Missed { .. } => "missed",
+            Outcome::Wall { .. } => "wall",
+            Outcome::Timeout { .. } => "timeout",
+        }
+    }
+
+    /// Index of the reason in [`OUTCOME_REASONS`].
+    pub fn index(&self) -> usize {
+        match self {
+            Outcome::Success { .. } => 0,
+            Outcome::LeftView { .. } => 1,
+            Outcome::Missed { .. } => 2,
+            Outcome::Wall { .. } => 3,
+            Outcome::Timeout { .. } => 4,
+        }
+    }
+
+    /// End time of the flight, s.
+    pub fn time_s(&self) -> f64 {
+        match *self {
+            Outcome::Success { time_s, .. }
+            | Outcome::LeftView { time_s, .. }
+            | Outcome::Missed { time_s, .. }
+            | Outcome::Wall { time_s, .. }
+            | Outcome::Timeout { time_s } => time_s,
+        }
+    }
+}
+
+/// The reasons in [`Outcome::index`] order.
+pub const OUTCOME_REASONS: [&str; 5] = ["success", "left_view", "missed", "wall", "timeout"];
+
+/// One recorded inner-loop sample of a flight.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct TrajectoryPoint {
+    /// Time since launch, s.
+    pub time_s: f64,
+    /// Position, m.
+    pub x_m: f64,
+    /// Position, m.
+    pub y_m: f64,
+    /// Heading, rad.
+    pub heading_rad: f64,
+    /// Desired heading the vehicle is tracking, rad.
+    pub command_rad: f64,
+}
+
+/// A scenario checked and converted to SI and inner-loop steps.
+#[derive(Debug, Clone)]
+pub struct WindowSim {
+    /// The scenario it was built from.
+    pub scenario: WindowScenario,
+    /// The camera.
+    pub camera: Camera,
+    /// Guidance law (state reset at every flight).
+    pub guidance: PdGuidance,
+    /// Inner step, s.
+    pub dt_s: f64,
+    frame_every: u64,
+    guidance_every: u64,
+    camera_latency_steps: u64,
+    radio_latency_steps: u64,
+    lost_track_steps: u64,
+    max_steps: u64,
+    decay: f64,
+}
+
+fn check(ok: bool, field: &'static str, value: impl ToString, expected: &'static str) -> Result<(), ScenarioParamError> {
+    if ok {
+        Ok(())
+    } else {
+        Err(ScenarioParamError::Invalid {
+            field,
+            value: value.to_string(),
+            expected,
+        })
+    }
+}
+
+impl WindowSim {
+    /// Checks a scenario and prepares it for simulation.
+    pub fn new(scenario: &WindowScenario) -> Result<Self, ScenarioParamError> {
+        let s = scenario;
+        let v = &s.vehicle;
+        YawModel::new(HeadingModel { k: v.k, r_s: v.r_s }, v.speed_mps, v.turn_limit())?;
+        let pos = |x: f64| x.is_finite() && x > 0.0;
+        let nonneg = |x: f64| x.is_finite() && x >= 0.0;
+        check(pos(v.inner_loop_hz), "vehicle.inner_loop_hz", v.inner_loop_hz, "a positive rate in Hz")?;
+        check(pos(s.window.width_m), "window.width_m", s.window.width_m, "a positive width in m")?;
+        check(
+            nonneg(s.window.clearance_m) && s.window.usable_half_width_m() > 0.0,
+            "window.clearance_m",
+            s.window.clearance_m,
+            "a clearance in m, at least 0 and below half the width",
+        )?;
+        check(
+            s.room.x_min_m < s.room.x_max_m,
+            "room.x_max_m",
+            s.room.x_max_m,
+            "a right wall to the right of room.x_min_m",
+        )?;
+        check(
+            s.room.y_min_m < s.window.plane_y_m,
+            "room.y_min_m",
+            s.room.y_min_m,
+            "a back wall below window.plane_y_m (the room is on the side y < plane)",
+        )?;
+        let c = &s.camera;
+        check(c.hfov_deg > 0.0 && c.hfov_deg < 180.0, "camera.hfov_deg", c.hfov_deg, "an angle in (0, 180) degrees")?;
+        check(c.width_px > 0, "camera.width_px", c.width_px, "a positive number of pixels")?;
+        check(pos(c.frame_rate_hz), "camera.frame_rate_hz", c.frame_rate_hz, "a positive rate in Hz")?;
+        check(nonneg(c.pixel_noise_std_px), "camera.pixel_noise_std_px", c.pixel_noise_std_px, "a non-negative number of pixels")?;
+        check(nonneg(c.latency_s), "camera.latency_s", c.latency_s, "a non-negative time in s")?;
+        check(
+            nonneg(c.lost_track_timeout_s),
+            "camera.lost_track_timeout_s",
+            c.lost_track_timeout_s,
+            "a non-negative time in s",
+        )?;
+        let g = &s.guidance;
+        check(pos(g.rate_hz), "guidance.rate_hz", g.rate_hz, "a positive rate in Hz")?;
+        check(g.kp.is_finite(), "guidance.kp", g.kp, "a finite gain")?;
+        check(g.kd_s.is_finite(), "guidance.kd_s", g.kd_s, "a finite gain in s")?;
+        check(pos(g.max_command_deg), "guidance.max_command_deg", g.max_command_deg, "a positive angle in degrees")?;
+        check(pos(g.assumed_range_m), "guidance.assumed_range_m", g.assumed_range_m, "a positive range in m")?;
+        check(nonneg(g.radio_latency_s), "guidance.radio_latency_s", g.radio_latency_s, "a non-negative time in s")?;
+        let l = &s.launch;
+        check(nonneg(l.position_std_m), "launch.position_std_m", l.position_std_m, "a non-negative length in m")?;
+        check(nonneg(l.heading_std_deg), "launch.heading_std_deg", l.heading_std_deg, "a non-negative angle in degrees")?;
+        check(nonneg(l.speed_std_mps), "launch.speed_std_mps", l.speed_std_mps, "a non-negative speed in m/s")?;
+        let st = &s.study;
+        check(pos(st.max_flight_s), "study.max_flight_s", st.max_flight_s, "a positive time in s")?;
+        check(nonneg(st.min_distance_m), "study.min_distance_m", st.min_distance_m, "a non-negative distance in m")?;
+        check(nonneg(st.wall_margin_m), "study.wall_margin_m", st.wall_margin_m, "a non-negative distance in m")?;
+        check(pos(st.reachable_grid_m), "study.reachable_grid_m", st.reachable_grid_m, "a positive spacing in m")?;
+        check(pos(st.montecarlo_grid_m), "study.montecarlo_grid_m", st.montecarlo_grid_m, "a positive spacing in m")?;
+        check(st.trials > 0, "study.trials", st.trials, "at least one trial")?;
+        check(
+            st.heading_min_deg <= st.heading_max_deg,
+            "study.heading_max_deg",
+            st.heading_max_deg,
+            "at least study.heading_min_deg",
+        )?;
+        let camera = c.camera();
+        let guidance = PdGuidance::new(
+            &camera,
+            g.kp,
+            g.kd_s,
+            s.window.center_x_m,
+            s.window.plane_y_m,
+            0.0,
+            g.assumed_range_m,
+            g.max_command_deg.to_radians(),
+        );
+        let hz = v.inner_loop_hz;
+        let steps = |sec: f64| (sec * hz).round().max(0.0) as u64;
+        Ok(Self {
+            scenario: s.clone(),
+            camera,
+            guidance,
+            dt_s: 1.0 / hz,
+            frame_every: steps(1.0 / c.frame_rate_hz).max(1),
+            guidance_every: steps(1.0 / g.rate_hz).max(1),
+            camera_latency_steps: steps(c.latency_s),
+            radio_latency_steps: steps(g.radio_latency_s),
+            lost_track_steps: steps(c.lost_track_timeout_s),
+            max_steps: steps(st.max_flight_s).max(1),
+            decay: (-1.0 / (hz * v.r_s)).exp(),
+        })
+    }
+
+    /// The nominal launch at `(x, y)` with heading `heading_rad` and nominal speed.
+    pub fn nominal_launch(&self, x_m: f64, y_m: f64, heading_rad: f64) -> Launch {
+        Launch {
+            x_m,
+            y_m,
+            heading_rad,
+            speed_mps: self.scenario.vehicle.speed_mps,
+        }
+    }
+
+    /// Adds the scenario's launch noise to a launch.
+    pub fn perturb_launch<R: Rng>(&self, launch: &Launch, rng: &mut R) -> Launch {
+        let l = &self.scenario.launch;
+        let speed = launch.speed_mps + l.speed_std_mps * gaussian(rng);
+        Launch {
+            x_m: launch.x_m + l.position_std_m * gaussian(rng),
+            y_m: launch.y_m + l.position_std_m * gaussian(rng),
+            heading_rad: launch.heading_rad + l.heading_std_deg.to_radians() * gaussian(rng),
+            // A launch cannot fly backwards; keep a floor far below any real speed.
+            speed_mps: speed.max(0.1 * self.scenario.vehicle.speed_mps),
+        }
+    }
+
+    /// Whether a point is a valid start: in the room (with margin), in front of the
+    /// window by at least the minimum distance, and in view if required.
+    pub fn is_start(&self, x_m: f64, y_m: f64) -> bool {
+        let s = &self.scenario;
+        let m = s.study.wall_margin_m;
+        x_m >= s.room.x_min_m + m
+            && x_m <= s.room.x_max_m - m
+            && y_m >= s.room.y_min_m + m
+            && y_m <= s.window.plane_y_m - s.study.min_distance_m
+            && (!s.study.inside_view || self.camera.sees(x_m, y_m))
+    }
+
+    /// Grid of start cells with spacing `grid_m`: centres on multiples of the spacing
+    /// from the frame's origin (the camera), kept if [`Self::is_start`]; ordered by row
+    /// (increasing y) then x.
+    pub fn start_cells(&self, grid_m: f64) -> Vec<(f64, f64)> {
+        let s = &self.scenario;
+        let i_min = (s.room.x_min_m / grid_m).floor() as i64;
+        let i_max = (s.room.x_max_m / grid_m).ceil() as i64;
+        let j_min = (s.room.y_min_m / grid_m).floor() as i64;
+        let j_max = (s.window.plane_y_m / grid_m).ceil() as i64;
+        let mut cells = Vec::new();
+        for j in j_min..=j_max {
+            for i in i_min..=i_max {
+                // Integer multiples, not accumulated sums, so 0.8 is exactly 8 * 0.1.
+                let (x, y) = (i as f64 * grid_m, j as f64 * grid_m);
+                if self.is_start(x, y) {
+                    cells.push((x, y));
+                }
+            }
+        }
+        cells
+    }
+
+    /// Flies one launch. `rng` supplies pixel noise (`None`: noise-free). If `record` is
+    /// given, every inner step is appended to it.
+    pub fn fly(
+        &self,
+        launch: &Launch,
+        mut rng: Option<&mut rand_pcg::Pcg64>,
+        mut record: Option<&mut Vec<TrajectoryPoint>>,
+    ) -> Outcome {
+        let sc = &self.scenario;
+        let v = &sc.vehicle;
+        let limit = v.turn_limit();
+        let max_rate = limit.max_rate_radps(launch.speed_mps);
+        let model = YawModel {
+            heading: HeadingModel { k: v.k, r_s: v.r_s },
+            speed_mps: launch.speed_mps,
+            max_rate_radps: max_rate,
+        };
+        let dt = self.dt_s;
+        let k_gain = v.k;
+        let r_s = v.r_s;
+        let sat_gap = max_rate * r_s;
+        let step_len = launch.speed_mps * dt;
+        let plane = sc.window.plane_y_m;
+        let half_w = sc.window.usable_half_width_m();
+        let cx = sc.window.center_x_m;
+        let (xmin, xmax, ymin) = (sc.room.x_min_m, sc.room.x_max_m, sc.room.y_min_m);
+        let noise_px = sc.camera.pixel_noise_std_px;
+        let mut guidance = self.guidance;
+        guidance.reset();
+
+        let mut s = YawState {
+            x_m: launch.x_m,
+            y_m: launch.y_m,
+            heading_rad: launch.heading_rad,
+        };
+        let mut command = launch.heading_rad / k_gain;
+        // Frames and commands in flight. Latencies are short against the periods, so
+        // these stay at one or two entries.
+        let mut frames: std::collections::VecDeque<(u64, f64, f64)> = Default::default();
+        let mut commands: std::collections::VecDeque<(u64, f64)> = Default::default();
+        let mut latest: Option<(f64, f64)> = None;
+        let mut used_capture = f64::NEG_INFINITY;
+        let mut lost_since: Option<(u64, f64, f64)> = None;
+        for k in 0..self.max_steps {
+            let t = k as f64 * dt;
+            if k % self.frame_every == 0 {
+                match self.camera.project_px(s.x_m, s.y_m) {
+                    Some(u) if self.camera.column_in_image(u) => {
+                        lost_since = None;
+                        let u = match rng.as_deref_mut() {
+                            Some(r) if noise_px > 0.0 => u + noise_px * gaussian(r),
+                            _ => u,
+                        };
+                        frames.push_back((k + self.camera_latency_steps, u, t));
+                    }
+                    _ => {
+                        let (k0, x0, y0) = *lost_since.get_or_insert((k, s.x_m, s.y_m));
+                        if k - k0 >= self.lost_track_steps {
+                            return Outcome::LeftView {
+                                time_s: k0 as f64 * dt,
+                                x_m: x0,
+                                y_m: y0,
+                            };
+                        }
+                    }
+                }
+            }
+            while frames.front().is_some_and(|f| f.0 <= k) {
+                let (_, u, tc) = frames.pop_front().unwrap_or_default();
+                latest = Some((u, tc));
+            }
+            if k % self.guidance_every == 0 {
+                if let Some((u, tc)) = latest {
+                    if tc > used_capture {
+                        used_capture = tc;
+                        let cmd = guidance.update(&estimate_pose(&self.camera, u, tc));
+                        commands.push_back((k + self.radio_latency_steps, cmd));
+                    }
+                }
+            }
+            while commands.front().is_some_and(|c| c.0 <= k) {
+                command = commands.pop_front().map(|c| c.1).unwrap_or(command);
+            }
+            if let Some(rec) = record.as_deref_mut() {
+                rec.push(TrajectoryPoint {
+                    time_s: t,
+                    x_m: s.x_m,
+                    y_m: s.y_m,
+                    heading_rad: s.heading_rad,
+                    command_rad: command,
+                });
+            }
+            // Inlined exact step (see dynamics::yaw): the precomputed decay covers the
+            // common unsaturated case without an exp().
+            let target = k_gain * command;
+            let gap = target - s.heading_rad;
+            let th1 = if gap.abs() <= sat_gap {
+                target - gap * self.decay
+            } else {
+                model.heading_after(s.heading_rad, command, dt)
+            };
+            let half = 0.5 * (th1 - s.heading_rad);
+            let chord = if half.abs() < 1e-2 {
+                step_len * (1.0 - half * half * (1.0 / 6.0))
+            } else {
+                step_len * half.sin() / half
+            };
+            let (sm, cm) = (s.heading_rad + half).sin_cos();
+            let n = YawState {
+                x_m: s.x_m + chord * sm,
+                y_m: s.y_m + chord * cm,
+                heading_rad: th1,
+            };
+            let t1 = t + dt;
+            if n.y_m >= plane && s.y_m < plane {
+                let f = (plane - s.y_m) / (n.y_m - s.y_m);
+                let xc = s.x_m + f * (n.x_m - s.x_m);
+                let tc = t + f * dt;
+                return if (xc - cx).abs() <= half_w {
+                    Outcome::Success {
+                        time_s: tc,
+                        cross_x_m: xc,
+                    }
+                } else {
+                    Outcome::Missed {
+                        time_s: tc,
+                        cross_x_m: xc,
+                    }
+                };
+            }
+            if n.x_m <= xmin || n.x_m >= xmax || n.y_m <= ymin {
+                return Outcome::Wall {
+                    time_s: t1,
+                    x_m: n.x_m,
+                    y_m: n.y_m,
+                };
+            }
+            s = n;
+        }
+        Outcome::Timeout {
+            time_s: self.max_steps as f64 * dt,
+        }
+    }
+}
+
+/// Standard normal sample by Box-Muller.
+pub fn gaussian<R: Rng + ?Sized>(rng: &mut R) -> f64 {
+    let u1: f64 = 1.0 - rng.random::<f64>();
+    let u2: f64 = rng.random::<f64>();
+    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+}
+
+/// Success statistics of one Monte Carlo cell.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CellResult {
+    /// Nominal start x, m.
+    pub x_m: f64,
+    /// Nominal start y, m.
+    pub y_m: f64,
+    /// Trials flown.
+    pub trials: u64,
+    /// Trials that went through the window.
+    pub successes: u64,
+    /// `successes / trials`.
+    pub probability: f64,
+    /// Counts per outcome, in [`OUTCOME_REASONS`] order.
+    pub outcome_counts: [u64; 5],
+}
+
+/// One drawn Monte Carlo trial.
+#[derive(Debug, Clone, Copy)]
+struct Trial {
+    cell: usize,
+    launch: Launch,
+    noise_seed: u64,
+}
+
+/// Options of [`success_map`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SuccessMapOptions {
+    /// Grid spacing, m.
+    pub grid_m: f64,
+    /// Trials per cell.
+    pub trials: u64,
+    /// Seed.
+    pub seed: u64,
+}
+
+/// The Monte Carlo success map (Figure 4.5): on every start cell, `trials` launches
+/// with the heading uniform in the study's range plus the scenario's launch noise, and
+/// pixel noise in flight. Deterministic for a seed, whatever the thread count.
+pub fn success_map(
+    sim: &WindowSim,
+    opts: &SuccessMapOptions,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Vec<CellResult> {
+    let cells = sim.start_cells(opts.grid_m);
+    let st = &sim.scenario.study;
+    let (h0, h1) = (st.heading_min_deg.to_radians(), st.heading_max_deg.to_radians());
+    let n = cells.len() as u64 * opts.trials;
+    let trials = opts.trials;
+    let outcomes = super::montecarlo::run_monte_carlo(
+        n,
+        opts.seed,
+        |i, rng| {
+            let cell = (i / trials) as usize;
+            let (x, y) = cells[cell];
+            let heading = h0 + (h1 - h0) * rng.random::<f64>();
+            let nominal = sim.nominal_launch(x, y, heading);
+            let launch = sim.perturb_launch(&nominal, rng);
+            Trial {
+                cell,
+                launch,
+                noise_seed: rng.random::<u64>(),
+            }
+        },
+        |_, t: &Trial| {
+            let mut rng = rand_pcg::Pcg64::seed_from_u64(t.noise_seed);
+            (t.cell, sim.fly(&t.launch, Some(&mut rng), None))
+        },
+        progress,
+    );
+    let mut out: Vec<CellResult> = cells
+        .iter()
+        .map(|&(x_m, y_m)| CellResult {
+            x_m,
+            y_m,
+            trials: 0,
+            successes: 0,
+            probability: 0.0,
+            outcome_counts: [0; 5],
+        })
+        .collect();
+    for (cell, o) in outcomes {
+        let c = &mut out[cell];
+        c.trials += 1;
+        c.outcome_counts[o.index()] += 1;
+        if o.is_success() {
+            c.successes += 1;
+        }
+    }
+    for c in &mut out {
+        c.probability = c.successes as f64 / c.trials.max(1) as f64;
+    }
+    out
+}
+
+/// Result of an experiment-protocol batch (the report's hand-launch trials).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ProtocolTrial {
+    /// The launch flown (with noise).
+    pub launch: Launch,
+    /// Its outcome.
+    pub outcome: Outcome,
+}
+
+/// The report's hand-launch protocol in simulation: nominal launches facing the window
+/// (heading 0) plus the scenario's launch noise, each with its own noise stream, all
+/// drawn in order from one seed.
+pub fn protocol_trials(sim: &WindowSim, starts: &[(f64, f64)], seed: u64) -> Vec<ProtocolTrial> {
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
+    starts
+        .iter()
+        .map(|&(x, y)| {
+            let launch = sim.perturb_launch(&sim.nominal_launch(x, y, 0.0), &mut rng);
+            let mut noise = rand_pcg::Pcg64::seed_from_u64(rng.random::<u64>());
+            ProtocolTrial {
+                launch,
+                outcome: sim.fly(&launch, Some(&mut noise), None),
+            }
+        })
+        .collect()
+}
+
+/// Start points of the report's edge experiments: along both edges of the view, at
+/// distances from the window plane `first_distance_m`, `first_distance_m + step_m`,
+/// ..., `per_side` on each side (left side first).
+pub fn view_edge_starts(
+    sim: &WindowSim,
+    step_m: f64,
+    per_side: usize,
+    first_distance_m: f64,
+) -> Vec<(f64, f64)> {
+    let c = &sim.camera;
+    let plane = sim.scenario.window.plane_y_m;
+    let mut out = Vec::new();
+    for side in [-1.0, 1.0] {
+        // Just inside the edge, so the first frame still sees the vehicle.
+        let a = c.heading_rad + side * (0.5 * c.hfov_rad - 1e-3);
+        let (sa, ca) = a.sin_cos();
+        for i in 0..per_side {
+            let y = plane - (first_distance_m + i as f64 * step_m);
+            let range = (y - c.y_m) / ca;
+            if range > 0.0 {
+                out.push((c.x_m + range * sa, y));
+            }
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sim() -> WindowSim {
+        WindowSim::new(&WindowScenario::default()).unwrap()
+    }
+
+    #[test]
+    fn val_flight_aimed_straight_at_window_succeeds() {
+        let s = sim();
+        let o = s.fly(&s.nominal_launch(0.0, 1.66, 0.0), None, None);
+        match o {
+            Outcome::Success { time_s, cross_x_m } => {
+                assert!((time_s - 2.0 / 1.2).abs() < 0.01, "{time_s}");
+                assert!(cross_x_m.abs() < 1e-9);
+            }
+            other => panic!("expected success, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn val_flight_launched_parallel_to_window_fails_leaving_view() {
+        let s = sim();
+        // 0.8 m in front of the camera, flying along +x: the view is 0.46 m wide on
+        // each side there, so the camera loses it within half a second.
+        let o = s.fly(&s.nominal_launch(0.0, 0.8, 90f64.to_radians()), None, None);
+        assert_eq!(o.reason(), "left_view", "{o:?}");
+        assert!(o.time_s() < 0.5, "{o:?}");
+    }
+
+    #[test]
+    fn val_open_loop_flights_miss_or_hit_the_wall() {
+        let mut sc = WindowScenario::default();
+        sc.camera.hfov_deg = 170.0;
+        sc.guidance.kp = 0.0;
+        sc.guidance.kd_s = 0.0;
+        let s = WindowSim::new(&sc).unwrap();
+        let o = s.fly(&s.nominal_launch(1.0, 3.0, 0.0), None, None);
+        assert_eq!(o.reason(), "missed", "{o:?}");
+        let o = s.fly(&s.nominal_launch(1.5, 2.0, 90f64.to_radians()), None, None);
+        match o {
+            Outcome::Wall { x_m, .. } => assert!((x_m - 2.5).abs() < 0.01),
+            other => panic!("expected wall, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn val_closed_loop_corrects_an_offset_launch() {
+        let s = sim();
+        // 0.5 m beside the window's centre line, 1 m in front of the camera.
+        let o = s.fly(&s.nominal_launch(0.5, 1.0, 0.0), None, None);
+        assert!(o.is_success(), "{o:?}");
+        let o = s.fly(&s.nominal_launch(-0.5, 1.0, 0.0), None, None);
+        assert!(o.is_success(), "{o:?}");
+    }
+
+    #[test]
+    fn regress_invalid_scenario_names_field() {
+        let mut sc = WindowScenario::default();
+        sc.camera.hfov_deg = 0.0;
+        let e = WindowSim::new(&sc).unwrap_err().to_string();
+        assert!(e.contains("camera.hfov_deg"), "{e}");
+    }
+
+    #[test]
+    fn regress_start_cells_lie_in_view_and_room() {
+        let s = sim();
+        let cells = s.start_cells(0.1);
+        assert!(cells.len() > 500, "{}", cells.len());
+        for &(x, y) in &cells {
+            assert!(s.camera.sees(x, y) && y <= 3.56 + 1e-9 && x.abs() <= 2.4 + 1e-9);
+        }
+    }
+}
