@@ -1,15 +1,899 @@
-//! `ornithopter yaw ...` (issue 4, in progress on its own branch).
+//! `ornithopter yaw ...`: the yaw-plane heading model, its identification, and the
+//! window-traversal studies (report Section 1.2 and Chapter 4). See docs/yaw.md.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+use ornithopter::data::io::write_atomic;
+use ornithopter::data::scenario::load_scenario;
+use ornithopter::data::step_log::{parse_step_log, read_step_log};
+use ornithopter::data::yaw_reconstruction::BUNDLED_YAW_STEP_LOG_CSV;
+use ornithopter::studies::reachability::{geometric_feasible, reachable_set, ReachCell};
+use ornithopter::studies::sysid::{
+    fit_step_response, model_response, StepLog, SysIdFit, SysIdOptions,
+};
+use ornithopter::studies::window::{
+    protocol_trials, success_map, view_edge_starts, CellResult, ProtocolTrial, SuccessMapOptions,
+    TrajectoryPoint, WindowScenario, WindowSim,
+};
+use rand::SeedableRng;
+
+use crate::plot::{self, HeatmapPlot, LinePlot, Series, Style, RECONSTRUCTED_NOTE};
+use crate::report::FigureEntry;
+use crate::Format;
 
 /// Yaw-plane commands.
 #[derive(clap::Args, Debug)]
-pub struct YawArgs {}
-
-/// Runs a yaw command.
-pub fn run(_args: YawArgs) -> anyhow::Result<()> {
-    anyhow::bail!("the yaw-plane commands are not built yet")
+pub struct YawArgs {
+    /// The yaw command to run.
+    #[command(subcommand)]
+    pub command: YawCommand,
 }
 
-/// Writes the yaw-plane figures (none yet).
-pub fn reproduce(_out: &std::path::Path) -> anyhow::Result<Vec<crate::report::FigureEntry>> {
-    Ok(Vec::new())
+/// Scenario selection shared by the scenario commands.
+#[derive(clap::Args, Debug, Clone)]
+pub struct ScenarioArgs {
+    /// Scenario file (TOML). [default: the report's set-up, as in
+    /// data/h2bird/window_scenario.toml]
+    #[arg(long, value_name = "FILE")]
+    pub scenario: Option<PathBuf>,
+    /// Override one scenario parameter, `section.key=value` (TOML value), e.g.
+    /// `--set guidance.kp=2.5 --set camera.hfov_deg=50`. Repeatable.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+}
+
+impl ScenarioArgs {
+    fn load(&self) -> Result<WindowSim> {
+        let sc = load_scenario(self.scenario.as_deref(), &self.set)?;
+        Ok(WindowSim::new(&sc)?)
+    }
+}
+
+/// The yaw subcommands.
+#[derive(clap::Subcommand, Debug)]
+pub enum YawCommand {
+    /// Fly one window approach; write its time history as CSV and its picture.
+    Simulate(SimulateArgs),
+    /// Fit the heading model K/(1+Rs) (and optionally a delay) to a step-response log.
+    Sysid(SysidArgs),
+    /// Backward reachable sets (Figure 4.4): geometric and closed-loop, per grid cell.
+    Reachable(ReachableArgs),
+    /// Monte Carlo success map (Figure 4.5): success probability per grid cell.
+    Montecarlo(MontecarloArgs),
+}
+
+/// `yaw simulate`.
+#[derive(clap::Args, Debug)]
+pub struct SimulateArgs {
+    /// Scenario.
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// Launch x in the scenario frame, m.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub x_m: f64,
+    /// Launch y in the scenario frame (distance in front of the camera), m.
+    #[arg(long, default_value_t = 0.8, allow_negative_numbers = true)]
+    pub y_m: f64,
+    /// Launch heading, degrees (0 = facing the window, +90 = parallel to it, right).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub heading_deg: f64,
+    /// Add the scenario's launch noise and pixel noise, drawn from this seed.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Output CSV; the picture is written beside it (.svg, .png).
+    #[arg(long, default_value = "results/yaw/flight.csv")]
+    pub out: PathBuf,
+}
+
+/// `yaw sysid`.
+#[derive(clap::Args, Debug)]
+pub struct SysidArgs {
+    /// Step-response log (CSV: time_s, reference_heading_rad|deg,
+    /// measured_heading_rad|deg). [default: the bundled reconstructed H2Bird log]
+    #[arg(long, value_name = "FILE")]
+    pub log: Option<PathBuf>,
+    /// Also fit a pure input delay.
+    #[arg(long)]
+    pub delay: bool,
+    /// Speed for the minimum turning radius, m/s.
+    #[arg(long, default_value_t = 1.2)]
+    pub speed_mps: f64,
+    /// Output format on standard output.
+    #[arg(long, value_enum, default_value_t = Format::Text)]
+    pub format: Format,
+    /// Figure 4.1 stem: writes STEM.svg, STEM.png and STEM.csv.
+    #[arg(long, default_value = "results/yaw/fig4_1")]
+    pub figure: PathBuf,
+}
+
+/// `yaw reachable`.
+#[derive(clap::Args, Debug)]
+pub struct ReachableArgs {
+    /// Scenario.
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// Grid spacing, m. [default: the scenario's study.reachable_grid_m, 0.05]
+    #[arg(long)]
+    pub grid_m: Option<f64>,
+    /// Output CSV; the picture is written beside it.
+    #[arg(long, default_value = "results/yaw/reachable.csv")]
+    pub out: PathBuf,
+}
+
+/// `yaw montecarlo`.
+#[derive(clap::Args, Debug)]
+pub struct MontecarloArgs {
+    /// Scenario.
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// Grid spacing, m. [default: study.montecarlo_grid_m, 0.1]
+    #[arg(long)]
+    pub grid_m: Option<f64>,
+    /// Trials per cell. [default: study.trials, 40]
+    #[arg(long)]
+    pub trials: Option<u64>,
+    /// Seed. [default: study.seed, 2013]
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Worker threads (results do not depend on it). [default: all cores]
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Output CSV; the picture is written beside it.
+    #[arg(long, default_value = "results/yaw/montecarlo.csv")]
+    pub out: PathBuf,
+}
+
+/// Runs a yaw command.
+pub fn run(args: YawArgs) -> Result<()> {
+    match args.command {
+        YawCommand::Simulate(a) => simulate(a),
+        YawCommand::Sysid(a) => sysid(a),
+        YawCommand::Reachable(a) => reachable(a),
+        YawCommand::Montecarlo(a) => montecarlo(a),
+    }
+}
+
+fn check_positive(name: &str, v: f64) -> Result<()> {
+    anyhow::ensure!(
+        v.is_finite() && v > 0.0,
+        "--{name} must be a positive number, got {v}"
+    );
+    Ok(())
+}
+
+fn stem_of(csv: &Path) -> PathBuf {
+    csv.with_extension("")
+}
+
+fn write_text(path: &Path, text: &str) -> Result<()> {
+    write_atomic(path, text.as_bytes()).with_context(|| format!("cannot write {}", path.display()))
+}
+
+fn progress_bar(len: u64, what: &str) -> ProgressBar {
+    let pb = ProgressBar::new(len);
+    pb.set_style(
+        ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} {elapsed_precise}")
+            .expect("static template"),
+    );
+    pb.set_prefix(what.to_string());
+    pb
+}
+
+// ----- geometry overlays -----
+
+/// Field-of-view edges from the camera to the window plane, the window, and the walls.
+fn scene_overlay(sim: &WindowSim) -> Vec<Series> {
+    let sc = &sim.scenario;
+    let c = &sim.camera;
+    let plane = sc.window.plane_y_m;
+    let mut fov = Vec::new();
+    for side in [-1.0, 1.0] {
+        let a = c.heading_rad + side * 0.5 * c.hfov_rad;
+        let (sa, ca) = a.sin_cos();
+        // Run the edge to the window plane or the side wall, whichever comes first.
+        let mut range = if ca > 1e-9 {
+            (plane - c.y_m) / ca
+        } else {
+            10.0
+        };
+        if sa.abs() > 1e-9 {
+            let wall = if sa > 0.0 {
+                sc.room.x_max_m
+            } else {
+                sc.room.x_min_m
+            };
+            range = range.min((wall - c.x_m) / sa);
+        }
+        fov.push((c.x_m + range * sa, c.y_m + range * ca));
+        if side < 0.0 {
+            fov.push((c.x_m, c.y_m));
+        }
+    }
+    let hw = 0.5 * sc.window.width_m;
+    vec![
+        Series {
+            label: "Camera field of view".into(),
+            points: fov,
+            style: Style::Dashed,
+        },
+        Series {
+            label: "Window".into(),
+            points: vec![
+                (sc.window.center_x_m - hw, plane),
+                (sc.window.center_x_m + hw, plane),
+            ],
+            style: Style::LineMarkers,
+        },
+        Series {
+            label: "Walls".into(),
+            points: vec![
+                (sc.room.x_min_m, plane),
+                (sc.room.x_min_m, sc.room.y_min_m),
+                (sc.room.x_max_m, sc.room.y_min_m),
+                (sc.room.x_max_m, plane),
+                (sc.room.x_min_m, plane),
+            ],
+            style: Style::Line,
+        },
+    ]
+}
+
+fn room_ranges(sim: &WindowSim) -> (Option<(f64, f64)>, Option<(f64, f64)>) {
+    let r = &sim.scenario.room;
+    (
+        Some((r.x_min_m - 0.1, r.x_max_m + 0.1)),
+        Some((r.y_min_m - 0.1, sim.scenario.window.plane_y_m + 0.3)),
+    )
+}
+
+// ----- simulate -----
+
+fn trajectory_csv(points: &[TrajectoryPoint]) -> String {
+    let mut s = String::from("time_s,x_m,y_m,heading_deg,command_deg\n");
+    for p in points {
+        let _ = writeln!(
+            s,
+            "{:.5},{:.6},{:.6},{:.4},{:.4}",
+            p.time_s,
+            p.x_m,
+            p.y_m,
+            p.heading_rad.to_degrees(),
+            p.command_rad.to_degrees()
+        );
+    }
+    s
+}
+
+fn simulate(a: SimulateArgs) -> Result<()> {
+    let sim = a.scenario.load()?;
+    let nominal = sim.nominal_launch(a.x_m, a.y_m, a.heading_deg.to_radians());
+    anyhow::ensure!(
+        a.y_m < sim.scenario.window.plane_y_m,
+        "--y-m {} is on or beyond the window plane (y = {} m); launches start in front of it",
+        a.y_m,
+        sim.scenario.window.plane_y_m
+    );
+    let mut rec = Vec::new();
+    let (launch, outcome) = match a.seed {
+        Some(seed) => {
+            let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
+            let l = sim.perturb_launch(&nominal, &mut rng);
+            (l, sim.fly(&l, Some(&mut rng), Some(&mut rec)))
+        }
+        None => (nominal, sim.fly(&nominal, None, Some(&mut rec))),
+    };
+    write_text(&a.out, &trajectory_csv(&rec))?;
+    let mut series = scene_overlay(&sim);
+    series.push(Series {
+        label: format!("Flight ({})", outcome.reason()),
+        points: rec.iter().map(|p| (p.x_m, p.y_m)).collect(),
+        style: Style::Line,
+    });
+    let (xr, yr) = room_ranges(&sim);
+    let files = plot::write_line_plot(
+        &LinePlot {
+            title: "Window approach".into(),
+            x_label: "x [m]".into(),
+            y_label: "y [m] (camera at origin)".into(),
+            series,
+            note: None,
+            x_range: xr,
+            y_range: yr,
+            equal_aspect: true,
+        },
+        &stem_of(&a.out),
+    )?;
+    println!(
+        "launch x = {:.3} m, y = {:.3} m, heading = {:.2} deg, speed = {:.3} m/s",
+        launch.x_m,
+        launch.y_m,
+        launch.heading_rad.to_degrees(),
+        launch.speed_mps
+    );
+    println!(
+        "outcome: {} after {:.3} s ({:?})",
+        outcome.reason(),
+        outcome.time_s(),
+        outcome
+    );
+    println!(
+        "wrote {} and {}",
+        a.out.display(),
+        files
+            .iter()
+            .map(|f| f.display().to_string())
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    Ok(())
+}
+
+// ----- sysid -----
+
+fn sysid_text(f: &SysIdFit) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "K       = {:.4} +- {:.4}", f.k, f.k_std);
+    let _ = writeln!(s, "R       = {:.4} +- {:.4} s", f.r_s, f.r_s_std);
+    if f.delay_fitted {
+        let _ = writeln!(s, "delay   = {:.4} +- {:.4} s", f.delay_s, f.delay_s_std);
+    }
+    let _ = writeln!(
+        s,
+        "residual: rms {:.4} rad over {} samples (sse {:.4e} rad^2)",
+        f.rms_residual_rad, f.samples, f.sse_rad2
+    );
+    let _ = writeln!(
+        s,
+        "step    : {:.4} rad at t = {:.3} s",
+        f.step_amplitude_rad, f.step_time_s
+    );
+    let _ = writeln!(
+        s,
+        "rise time 10-90 %: {:.3} s (model R ln 9)",
+        f.rise_time_s
+    );
+    if let Some(m) = f.measured_rise_time_s {
+        let _ = writeln!(s, "rise time 10-90 %: {:.3} s (read off the samples)", m);
+    }
+    let _ = writeln!(
+        s,
+        "min turning radius at {:.2} m/s: {:.3} m (v t_rise / |step|)",
+        f.speed_mps, f.min_turn_radius_m
+    );
+    s
+}
+
+fn sysid_json(f: &SysIdFit) -> serde_json::Value {
+    serde_json::json!({
+        "k": f.k, "k_std": f.k_std,
+        "r_s": f.r_s, "r_s_std": f.r_s_std,
+        "delay_s": f.delay_s, "delay_s_std": f.delay_s_std, "delay_fitted": f.delay_fitted,
+        "rms_residual_rad": f.rms_residual_rad, "residual_rad": f.rms_residual_rad, "sse_rad2": f.sse_rad2,
+        "samples": f.samples, "step_time_s": f.step_time_s, "step_amplitude_rad": f.step_amplitude_rad,
+        "rise_time_s": f.rise_time_s, "measured_rise_time_s": f.measured_rise_time_s,
+        "speed_mps": f.speed_mps, "min_turn_radius_m": f.min_turn_radius_m, "iterations": f.iterations,
+    })
+}
+
+fn figure_4_1(
+    log: &StepLog,
+    fit: &SysIdFit,
+    stem: &Path,
+    reconstructed: bool,
+) -> Result<Vec<PathBuf>> {
+    let model = model_response(log, fit.initial_heading_rad, fit.k, fit.r_s, fit.delay_s);
+    let mut csv =
+        String::from("time_s,reference_heading_rad,measured_heading_rad,fitted_heading_rad\n");
+    for (i, m) in model.iter().enumerate() {
+        let _ = writeln!(
+            csv,
+            "{:.6},{:.6},{:.6},{:.6}",
+            log.time_s[i], log.reference_rad[i], log.measured_rad[i], m
+        );
+    }
+    write_text(&stem.with_extension("csv"), &csv)?;
+    let pts = |v: &[f64]| {
+        log.time_s
+            .iter()
+            .copied()
+            .zip(v.iter().copied())
+            .collect::<Vec<_>>()
+    };
+    let mut files = plot::write_line_plot(
+        &LinePlot {
+            title: format!(
+                "Step response to a 90-degree turn: K = {:.3}, R = {:.3} s",
+                fit.k, fit.r_s
+            ),
+            x_label: "Time [s]".into(),
+            y_label: "Yaw rotation [rad]".into(),
+            series: vec![
+                Series {
+                    label: "Reference yaw".into(),
+                    points: pts(&log.reference_rad),
+                    style: Style::Line,
+                },
+                Series {
+                    label: "Measured yaw".into(),
+                    points: pts(&log.measured_rad),
+                    style: Style::Markers,
+                },
+                Series {
+                    label: "Fitted model".into(),
+                    points: pts(&model),
+                    style: Style::Dashed,
+                },
+            ],
+            note: reconstructed.then(|| RECONSTRUCTED_NOTE.to_string()),
+            ..Default::default()
+        },
+        stem,
+    )?;
+    files.push(stem.with_extension("csv"));
+    Ok(files)
+}
+
+fn sysid(a: SysidArgs) -> Result<()> {
+    check_positive("speed-mps", a.speed_mps)?;
+    let (log, name) = match &a.log {
+        Some(p) => (read_step_log(p)?, p.display().to_string()),
+        None => (
+            parse_step_log(BUNDLED_YAW_STEP_LOG_CSV, "bundled yaw_step_response.csv")?,
+            "bundled".into(),
+        ),
+    };
+    let opts = SysIdOptions {
+        fit_delay: a.delay,
+        speed_mps: a.speed_mps,
+    };
+    let fit = fit_step_response(&log, &opts).with_context(|| format!("cannot fit {name}"))?;
+    let files = figure_4_1(&log, &fit, &a.figure, a.log.is_none())?;
+    match a.format {
+        Format::Json => println!("{}", serde_json::to_string_pretty(&sysid_json(&fit))?),
+        Format::Text => {
+            print!("{}", sysid_text(&fit));
+            println!(
+                "wrote {}",
+                files
+                    .iter()
+                    .map(|f| f.display().to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            );
+        }
+    }
+    Ok(())
+}
+
+// ----- reachable -----
+
+fn reach_csv(cells: &[ReachCell]) -> String {
+    let mut s = String::from("x_m,y_m,geometric_feasible,closed_loop_success,outcome\n");
+    for c in cells {
+        let _ = writeln!(
+            s,
+            "{:.4},{:.4},{},{},{}",
+            c.x_m, c.y_m, c.geometric_feasible, c.closed_loop_success, c.outcome
+        );
+    }
+    s
+}
+
+fn figure_4_4(sim: &WindowSim, cells: &[ReachCell], stem: &Path) -> Result<Vec<PathBuf>> {
+    let pick = |f: &dyn Fn(&ReachCell) -> bool| {
+        cells
+            .iter()
+            .filter(|c| f(c))
+            .map(|c| (c.x_m, c.y_m))
+            .collect::<Vec<_>>()
+    };
+    let mut series = vec![
+        Series {
+            label: "Feasible region".into(),
+            points: pick(&|c| c.geometric_feasible && c.closed_loop_success),
+            style: Style::Markers,
+        },
+        Series {
+            label: "Geometric and simulation infeasible region".into(),
+            points: pick(&|c| !c.geometric_feasible),
+            style: Style::Markers,
+        },
+        Series {
+            label: "Simulation infeasible region".into(),
+            points: pick(&|c| c.geometric_feasible && !c.closed_loop_success),
+            style: Style::Markers,
+        },
+    ];
+    series.extend(scene_overlay(sim));
+    let (xr, yr) = room_ranges(sim);
+    Ok(plot::write_line_plot(
+        &LinePlot {
+            title: format!(
+                "Backward reachable set, launch facing the window (r_min = {:.2} m)",
+                sim.scenario.vehicle.min_radius_m()
+            ),
+            x_label: "x [m]".into(),
+            y_label: "y [m] (camera at origin)".into(),
+            series,
+            note: None,
+            x_range: xr,
+            y_range: yr,
+            equal_aspect: true,
+        },
+        stem,
+    )?)
+}
+
+fn run_reachable(sim: &WindowSim, grid_m: f64) -> Vec<ReachCell> {
+    let n = sim.start_cells(grid_m).len() as u64;
+    let pb = progress_bar(n, "reachable");
+    let cells = reachable_set(sim, grid_m, &|d| pb.set_position(d));
+    pb.finish_and_clear();
+    cells
+}
+
+fn reachable(a: ReachableArgs) -> Result<()> {
+    let sim = a.scenario.load()?;
+    let grid = a.grid_m.unwrap_or(sim.scenario.study.reachable_grid_m);
+    check_positive("grid-m", grid)?;
+    let cells = run_reachable(&sim, grid);
+    anyhow::ensure!(
+        !cells.is_empty(),
+        "no start cells: the grid has no point inside the view and the room"
+    );
+    write_text(&a.out, &reach_csv(&cells))?;
+    let files = figure_4_4(&sim, &cells, &stem_of(&a.out))?;
+    let geo = cells.iter().filter(|c| c.geometric_feasible).count();
+    let cl = cells.iter().filter(|c| c.closed_loop_success).count();
+    println!(
+        "{} cells: {} geometrically feasible, {} closed-loop success",
+        cells.len(),
+        geo,
+        cl
+    );
+    println!(
+        "wrote {} and {}",
+        a.out.display(),
+        files
+            .iter()
+            .map(|f| f.display().to_string())
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    Ok(())
+}
+
+// ----- montecarlo -----
+
+fn mc_csv(cells: &[CellResult]) -> String {
+    let mut s =
+        String::from("x_m,y_m,trials,successes,probability,left_view,missed,wall,timeout\n");
+    for c in cells {
+        let o = c.outcome_counts;
+        let _ = writeln!(
+            s,
+            "{:.4},{:.4},{},{},{:.4},{},{},{},{}",
+            c.x_m, c.y_m, c.trials, c.successes, c.probability, o[1], o[2], o[3], o[4]
+        );
+    }
+    s
+}
+
+fn figure_4_5(
+    sim: &WindowSim,
+    cells: &[CellResult],
+    grid_m: f64,
+    trials: u64,
+    stem: &Path,
+) -> Result<Vec<PathBuf>> {
+    let ix = |v: f64| (v / grid_m).round() as i64;
+    let (i0, i1) = cells.iter().fold((i64::MAX, i64::MIN), |(a, b), c| {
+        (a.min(ix(c.x_m)), b.max(ix(c.x_m)))
+    });
+    let (j0, j1) = cells.iter().fold((i64::MAX, i64::MIN), |(a, b), c| {
+        (a.min(ix(c.y_m)), b.max(ix(c.y_m)))
+    });
+    let xs: Vec<f64> = (i0..=i1).map(|i| i as f64 * grid_m).collect();
+    let ys: Vec<f64> = (j0..=j1).map(|j| j as f64 * grid_m).collect();
+    let mut values = vec![vec![f64::NAN; xs.len()]; ys.len()];
+    for c in cells {
+        values[(ix(c.y_m) - j0) as usize][(ix(c.x_m) - i0) as usize] = c.probability;
+    }
+    let mut overlay = scene_overlay(sim);
+    overlay.pop(); // walls clutter the map
+    let circle: Vec<(f64, f64)> = (0..=48)
+        .map(|k| {
+            let a = k as f64 / 48.0 * std::f64::consts::TAU;
+            (0.15 * a.cos(), 0.8 + 0.15 * a.sin())
+        })
+        .collect();
+    overlay.push(Series {
+        label: "Launch region of Figure 4.2".into(),
+        points: circle,
+        style: Style::Line,
+    });
+    let st = &sim.scenario.study;
+    Ok(plot::write_heatmap(
+        &HeatmapPlot {
+            title: format!(
+                "Probability of success, {trials} trials per cell, heading U({:.0}, {:.0}) deg",
+                st.heading_min_deg, st.heading_max_deg
+            ),
+            x_label: "x [m]".into(),
+            y_label: "y [m] (camera at origin)".into(),
+            colorbar_label: "P(success)".into(),
+            xs,
+            ys,
+            values,
+            value_range: Some((0.0, 1.0)),
+            overlay,
+            note: None,
+        },
+        stem,
+    )?)
+}
+
+fn run_montecarlo(sim: &WindowSim, opts: &SuccessMapOptions) -> Vec<CellResult> {
+    let n = sim.start_cells(opts.grid_m).len() as u64 * opts.trials;
+    let pb = progress_bar(n, "monte carlo");
+    let cells = success_map(sim, opts, &|d| pb.set_position(d));
+    pb.finish_and_clear();
+    cells
+}
+
+fn montecarlo(a: MontecarloArgs) -> Result<()> {
+    let sim = a.scenario.load()?;
+    let st = &sim.scenario.study;
+    let opts = SuccessMapOptions {
+        grid_m: a.grid_m.unwrap_or(st.montecarlo_grid_m),
+        trials: a.trials.unwrap_or(st.trials),
+        seed: a.seed.unwrap_or(st.seed),
+    };
+    check_positive("grid-m", opts.grid_m)?;
+    anyhow::ensure!(opts.trials > 0, "--trials must be at least 1");
+    let t0 = std::time::Instant::now();
+    let cells = match a.threads {
+        Some(n) => {
+            anyhow::ensure!(n > 0, "--threads must be at least 1");
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(n)
+                .build()?
+                .install(|| run_montecarlo(&sim, &opts))
+        }
+        None => run_montecarlo(&sim, &opts),
+    };
+    let elapsed = t0.elapsed();
+    anyhow::ensure!(
+        !cells.is_empty(),
+        "no start cells: the grid has no point inside the view and the room"
+    );
+    write_text(&a.out, &mc_csv(&cells))?;
+    let files = figure_4_5(&sim, &cells, opts.grid_m, opts.trials, &stem_of(&a.out))?;
+    let total: u64 = cells.iter().map(|c| c.trials).sum();
+    let succ: u64 = cells.iter().map(|c| c.successes).sum();
+    println!(
+        "{} cells x {} trials = {} flights in {:.2} s: overall success {:.1} %",
+        cells.len(),
+        opts.trials,
+        total,
+        elapsed.as_secs_f64(),
+        100.0 * succ as f64 / total.max(1) as f64
+    );
+    println!(
+        "wrote {} and {}",
+        a.out.display(),
+        files
+            .iter()
+            .map(|f| f.display().to_string())
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    Ok(())
+}
+
+// ----- reproduce -----
+
+/// Seeds of the simulated experiment protocols (Figures 4.2 and 4.3).
+const FRONT_PROTOCOL_SEED: u64 = 42;
+const EDGE_PROTOCOL_SEED: u64 = 43;
+
+/// The report's edge protocol: 30 launches a side along the view's edges, 5 cm apart,
+/// starting at the first 5 cm step from the window plane where both edges are
+/// geometrically feasible (the report calls its edge launches feasible).
+pub fn edge_protocol_starts(sim: &WindowSim) -> Vec<(f64, f64)> {
+    let step = 0.05;
+    let r = sim.scenario.vehicle.min_radius_m();
+    let mut first = step;
+    for k in 1..200 {
+        first = k as f64 * step;
+        let starts = view_edge_starts(sim, step, 1, first);
+        if starts.len() == 2
+            && starts
+                .iter()
+                .all(|&(x, y)| geometric_feasible(x, y, &sim.scenario.window, r))
+        {
+            break;
+        }
+    }
+    view_edge_starts(sim, step, 30, first)
+}
+
+fn protocol_figure(
+    sim: &WindowSim,
+    trials: &[ProtocolTrial],
+    id: &str,
+    title: &str,
+    out_dir: &Path,
+) -> Result<(FigureEntry, f64)> {
+    let stem = format!("fig{}", id.replace('.', "_"));
+    let mut csv = String::from(
+        "trial,launch_x_m,launch_y_m,launch_heading_deg,speed_mps,outcome,end_time_s\n",
+    );
+    let mut traj_csv = String::from("trial,time_s,x_m,y_m,heading_deg\n");
+    let mut series = scene_overlay(sim);
+    let mut ok = Vec::new();
+    let mut bad = Vec::new();
+    for (i, t) in trials.iter().enumerate() {
+        let l = &t.launch;
+        let _ = writeln!(
+            csv,
+            "{i},{:.4},{:.4},{:.3},{:.4},{},{:.4}",
+            l.x_m,
+            l.y_m,
+            l.heading_rad.to_degrees(),
+            l.speed_mps,
+            t.outcome.reason(),
+            t.outcome.time_s()
+        );
+        let mut rec = Vec::new();
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(t.noise_seed);
+        sim.fly(l, Some(&mut rng), Some(&mut rec));
+        for p in rec.iter().step_by(10) {
+            let _ = writeln!(
+                traj_csv,
+                "{i},{:.4},{:.4},{:.4},{:.3}",
+                p.time_s,
+                p.x_m,
+                p.y_m,
+                p.heading_rad.to_degrees()
+            );
+        }
+        series.push(Series {
+            label: String::new(),
+            points: rec.iter().step_by(5).map(|p| (p.x_m, p.y_m)).collect(),
+            style: Style::Line,
+        });
+        if t.outcome.is_success() {
+            ok.push((l.x_m, l.y_m))
+        } else {
+            bad.push((l.x_m, l.y_m))
+        }
+    }
+    let rate = ok.len() as f64 / trials.len().max(1) as f64;
+    series.push(Series {
+        label: "Success (launch point)".into(),
+        points: ok,
+        style: Style::Markers,
+    });
+    series.push(Series {
+        label: "Failure (launch point)".into(),
+        points: bad,
+        style: Style::Markers,
+    });
+    write_text(&out_dir.join(format!("{stem}.csv")), &csv)?;
+    write_text(&out_dir.join(format!("{stem}_trajectories.csv")), &traj_csv)?;
+    let (xr, yr) = room_ranges(sim);
+    plot::write_line_plot(
+        &LinePlot {
+            title: format!("{title}: {:.0} % success (simulated)", 100.0 * rate),
+            x_label: "x [m]".into(),
+            y_label: "y [m] (camera at origin)".into(),
+            series,
+            note: Some("Simulated stand-in for the report's flight experiments".into()),
+            x_range: xr,
+            y_range: yr,
+            equal_aspect: true,
+        },
+        &out_dir.join(&stem),
+    )?;
+    Ok((
+        FigureEntry {
+            id: id.into(),
+            title: title.into(),
+            caption: String::new(),
+            stem: stem.clone(),
+            csv: vec![format!("{stem}.csv"), format!("{stem}_trajectories.csv")],
+        },
+        rate,
+    ))
+}
+
+/// Writes Figures 4.1 to 4.5 (SVG, PNG and CSV) into `out_dir` and returns their entries.
+pub fn reproduce(out_dir: &Path) -> Result<Vec<FigureEntry>> {
+    let mut figs = Vec::new();
+    // 4.1: identification of the bundled log.
+    let log = parse_step_log(BUNDLED_YAW_STEP_LOG_CSV, "bundled yaw_step_response.csv")?;
+    let fit = fit_step_response(&log, &SysIdOptions::default())?;
+    figure_4_1(&log, &fit, &out_dir.join("fig4_1"), true)?;
+    figs.push(FigureEntry {
+        id: "4.1".into(),
+        title: "Yaw step response and fitted heading model".into(),
+        caption: format!(
+            "Step response to a clockwise 90-degree turn (reconstructed log) and the fitted model K/(1+Rs): K = {:.3} +- {:.3}, R = {:.3} +- {:.3} s (report: 0.95, 0.62 s); 10-90 % rise time {:.2} s, minimum turning radius {:.2} m at 1.2 m/s (report: 1.4 s, 1.07 m).",
+            fit.k, fit.k_std, fit.r_s, fit.r_s_std, fit.rise_time_s, fit.min_turn_radius_m
+        ),
+        stem: "fig4_1".into(),
+        csv: vec!["fig4_1.csv".into()],
+    });
+    let sim = WindowSim::new(&WindowScenario::default())?;
+    // 4.2 and 4.3: the report's experiment protocols, in simulation.
+    let front = protocol_trials(&sim, &[(0.0, 0.8); 20], FRONT_PROTOCOL_SEED);
+    let (mut e, rate) = protocol_figure(
+        &sim,
+        &front,
+        "4.2",
+        "20 launches 0.8 m in front of the camera",
+        out_dir,
+    )?;
+    e.caption = format!("Camera field of view and 20 simulated hand launches from 0.8 m in front of the camera, facing the window with the scenario's launch noise: {:.0} % succeed (report's flight experiments: 80 %).", 100.0 * rate);
+    figs.push(e);
+    let edge = protocol_trials(&sim, &edge_protocol_starts(&sim), EDGE_PROTOCOL_SEED);
+    let (mut e, rate) = protocol_figure(
+        &sim,
+        &edge,
+        "4.3",
+        "60 launches along the edges of the view",
+        out_dir,
+    )?;
+    e.caption = format!("Camera field of view and 60 simulated launches along its edges in 5 cm steps of distance from the window plane: {:.0} % succeed (report's flight experiments: 50 %).", 100.0 * rate);
+    figs.push(e);
+    // 4.4: reachable sets.
+    let grid = sim.scenario.study.reachable_grid_m;
+    let cells = run_reachable(&sim, grid);
+    write_text(&out_dir.join("fig4_4.csv"), &reach_csv(&cells))?;
+    figure_4_4(&sim, &cells, &out_dir.join("fig4_4"))?;
+    let geo_bad = cells.iter().filter(|c| !c.geometric_feasible).count();
+    let sim_bad = cells
+        .iter()
+        .filter(|c| c.geometric_feasible && !c.closed_loop_success)
+        .count();
+    figs.push(FigureEntry {
+        id: "4.4".into(),
+        title: "Backward reachable set".into(),
+        caption: format!(
+            "Starts on a {:.0} cm grid in the camera view, launched facing the window: {} cells, {} geometrically infeasible (minimum turning radius {:.2} m), {} more where the noise-free closed loop fails.",
+            grid * 100.0, cells.len(), geo_bad, sim.scenario.vehicle.min_radius_m(), sim_bad
+        ),
+        stem: "fig4_4".into(),
+        csv: vec!["fig4_4.csv".into()],
+    });
+    // 4.5: Monte Carlo.
+    let st = &sim.scenario.study;
+    let opts = SuccessMapOptions {
+        grid_m: st.montecarlo_grid_m,
+        trials: st.trials,
+        seed: st.seed,
+    };
+    let mc = run_montecarlo(&sim, &opts);
+    write_text(&out_dir.join("fig4_5.csv"), &mc_csv(&mc))?;
+    figure_4_5(&sim, &mc, opts.grid_m, opts.trials, &out_dir.join("fig4_5"))?;
+    let p_front = mc
+        .iter()
+        .find(|c| c.x_m.abs() < 1e-9 && (c.y_m - 0.8).abs() < 1e-9)
+        .map(|c| c.probability);
+    figs.push(FigureEntry {
+        id: "4.5".into(),
+        title: "Monte Carlo probability of success".into(),
+        caption: format!(
+            "Probability of success per {:.0} cm cell, {} trials each, launch heading uniform in [{:.0}, {:.0}] degrees plus launch noise (seed {}). At 0.8 m in front of the camera: {}. The circle marks the launch region of Figure 4.2.",
+            opts.grid_m * 100.0, opts.trials, st.heading_min_deg, st.heading_max_deg, opts.seed,
+            p_front.map(|p| format!("{:.0} %", 100.0 * p)).unwrap_or_else(|| "no cell".into())
+        ),
+        stem: "fig4_5".into(),
+        csv: vec!["fig4_5.csv".into()],
+    });
+    Ok(figs)
 }

@@ -207,7 +207,10 @@ mod tests {
         let half = 30f64.to_radians().tan();
         let u_left = c.project_px(2.0 * half, -2.0).unwrap();
         let u_right = c.project_px(-2.0 * half, -2.0).unwrap();
-        assert!(u_left.abs() < 1e-9 && (u_right - 640.0).abs() < 1e-9, "{u_left} {u_right}");
+        assert!(
+            u_left.abs() < 1e-9 && (u_right - 640.0).abs() < 1e-9,
+            "{u_left} {u_right}"
+        );
         assert!(c.project_px(0.0, 1.0).is_none());
         assert!((c.image_angle_rad(640.0) - 30f64.to_radians()).abs() < 1e-12);
     }

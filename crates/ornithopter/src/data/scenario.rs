@@ -82,7 +82,11 @@ fn apply_override(table: &mut toml::Table, text: &str) -> Result<(), ScenarioErr
 
 /// Parses scenario text, applies overrides and checks the result. `file` names the
 /// source in errors.
-pub fn parse_scenario(text: &str, file: &str, overrides: &[String]) -> Result<WindowScenario, ScenarioError> {
+pub fn parse_scenario(
+    text: &str,
+    file: &str,
+    overrides: &[String],
+) -> Result<WindowScenario, ScenarioError> {
     // Parse the file on its own first: errors then carry its line and column.
     let from_file: WindowScenario = toml::from_str(text).map_err(|e| ScenarioError::Parse {
         file: file.into(),
@@ -115,7 +119,10 @@ pub fn parse_scenario(text: &str, file: &str, overrides: &[String]) -> Result<Wi
 
 /// Reads a scenario file (or the bundled defaults when `path` is `None`) and applies
 /// overrides.
-pub fn load_scenario(path: Option<&Path>, overrides: &[String]) -> Result<WindowScenario, ScenarioError> {
+pub fn load_scenario(
+    path: Option<&Path>,
+    overrides: &[String],
+) -> Result<WindowScenario, ScenarioError> {
     match path {
         Some(p) => {
             let file = p.display().to_string();
@@ -144,7 +151,11 @@ mod tests {
         let s = parse_scenario(
             "",
             "x",
-            &["guidance.kp=2.5".into(), "camera.hfov_deg = 50".into(), "vehicle.max_steering_deg=45.0".into()],
+            &[
+                "guidance.kp=2.5".into(),
+                "camera.hfov_deg = 50".into(),
+                "vehicle.max_steering_deg=45.0".into(),
+            ],
         )
         .unwrap();
         assert_eq!(s.guidance.kp, 2.5);
@@ -154,13 +165,27 @@ mod tests {
 
     #[test]
     fn regress_errors_name_file_line_and_field() {
-        let e = parse_scenario("[camera]\nhfov_degs = 50\n", "s.toml", &[]).unwrap_err().to_string();
-        assert!(e.contains("s.toml") && e.contains("hfov_degs") && e.contains("line 2"), "{e}");
-        let e = parse_scenario("[camera]\nhfov_deg = \"wide\"\n", "s.toml", &[]).unwrap_err().to_string();
+        let e = parse_scenario("[camera]\nhfov_degs = 50\n", "s.toml", &[])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("s.toml") && e.contains("hfov_degs") && e.contains("line 2"),
+            "{e}"
+        );
+        let e = parse_scenario("[camera]\nhfov_deg = \"wide\"\n", "s.toml", &[])
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("line 2"), "{e}");
-        let e = parse_scenario("[camera]\nhfov_deg = 200\n", "s.toml", &[]).unwrap_err().to_string();
-        assert!(e.contains("camera.hfov_deg") && e.contains("(0, 180)"), "{e}");
-        let e = parse_scenario("", "s.toml", &["kp=3".into()]).unwrap_err().to_string();
+        let e = parse_scenario("[camera]\nhfov_deg = 200\n", "s.toml", &[])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("camera.hfov_deg") && e.contains("(0, 180)"),
+            "{e}"
+        );
+        let e = parse_scenario("", "s.toml", &["kp=3".into()])
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("section.key"), "{e}");
     }
 }

@@ -209,7 +209,10 @@ mod tests {
         let text = "time_s,reference_heading_rad,measured_heading_rad\n0,0,0\n0.1,abc,0\n";
         let err = parse_step_log(text, "log.csv").unwrap_err().to_string();
         assert!(err.contains("log.csv: line 3"), "{err}");
-        assert!(err.contains("reference_heading_rad") && err.contains("finite number"), "{err}");
+        assert!(
+            err.contains("reference_heading_rad") && err.contains("finite number"),
+            "{err}"
+        );
     }
 
     #[test]
@@ -217,16 +220,25 @@ mod tests {
         let err = parse_step_log("time_s,reference_heading_rad\n0,0\n", "a.csv")
             .unwrap_err()
             .to_string();
-        assert!(err.contains("measured_heading_rad or measured_heading_deg"), "{err}");
+        assert!(
+            err.contains("measured_heading_rad or measured_heading_deg"),
+            "{err}"
+        );
         let err = parse_step_log(
             "time_s,reference_heading_rad,measured_heading_rad\n0,0,0\n0,0,0\n",
             "b.csv",
         )
         .unwrap_err()
         .to_string();
-        assert!(err.contains("line 3") && err.contains("does not increase"), "{err}");
+        assert!(
+            err.contains("line 3") && err.contains("does not increase"),
+            "{err}"
+        );
         assert!(matches!(
-            parse_step_log("time_s,reference_heading_rad,measured_heading_rad\n", "c.csv"),
+            parse_step_log(
+                "time_s,reference_heading_rad,measured_heading_rad\n",
+                "c.csv"
+            ),
             Err(StepLogError::Empty { .. })
         ));
     }

@@ -72,7 +72,8 @@ pub fn reconstruct_yaw_step_log(recipe: &StepLogRecipe) -> StepLog {
         };
         log.time_s.push(t);
         log.reference_rad.push(reference);
-        log.measured_rad.push(ideal + recipe.noise_std_rad * gaussian(&mut rng));
+        log.measured_rad
+            .push(ideal + recipe.noise_std_rad * gaussian(&mut rng));
     }
     log
 }
@@ -123,7 +124,10 @@ mod tests {
     #[test]
     fn regress_bundled_log_regenerates_bit_for_bit() {
         let csv = step_log_to_csv(&reconstruct_yaw_step_log(&StepLogRecipe::default()));
-        assert!(csv == BUNDLED_YAW_STEP_LOG_CSV, "bundled CSV differs from the generator");
+        assert!(
+            csv == BUNDLED_YAW_STEP_LOG_CSV,
+            "bundled CSV differs from the generator"
+        );
         assert_eq!(
             recipe_metadata_toml(&StepLogRecipe::default()),
             BUNDLED_YAW_STEP_LOG_META_TOML
@@ -138,6 +142,10 @@ mod tests {
         assert!((fit.r_s / 0.62 - 1.0).abs() < 0.02, "R = {}", fit.r_s);
         // Report: 1.4 s rise time and 1.07 m radius (it rounds R ln 9 = 1.36 s up).
         assert!((fit.rise_time_s - 1.4).abs() < 0.06, "{}", fit.rise_time_s);
-        assert!((fit.min_turn_radius_m - 1.07).abs() < 0.05, "{}", fit.min_turn_radius_m);
+        assert!(
+            (fit.min_turn_radius_m - 1.07).abs() < 0.05,
+            "{}",
+            fit.min_turn_radius_m
+        );
     }
 }

@@ -355,7 +355,12 @@ mod tests {
 
     #[test]
     fn regress_invalid_parameters_are_rejected() {
-        assert!(YawModel::new(HeadingModel { k: 0.95, r_s: 0.0 }, 1.2, TurnLimit::default()).is_err());
+        assert!(YawModel::new(
+            HeadingModel { k: 0.95, r_s: 0.0 },
+            1.2,
+            TurnLimit::default()
+        )
+        .is_err());
         assert!(YawModel::new(HeadingModel::default(), -1.0, TurnLimit::default()).is_err());
         assert!(YawModel::new(
             HeadingModel::default(),

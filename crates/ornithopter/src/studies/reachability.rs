@@ -58,7 +58,11 @@ pub struct ReachCell {
 
 /// Both sets on a grid of spacing `grid_m`, flights run in parallel (deterministic:
 /// no randomness is involved).
-pub fn reachable_set(sim: &WindowSim, grid_m: f64, progress: &(dyn Fn(u64) + Sync)) -> Vec<ReachCell> {
+pub fn reachable_set(
+    sim: &WindowSim,
+    grid_m: f64,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Vec<ReachCell> {
     let cells = sim.start_cells(grid_m);
     let r = sim.scenario.vehicle.min_radius_m();
     super::montecarlo::run_monte_carlo(
@@ -121,12 +125,18 @@ mod tests {
         let cells = reachable_set(&sim, 0.1, &|_| {});
         assert!(!cells.is_empty());
         let infeasible = cells.iter().filter(|c| !c.geometric_feasible).count();
-        assert!(infeasible > 0, "default view must include infeasible corners");
+        assert!(
+            infeasible > 0,
+            "default view must include infeasible corners"
+        );
         for c in &cells {
             assert!(c.geometric_feasible || !c.closed_loop_success, "{c:?}");
         }
         // In front of the camera the closed loop succeeds.
-        let front = cells.iter().find(|c| c.x_m == 0.0 && (c.y_m - 0.8).abs() < 1e-9).unwrap();
+        let front = cells
+            .iter()
+            .find(|c| c.x_m == 0.0 && (c.y_m - 0.8).abs() < 1e-9)
+            .unwrap();
         assert!(front.closed_loop_success);
     }
 }

@@ -39,7 +39,9 @@ pub enum SysIdError {
         needed: usize,
     },
     /// Columns of different lengths.
-    #[error("columns have different lengths (time {time}, reference {reference}, measured {measured})")]
+    #[error(
+        "columns have different lengths (time {time}, reference {reference}, measured {measured})"
+    )]
     LengthMismatch {
         /// Time samples.
         time: usize,
@@ -268,13 +270,15 @@ pub fn fit_step_response(log: &StepLog, opts: &SysIdOptions) -> Result<SysIdFit,
     let mean = y.iter().sum::<f64>() / n as f64;
     let spread = y.iter().map(|v| (v - mean).abs()).fold(0.0, f64::max);
     if spread < 1e-12 {
-        return Err(SysIdError::NoResponse("the measured heading is constant".into()));
+        return Err(SysIdError::NoResponse(
+            "the measured heading is constant".into(),
+        ));
     }
     // Initial guess: K from the settled tail, R from the 63 % crossing.
     let tail = (n - step_idx).div_ceil(10).max(1);
     let y_end = y[n - tail..].iter().sum::<f64>() / tail as f64;
     let k0 = (y_end - y_pre) / amp;
-    if !(k0 > 0.05) {
+    if k0.is_nan() || k0 <= 0.05 {
         return Err(SysIdError::NoResponse(format!(
             "the measured heading settles at {:.3} of the step (needs to follow it)",
             k0
@@ -346,7 +350,8 @@ pub fn fit_step_response(log: &StepLog, opts: &SysIdOptions) -> Result<SysIdFit,
             let rt = residuals(&trial);
             let st = sse(&rt);
             if st.is_finite() && st <= s {
-                let step_small = (0..np).all(|d| (trial[d] - p[d]).abs() <= 1e-10 * p[d].abs().max(1e-3));
+                let step_small =
+                    (0..np).all(|d| (trial[d] - p[d]).abs() <= 1e-10 * p[d].abs().max(1e-3));
                 let rel = (s - st) / s.max(1e-300);
                 p = trial;
                 r = rt;
@@ -377,9 +382,9 @@ pub fn fit_step_response(log: &StepLog, opts: &SysIdOptions) -> Result<SysIdFit,
     let a = j.transpose() * &j;
     let dof = (n - np).max(1) as f64;
     let s2 = s / dof;
-    let cov = a
-        .try_inverse()
-        .ok_or_else(|| SysIdError::NoConvergence("parameters not identifiable (singular Jacobian)".into()))?;
+    let cov = a.try_inverse().ok_or_else(|| {
+        SysIdError::NoConvergence("parameters not identifiable (singular Jacobian)".into())
+    })?;
     let std = |d: usize| (s2 * cov[(d, d)]).max(0.0).sqrt();
     let after_step_s = log.time_s[n - 1] - t_step;
     let needed_s = 2.0 * p[1] + p[2];
@@ -441,7 +446,11 @@ mod tests {
         for i in 0..=500 {
             let t = -1.0 + i as f64 * 0.01;
             let te = t - delay;
-            let y = if te >= 0.0 { k * amp * (1.0 - (-te / r).exp()) } else { 0.0 };
+            let y = if te >= 0.0 {
+                k * amp * (1.0 - (-te / r).exp())
+            } else {
+                0.0
+            };
             // Uniform noise of the given standard deviation.
             let e = noise * 3f64.sqrt() * (2.0 * rng.random::<f64>() - 1.0);
             log.time_s.push(t);
@@ -456,7 +465,10 @@ mod tests {
         let log = synthetic(0.8, 0.45, 0.0, 0.02, 7);
         let fit = fit_step_response(&log, &SysIdOptions::default()).unwrap();
         assert!((fit.k - 0.8).abs() < 4.0 * fit.k_std.max(1e-3), "{fit:?}");
-        assert!((fit.r_s - 0.45).abs() < 4.0 * fit.r_s_std.max(1e-3), "{fit:?}");
+        assert!(
+            (fit.r_s - 0.45).abs() < 4.0 * fit.r_s_std.max(1e-3),
+            "{fit:?}"
+        );
         assert!((fit.k - 0.8).abs() < 0.01 && (fit.r_s - 0.45).abs() < 0.01);
         assert!((fit.rms_residual_rad - 0.02).abs() < 0.004);
     }
@@ -484,7 +496,10 @@ mod tests {
     fn val_noise_free_fit_is_exact_and_radius_follows_report_rule() {
         let log = synthetic(0.95, 0.62, 0.0, 0.0, 1);
         let fit = fit_step_response(&log, &SysIdOptions::default()).unwrap();
-        assert!((fit.k - 0.95).abs() < 1e-6 && (fit.r_s - 0.62).abs() < 1e-6, "{fit:?}");
+        assert!(
+            (fit.k - 0.95).abs() < 1e-6 && (fit.r_s - 0.62).abs() < 1e-6,
+            "{fit:?}"
+        );
         let expect_radius = 1.2 * 0.62 * 9f64.ln() / std::f64::consts::FRAC_PI_2;
         assert!((fit.min_turn_radius_m - expect_radius).abs() < 1e-5);
         let mr = fit.measured_rise_time_s.unwrap();

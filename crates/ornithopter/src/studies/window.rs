@@ -476,7 +476,12 @@ pub struct WindowSim {
     decay: f64,
 }
 
-fn check(ok: bool, field: &'static str, value: impl ToString, expected: &'static str) -> Result<(), ScenarioParamError> {
+fn check(
+    ok: bool,
+    field: &'static str,
+    value: impl ToString,
+    expected: &'static str,
+) -> Result<(), ScenarioParamError> {
     if ok {
         Ok(())
     } else {
@@ -493,11 +498,25 @@ impl WindowSim {
     pub fn new(scenario: &WindowScenario) -> Result<Self, ScenarioParamError> {
         let s = scenario;
         let v = &s.vehicle;
-        YawModel::new(HeadingModel { k: v.k, r_s: v.r_s }, v.speed_mps, v.turn_limit())?;
+        YawModel::new(
+            HeadingModel { k: v.k, r_s: v.r_s },
+            v.speed_mps,
+            v.turn_limit(),
+        )?;
         let pos = |x: f64| x.is_finite() && x > 0.0;
         let nonneg = |x: f64| x.is_finite() && x >= 0.0;
-        check(pos(v.inner_loop_hz), "vehicle.inner_loop_hz", v.inner_loop_hz, "a positive rate in Hz")?;
-        check(pos(s.window.width_m), "window.width_m", s.window.width_m, "a positive width in m")?;
+        check(
+            pos(v.inner_loop_hz),
+            "vehicle.inner_loop_hz",
+            v.inner_loop_hz,
+            "a positive rate in Hz",
+        )?;
+        check(
+            pos(s.window.width_m),
+            "window.width_m",
+            s.window.width_m,
+            "a positive width in m",
+        )?;
         check(
             nonneg(s.window.clearance_m) && s.window.usable_half_width_m() > 0.0,
             "window.clearance_m",
@@ -517,11 +536,36 @@ impl WindowSim {
             "a back wall below window.plane_y_m (the room is on the side y < plane)",
         )?;
         let c = &s.camera;
-        check(c.hfov_deg > 0.0 && c.hfov_deg < 180.0, "camera.hfov_deg", c.hfov_deg, "an angle in (0, 180) degrees")?;
-        check(c.width_px > 0, "camera.width_px", c.width_px, "a positive number of pixels")?;
-        check(pos(c.frame_rate_hz), "camera.frame_rate_hz", c.frame_rate_hz, "a positive rate in Hz")?;
-        check(nonneg(c.pixel_noise_std_px), "camera.pixel_noise_std_px", c.pixel_noise_std_px, "a non-negative number of pixels")?;
-        check(nonneg(c.latency_s), "camera.latency_s", c.latency_s, "a non-negative time in s")?;
+        check(
+            c.hfov_deg > 0.0 && c.hfov_deg < 180.0,
+            "camera.hfov_deg",
+            c.hfov_deg,
+            "an angle in (0, 180) degrees",
+        )?;
+        check(
+            c.width_px > 0,
+            "camera.width_px",
+            c.width_px,
+            "a positive number of pixels",
+        )?;
+        check(
+            pos(c.frame_rate_hz),
+            "camera.frame_rate_hz",
+            c.frame_rate_hz,
+            "a positive rate in Hz",
+        )?;
+        check(
+            nonneg(c.pixel_noise_std_px),
+            "camera.pixel_noise_std_px",
+            c.pixel_noise_std_px,
+            "a non-negative number of pixels",
+        )?;
+        check(
+            nonneg(c.latency_s),
+            "camera.latency_s",
+            c.latency_s,
+            "a non-negative time in s",
+        )?;
         check(
             nonneg(c.lost_track_timeout_s),
             "camera.lost_track_timeout_s",
@@ -529,23 +573,93 @@ impl WindowSim {
             "a non-negative time in s",
         )?;
         let g = &s.guidance;
-        check(pos(g.rate_hz), "guidance.rate_hz", g.rate_hz, "a positive rate in Hz")?;
+        check(
+            pos(g.rate_hz),
+            "guidance.rate_hz",
+            g.rate_hz,
+            "a positive rate in Hz",
+        )?;
         check(g.kp.is_finite(), "guidance.kp", g.kp, "a finite gain")?;
-        check(g.kd_s.is_finite(), "guidance.kd_s", g.kd_s, "a finite gain in s")?;
-        check(pos(g.max_command_deg), "guidance.max_command_deg", g.max_command_deg, "a positive angle in degrees")?;
-        check(pos(g.assumed_range_m), "guidance.assumed_range_m", g.assumed_range_m, "a positive range in m")?;
-        check(nonneg(g.radio_latency_s), "guidance.radio_latency_s", g.radio_latency_s, "a non-negative time in s")?;
+        check(
+            g.kd_s.is_finite(),
+            "guidance.kd_s",
+            g.kd_s,
+            "a finite gain in s",
+        )?;
+        check(
+            pos(g.max_command_deg),
+            "guidance.max_command_deg",
+            g.max_command_deg,
+            "a positive angle in degrees",
+        )?;
+        check(
+            pos(g.assumed_range_m),
+            "guidance.assumed_range_m",
+            g.assumed_range_m,
+            "a positive range in m",
+        )?;
+        check(
+            nonneg(g.radio_latency_s),
+            "guidance.radio_latency_s",
+            g.radio_latency_s,
+            "a non-negative time in s",
+        )?;
         let l = &s.launch;
-        check(nonneg(l.position_std_m), "launch.position_std_m", l.position_std_m, "a non-negative length in m")?;
-        check(nonneg(l.heading_std_deg), "launch.heading_std_deg", l.heading_std_deg, "a non-negative angle in degrees")?;
-        check(nonneg(l.speed_std_mps), "launch.speed_std_mps", l.speed_std_mps, "a non-negative speed in m/s")?;
+        check(
+            nonneg(l.position_std_m),
+            "launch.position_std_m",
+            l.position_std_m,
+            "a non-negative length in m",
+        )?;
+        check(
+            nonneg(l.heading_std_deg),
+            "launch.heading_std_deg",
+            l.heading_std_deg,
+            "a non-negative angle in degrees",
+        )?;
+        check(
+            nonneg(l.speed_std_mps),
+            "launch.speed_std_mps",
+            l.speed_std_mps,
+            "a non-negative speed in m/s",
+        )?;
         let st = &s.study;
-        check(pos(st.max_flight_s), "study.max_flight_s", st.max_flight_s, "a positive time in s")?;
-        check(nonneg(st.min_distance_m), "study.min_distance_m", st.min_distance_m, "a non-negative distance in m")?;
-        check(nonneg(st.wall_margin_m), "study.wall_margin_m", st.wall_margin_m, "a non-negative distance in m")?;
-        check(pos(st.reachable_grid_m), "study.reachable_grid_m", st.reachable_grid_m, "a positive spacing in m")?;
-        check(pos(st.montecarlo_grid_m), "study.montecarlo_grid_m", st.montecarlo_grid_m, "a positive spacing in m")?;
-        check(st.trials > 0, "study.trials", st.trials, "at least one trial")?;
+        check(
+            pos(st.max_flight_s),
+            "study.max_flight_s",
+            st.max_flight_s,
+            "a positive time in s",
+        )?;
+        check(
+            nonneg(st.min_distance_m),
+            "study.min_distance_m",
+            st.min_distance_m,
+            "a non-negative distance in m",
+        )?;
+        check(
+            nonneg(st.wall_margin_m),
+            "study.wall_margin_m",
+            st.wall_margin_m,
+            "a non-negative distance in m",
+        )?;
+        check(
+            pos(st.reachable_grid_m),
+            "study.reachable_grid_m",
+            st.reachable_grid_m,
+            "a positive spacing in m",
+        )?;
+        check(
+            pos(st.montecarlo_grid_m),
+            "study.montecarlo_grid_m",
+            st.montecarlo_grid_m,
+            "a positive spacing in m",
+        )?;
+        check(
+            st.trials > 0,
+            "study.trials",
+            st.trials,
+            "at least one trial",
+        )?;
         check(
             st.heading_min_deg <= st.heading_max_deg,
             "study.heading_max_deg",
@@ -835,7 +949,10 @@ pub fn success_map(
 ) -> Vec<CellResult> {
     let cells = sim.start_cells(opts.grid_m);
     let st = &sim.scenario.study;
-    let (h0, h1) = (st.heading_min_deg.to_radians(), st.heading_max_deg.to_radians());
+    let (h0, h1) = (
+        st.heading_min_deg.to_radians(),
+        st.heading_max_deg.to_radians(),
+    );
     let n = cells.len() as u64 * opts.trials;
     let trials = opts.trials;
     let outcomes = super::montecarlo::run_monte_carlo(
@@ -891,6 +1008,8 @@ pub struct ProtocolTrial {
     pub launch: Launch,
     /// Its outcome.
     pub outcome: Outcome,
+    /// Seed of its pixel-noise stream (to fly it again, e.g. to record it).
+    pub noise_seed: u64,
 }
 
 /// The report's hand-launch protocol in simulation: nominal launches facing the window
@@ -902,10 +1021,12 @@ pub fn protocol_trials(sim: &WindowSim, starts: &[(f64, f64)], seed: u64) -> Vec
         .iter()
         .map(|&(x, y)| {
             let launch = sim.perturb_launch(&sim.nominal_launch(x, y, 0.0), &mut rng);
-            let mut noise = rand_pcg::Pcg64::seed_from_u64(rng.random::<u64>());
+            let noise_seed = rng.random::<u64>();
+            let mut noise = rand_pcg::Pcg64::seed_from_u64(noise_seed);
             ProtocolTrial {
                 launch,
                 outcome: sim.fly(&launch, Some(&mut noise), None),
+                noise_seed,
             }
         })
         .collect()
@@ -993,6 +1114,32 @@ mod tests {
         assert!(o.is_success(), "{o:?}");
         let o = s.fly(&s.nominal_launch(-0.5, 1.0, 0.0), None, None);
         assert!(o.is_success(), "{o:?}");
+    }
+
+    #[test]
+    fn val_success_map_reproducible_by_seed_and_independent_of_threads() {
+        let s = sim();
+        let opts = SuccessMapOptions {
+            grid_m: 0.4,
+            trials: 8,
+            seed: 99,
+        };
+        let one = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        let two = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
+        let a = one.install(|| success_map(&s, &opts, &|_| {}));
+        let b = two.install(|| success_map(&s, &opts, &|_| {}));
+        let c = two.install(|| success_map(&s, &opts, &|_| {}));
+        assert_eq!(a, b);
+        assert_eq!(b, c);
+        let other = success_map(&s, &SuccessMapOptions { seed: 100, ..opts }, &|_| {});
+        assert_ne!(a, other, "a different seed must draw different trials");
+        assert!(a.iter().any(|c| c.successes > 0) && a.iter().any(|c| c.successes < c.trials));
     }
 
     #[test]
