@@ -19,12 +19,12 @@ pub const BUNDLED_WINDOW_SCENARIO_TOML: &str =
 #[derive(Debug, thiserror::Error)]
 pub enum ScenarioError {
     /// The file could not be read.
-    #[error("{file}: {source}")]
+    #[error("{file}: {error}")]
     Io {
         /// File path.
         file: String,
         /// Underlying error.
-        source: std::io::Error,
+        error: std::io::Error,
     },
     /// The file is not valid TOML or does not match the scenario's fields.
     #[error("{file}: {message}")]
@@ -43,12 +43,12 @@ pub enum ScenarioError {
         message: String,
     },
     /// A value is out of range.
-    #[error("{file}: {source}")]
+    #[error("{file}: {error}")]
     Invalid {
         /// File path (or `<defaults>`).
         file: String,
         /// What is wrong.
-        source: ScenarioParamError,
+        error: ScenarioParamError,
     },
 }
 
@@ -110,9 +110,9 @@ pub fn parse_scenario(
             })?
     };
     // Line numbers are lost once overrides are merged; the `section.key` names the field.
-    crate::studies::window::WindowSim::new(&scenario).map_err(|source| ScenarioError::Invalid {
+    crate::studies::window::WindowSim::new(&scenario).map_err(|error| ScenarioError::Invalid {
         file: file.into(),
-        source,
+        error,
     })?;
     Ok(scenario)
 }
@@ -126,9 +126,9 @@ pub fn load_scenario(
     match path {
         Some(p) => {
             let file = p.display().to_string();
-            let text = std::fs::read_to_string(p).map_err(|source| ScenarioError::Io {
+            let text = std::fs::read_to_string(p).map_err(|error| ScenarioError::Io {
                 file: file.clone(),
-                source,
+                error,
             })?;
             parse_scenario(&text, &file, overrides)
         }

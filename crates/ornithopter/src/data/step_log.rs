@@ -21,12 +21,12 @@ use crate::studies::sysid::StepLog;
 #[derive(Debug, thiserror::Error)]
 pub enum StepLogError {
     /// The file could not be read or written.
-    #[error("{file}: {source}")]
+    #[error("{file}: {error}")]
     Io {
         /// File path.
         file: String,
         /// Underlying error.
-        source: std::io::Error,
+        error: std::io::Error,
     },
     /// A required column is missing from the header.
     #[error("{file}: line 1: missing column `{expected}` (header is `{found}`)")]
@@ -159,9 +159,9 @@ pub fn parse_step_log(text: &str, file: &str) -> Result<StepLog, StepLogError> {
 /// Reads a step-response log file.
 pub fn read_step_log(path: &Path) -> Result<StepLog, StepLogError> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|source| StepLogError::Io {
+    let text = std::fs::read_to_string(path).map_err(|error| StepLogError::Io {
         file: file.clone(),
-        source,
+        error,
     })?;
     parse_step_log(&text, &file)
 }
@@ -181,10 +181,10 @@ pub fn step_log_to_csv(log: &StepLog) -> String {
 
 /// Writes a log atomically.
 pub fn write_step_log(path: &Path, log: &StepLog) -> Result<(), StepLogError> {
-    super::io::write_atomic(path, step_log_to_csv(log).as_bytes()).map_err(|source| {
+    super::io::write_atomic(path, step_log_to_csv(log).as_bytes()).map_err(|error| {
         StepLogError::Io {
             file: path.display().to_string(),
-            source,
+            error,
         }
     })
 }
