@@ -7,6 +7,7 @@ pub mod model_file;
 pub mod reconstruct;
 pub mod scenario;
 pub mod step_log;
+pub mod yaw_reconstruction;
 
 pub use error::DataError;
 pub use model_file::{load_model, LoadedModel};
