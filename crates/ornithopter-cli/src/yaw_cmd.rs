@@ -241,7 +241,10 @@ fn scene_overlay(sim: &WindowSim) -> Vec<Series> {
     ]
 }
 
-fn room_ranges(sim: &WindowSim) -> (Option<(f64, f64)>, Option<(f64, f64)>) {
+/// Plot ranges `(x, y)` of the room, m.
+type RoomRanges = (Option<(f64, f64)>, Option<(f64, f64)>);
+
+fn room_ranges(sim: &WindowSim) -> RoomRanges {
     let r = &sim.scenario.room;
     (
         Some((r.x_min_m - 0.1, r.x_max_m + 0.1)),
