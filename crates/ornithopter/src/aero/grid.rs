@@ -279,6 +279,62 @@ impl Axis {
     }
 }
 
+impl Axis {
+    /// Interpolation weights over four consecutive nodes (as [`Axis::weights`]) together
+    /// with their derivatives with respect to the coordinate, per unit of the axis.
+    ///
+    /// The derivative is that of the interpolant inside the cell `loc` names; at a node
+    /// the interpolant of [`Interpolation::Linear`] has a kink and this is the slope of
+    /// the cell on the node's upper side (the cell `locate` picks). Outside the axis
+    /// under [`OutOfGrid::Clamp`] or [`OutOfGrid::Error`] the value is held, so the
+    /// slopes are zero; under [`OutOfGrid::Extrapolate`] they are the edge cell's.
+    pub(crate) fn weights_and_slopes(
+        &self,
+        loc: Located,
+        method: Interpolation,
+    ) -> ([usize; 4], [f64; 4], [f64; 4]) {
+        let (idx, w) = self.weights(loc, method);
+        let i = loc.index;
+        let t = loc.frac;
+        let x = &self.nodes;
+        let n = x.len();
+        let h = x[i + 1] - x[i];
+        if loc.outside && self.policy != OutOfGrid::Extrapolate {
+            return (idx, w, [0.0; 4]);
+        }
+        if method == Interpolation::Linear || !(0.0..=1.0).contains(&t) {
+            return (idx, w, [-1.0 / h, 1.0 / h, 0.0, 0.0]);
+        }
+        // d/dt of the cubic Hermite basis, then d/dx = (d/dt) / h.
+        let t2 = t * t;
+        let d00 = 6.0 * t2 - 6.0 * t;
+        let d10 = 3.0 * t2 - 4.0 * t + 1.0;
+        let d01 = -6.0 * t2 + 6.0 * t;
+        let d11 = 3.0 * t2 - 2.0 * t;
+        let mut d = [0.0, d00, d01, 0.0];
+        if i > 0 {
+            let c = d10 * h / (x[i + 1] - x[i - 1]);
+            d[2] += c;
+            d[0] -= c;
+        } else {
+            d[2] += d10;
+            d[1] -= d10;
+        }
+        if i + 2 < n {
+            let c = d11 * h / (x[i + 2] - x[i]);
+            d[3] += c;
+            d[1] -= c;
+        } else {
+            d[2] += d11;
+            d[1] -= d11;
+        }
+        for v in &mut d {
+            *v /= h;
+        }
+        (idx, w, d)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -15,6 +15,7 @@ pub mod table;
 pub use corrections::{AppliedCorrection, Correction, CorrectionStep};
 pub use grid::{Axis, GridError, Interpolation, OutOfGrid};
 pub use model::{
-    AeroError, AeroModel, ClosedWingTable, FlappingTable, OutOfGridCounts, Policies, RawAero,
+    AeroError, AeroModel, ClosedWingTable, FlappingTable, ForceGradient, OutOfGridCounts, Policies,
+    RawAero,
 };
 pub use table::{Table3, TableLookup};

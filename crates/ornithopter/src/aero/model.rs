@@ -141,6 +141,18 @@ impl OutOfGridCounts {
     }
 }
 
+/// Derivatives of thrust, lift and moment with respect to the look-up coordinates; each
+/// field holds `(dT, dL, dM)` per unit of its coordinate.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct ForceGradient {
+    /// Per percent of duty cycle (N/%, N/%, N m/%).
+    pub d_duty: AeroForces,
+    /// Per radian of angle of attack (N/rad, N/rad, N m/rad).
+    pub d_aoa: AeroForces,
+    /// Per m/s of airspeed (N s/m, N s/m, N s).
+    pub d_airspeed: AeroForces,
+}
+
 /// The effective aerodynamic model: the table the simulator looks up, plus the record of
 /// how it was made.
 #[derive(Debug, Clone, PartialEq)]
@@ -201,6 +213,38 @@ impl AeroModel {
                 thrust_n: r.values[0],
                 lift_n: r.values[1],
                 moment_nm: r.values[2],
+            },
+            r.outside,
+        )
+    }
+
+    /// Forces and moment at a flight condition with their exact derivatives with
+    /// respect to the three look-up coordinates (see [`Table3::lookup_with_gradient`]),
+    /// and the out-of-grid flags.
+    pub fn forces_with_gradient(
+        &self,
+        duty_pct: f64,
+        aoa_rad: f64,
+        airspeed_mps: f64,
+    ) -> (AeroForces, ForceGradient, u8) {
+        let (r, g) = self
+            .table
+            .lookup_with_gradient([duty_pct, aoa_rad, airspeed_mps]);
+        let col = |k: usize| AeroForces {
+            thrust_n: g[0][k],
+            lift_n: g[1][k],
+            moment_nm: g[2][k],
+        };
+        (
+            AeroForces {
+                thrust_n: r.values[0],
+                lift_n: r.values[1],
+                moment_nm: r.values[2],
+            },
+            ForceGradient {
+                d_duty: col(0),
+                d_aoa: col(1),
+                d_airspeed: col(2),
             },
             r.outside,
         )

@@ -171,6 +171,56 @@ impl Table3 {
     }
 }
 
+impl Table3 {
+    /// Interpolates at `x` like [`Table3::lookup`] and also returns the exact gradient of
+    /// the interpolant: `grad[c][k]` is the derivative of output `c` with respect to
+    /// coordinate `k`, per unit of that axis.
+    ///
+    /// Both interpolants are differentiable inside a cell (multilinear: each output is a
+    /// product of linear factors; cubic: of Hermite polynomials), so the gradient is the
+    /// tensor product of the weights with one factor replaced by its derivative. On a
+    /// cell face the multilinear gradient is the one-sided value of the cell the look-up
+    /// uses; outside a clamped axis the derivative along it is zero.
+    pub fn lookup_with_gradient(&self, x: [f64; 3]) -> (TableLookup, [[f64; 3]; 3]) {
+        let l = [
+            self.axes[0].locate(x[0]),
+            self.axes[1].locate(x[1]),
+            self.axes[2].locate(x[2]),
+        ];
+        let outside =
+            (l[0].outside as u8) | ((l[1].outside as u8) << 1) | ((l[2].outside as u8) << 2);
+        let m = self.interpolation;
+        let (i0, w0, d0) = self.axes[0].weights_and_slopes(l[0], m);
+        let (i1, w1, d1) = self.axes[1].weights_and_slopes(l[1], m);
+        let (i2, w2, d2) = self.axes[2].weights_and_slopes(l[2], m);
+        let mut values = [0.0; 3];
+        let mut grad = [[0.0; 3]; 3];
+        for a in 0..4 {
+            for b in 0..4 {
+                for c in 0..4 {
+                    let w = w0[a] * w1[b] * w2[c];
+                    let g = [
+                        d0[a] * w1[b] * w2[c],
+                        w0[a] * d1[b] * w2[c],
+                        w0[a] * w1[b] * d2[c],
+                    ];
+                    if w == 0.0 && g == [0.0; 3] {
+                        continue;
+                    }
+                    let v = &self.values[self.flat(i0[a], i1[b], i2[c])];
+                    for o in 0..3 {
+                        values[o] += w * v[o];
+                        for k in 0..3 {
+                            grad[o][k] += g[k] * v[o];
+                        }
+                    }
+                }
+            }
+        }
+        (TableLookup { values, outside }, grad)
+    }
+}
+
 #[cfg(test)]
 #[allow(clippy::needless_range_loop)] // parallel arrays read clearer by index
 mod tests {
@@ -264,6 +314,44 @@ mod tests {
                 prop_assert!(got[c] >= lo - 1e-12 && got[c] <= hi + 1e-12);
             }
         }
+    }
+
+    #[test]
+    fn val_gradient_matches_central_differences_inside_cells() {
+        for m in [Interpolation::Linear, Interpolation::Cubic] {
+            let t = grid(wiggly, m);
+            // Points away from cell faces, where both interpolants are smooth.
+            for x in [[63.0, 0.17, 1.23], [88.0, -0.8, 0.31], [51.5, 1.1, 2.77]] {
+                let (look, g) = t.lookup_with_gradient(x);
+                let plain = t.lookup(x).values;
+                for c in 0..3 {
+                    assert!((look.values[c] - plain[c]).abs() < 1e-12, "{m:?}");
+                }
+                for k in 0..3 {
+                    let h = 1e-6;
+                    let (mut xp, mut xm) = (x, x);
+                    xp[k] += h;
+                    xm[k] -= h;
+                    let (fp, fm) = (t.lookup(xp).values, t.lookup(xm).values);
+                    for c in 0..3 {
+                        let fd = (fp[c] - fm[c]) / (2.0 * h);
+                        assert!(
+                            (g[c][k] - fd).abs() < 1e-6 * fd.abs().max(1.0),
+                            "{m:?} x {x:?} out {c} axis {k}: exact {} fd {fd}",
+                            g[c][k]
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn val_gradient_is_zero_along_a_clamped_axis_outside_it() {
+        let t = grid(wiggly, Interpolation::Linear);
+        let (_, g) = t.lookup_with_gradient([120.0, 0.17, 1.23]);
+        assert!(g.iter().all(|row| row[0] == 0.0));
+        assert!(g.iter().any(|row| row[1] != 0.0));
     }
 
     #[test]

@@ -6,6 +6,9 @@
 //! it to the physical range 0 to 100 %.
 
 pub mod guidance;
+pub mod lqr;
+pub mod mpc;
+pub mod riccati;
 
 use thiserror::Error;
 

@@ -1,6 +1,7 @@
 //! Studies built on the models: trim, sweeps, system identification, reachability and
 //! Monte Carlo.
 
+pub mod linear;
 pub mod montecarlo;
 pub mod reachability;
 pub mod sweep;
