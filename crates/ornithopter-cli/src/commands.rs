@@ -255,9 +255,11 @@ pub fn flight_csv(out: &SimOutcome) -> String {
 /// Arguments of `trim`.
 #[derive(Args, Debug)]
 pub struct TrimArgs {
-    /// Duty cycle, percent.
-    #[arg(long, value_name = "P")]
-    pub duty_pct: f64,
+    /// Duty cycle, percent (required unless `--sweep`).
+    #[arg(long, value_name = "P", required_unless_present = "sweep")]
+    pub duty_pct: Option<f64>,
+    #[command(flatten)]
+    pub sweep: crate::control_cmd::SweepArgs,
     #[command(flatten)]
     pub model: ModelArg,
     /// Output format.
@@ -294,12 +296,18 @@ pub fn trim_json(t: &TrimPoint) -> serde_json::Value {
 
 /// `ornithopter trim`.
 pub fn trim(a: TrimArgs) -> Result<()> {
+    if a.sweep.sweep {
+        return crate::control_cmd::trim_sweep(&a.model, &a.sweep);
+    }
+    let duty_pct = a
+        .duty_pct
+        .context("--duty-pct is required unless --sweep")?;
     let m = load(&a.model)?;
     let v = Vehicle {
         body: m.body,
         aero: m.aero,
     };
-    let t = solve_trim(&v, a.duty_pct)?;
+    let t = solve_trim(&v, duty_pct)?;
     match a.format {
         Format::Json => println!("{}", serde_json::to_string_pretty(&trim_json(&t))?),
         Format::Text => {

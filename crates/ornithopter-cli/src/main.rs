@@ -3,6 +3,7 @@
 //! arguments, draws figures and writes reports.
 
 mod commands;
+mod control_cmd;
 mod plot;
 mod report;
 mod reproduce;
@@ -57,6 +58,13 @@ enum Command {
     },
     /// Yaw-plane studies: heading model, system identification, window traversal.
     Yaw(yaw_cmd::YawArgs),
+    /// Linearise equation 1.1 about a trim point: A and B, modes, passive stability.
+    Linearize(control_cmd::LinearizeArgs),
+    /// Controller design and comparison (PID, LQR, MPC).
+    Control {
+        #[command(subcommand)]
+        command: control_cmd::ControlCommand,
+    },
 }
 
 /// `--model` flag shared by the commands.
@@ -87,6 +95,8 @@ fn main() -> ExitCode {
         Command::Model { command } => commands::model(command),
         Command::Data { command } => commands::data(command),
         Command::Yaw(a) => yaw_cmd::run(a),
+        Command::Linearize(a) => control_cmd::linearize(a),
+        Command::Control { command } => control_cmd::run(command),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

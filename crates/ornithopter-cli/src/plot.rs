@@ -151,6 +151,50 @@ pub fn write_line_plot(p: &LinePlot, stem: &Path) -> Result<Vec<PathBuf>, PlotEr
     write_figure(p, stem)
 }
 
+/// Line plots stacked vertically under one title, sharing nothing but the figure (each
+/// panel has its own axes): e.g. speed, angle of attack and pitch against duty cycle.
+#[derive(Debug, Clone, Default)]
+pub struct PanelPlot {
+    /// Title drawn above the panels.
+    pub title: String,
+    /// The panels, top to bottom; their own titles and notes are ignored.
+    pub panels: Vec<LinePlot>,
+    /// Footnote drawn at the bottom.
+    pub note: Option<String>,
+}
+
+impl Figure for PanelPlot {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), PlotError> {
+        if self.panels.is_empty() {
+            return Err(PlotError::Empty(format!(
+                "panel plot \"{}\" has no panels",
+                self.title
+            )));
+        }
+        let body = frame(root, &self.title, self.note.as_deref())?;
+        for (area, p) in body
+            .split_evenly((self.panels.len(), 1))
+            .iter()
+            .zip(&self.panels)
+        {
+            let mut p = p.clone();
+            p.title.clear();
+            p.note = None;
+            p.draw(area)?;
+        }
+        Ok(())
+    }
+
+    fn size(&self) -> (u32, u32) {
+        (SIZE.0, 120 + 300 * self.panels.len() as u32)
+    }
+}
+
+/// Writes `{stem}.svg` and `{stem}.png` and returns the two paths (SVG first).
+pub fn write_panel_plot(p: &PanelPlot, stem: &Path) -> Result<Vec<PathBuf>, PlotError> {
+    write_figure(p, stem)
+}
+
 /// Writes `{stem}.svg` and `{stem}.png` and returns the two paths (SVG first).
 pub fn write_surface_plot(p: &SurfacePlot, stem: &Path) -> Result<Vec<PathBuf>, PlotError> {
     write_figure(p, stem)
@@ -167,6 +211,10 @@ pub fn write_heatmap(p: &HeatmapPlot, stem: &Path) -> Result<Vec<PathBuf>, PlotE
 /// A figure that can be drawn on any plotters backend, so SVG and PNG share one code path.
 trait Figure {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), PlotError>;
+    /// Pixel size of the PNG and the SVG view box.
+    fn size(&self) -> (u32, u32) {
+        SIZE
+    }
 }
 
 fn ensure_font() -> Result<(), PlotError> {
@@ -205,7 +253,7 @@ fn write_figure<F: Figure>(fig: &F, stem: &Path) -> Result<Vec<PathBuf>, PlotErr
     // before anything touches the file system.
     let mut svg = String::new();
     {
-        let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
+        let root = SVGBackend::with_string(&mut svg, fig.size()).into_drawing_area();
         fig.draw(&root)?;
         root.present()?;
     }
@@ -227,7 +275,7 @@ fn write_figure<F: Figure>(fig: &F, stem: &Path) -> Result<Vec<PathBuf>, PlotErr
     let seq = SEQ.fetch_add(1, Ordering::Relaxed);
     let tmp = dir.join(format!(".{name}.{}-{seq}.tmp.png", std::process::id()));
     let drawn = (|| {
-        let root = BitMapBackend::new(&tmp, SIZE).into_drawing_area();
+        let root = BitMapBackend::new(&tmp, fig.size()).into_drawing_area();
         fig.draw(&root)?;
         root.present()?;
         Ok::<(), PlotError>(())

@@ -202,8 +202,13 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
     if !a.sagittal_only {
         r.figures.extend(crate::yaw_cmd::reproduce(&a.out)?);
     }
-    let figure_ids: Vec<&str> = r.figures.iter().map(|f| f.id.as_str()).collect();
     let mut summary = summary;
+    if !a.sagittal_only {
+        let (figs, control) = crate::control_cmd::reproduce(&m, &a.out)?;
+        r.figures.extend(figs);
+        summary["control"] = control;
+    }
+    let figure_ids: Vec<&str> = r.figures.iter().map(|f| f.id.as_str()).collect();
     summary["figures"] = json!(figure_ids);
     let p = a.out.join("summary.json");
     write_atomic(&p, serde_json::to_string_pretty(&summary)?.as_bytes())?;

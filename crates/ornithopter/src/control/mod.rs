@@ -5,6 +5,7 @@
 //! calls it at the control rate, holds its output until the next call, and saturates
 //! it to the physical range 0 to 100 %.
 
+pub mod airspeed;
 pub mod guidance;
 pub mod lqr;
 pub mod mpc;

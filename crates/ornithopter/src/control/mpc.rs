@@ -124,6 +124,7 @@ pub struct MpcController {
     b: Vec<f64>,
     q: Vec<f64>,
     last: Option<(f64, f64)>,
+    previous: f64,
     times_s: Vec<f64>,
     iterations: u64,
     almost: u64,
@@ -256,10 +257,17 @@ impl MpcController {
             b,
             q: qv,
             last: None,
+            previous: d0,
             times_s: Vec::new(),
             iterations: 0,
             almost: 0,
         })
+    }
+
+    /// Declares the duty flown before the first step (the first rate limit is counted
+    /// from it); default the trim duty. Clamped to the duty limits.
+    pub fn set_previous_duty(&mut self, duty_pct: f64) {
+        self.previous = duty_pct.clamp(self.settings.duty_min_pct, self.settings.duty_max_pct);
     }
 
     /// The settings.
@@ -346,8 +354,8 @@ impl Controller for MpcController {
                 return Ok(held);
             }
         }
-        // Before the first step the vehicle is taken to fly at the trim duty.
-        let prev = self.last.map_or(self.model.trim.duty_pct, |l| l.1);
+        // Before the first step: the declared previous duty (default the trim's).
+        let prev = self.last.map_or(self.previous, |l| l.1);
         let plan = self.plan(t_s, s, prev)?;
         let step = self.settings.rate_limit_pct_per_s * self.settings.period_s;
         // The interior-point solution meets the bounds to its tolerance (~1e-8); clip so

@@ -1,6 +1,8 @@
 //! Studies built on the models: trim, sweeps, system identification, reachability and
 //! Monte Carlo.
 
+pub mod compare;
+pub mod envelope;
 pub mod linear;
 pub mod montecarlo;
 pub mod reachability;

@@ -1,0 +1,736 @@
+//! Control-design commands: `trim --sweep` (the trim envelope), `linearize` and
+//! `control compare`, and the control study of `reproduce`.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context, Result};
+use clap::{Args, Subcommand};
+use ornithopter::data::io::write_atomic;
+use ornithopter::data::LoadedModel;
+use ornithopter::sim::Vehicle;
+use ornithopter::studies::compare::{
+    run_builtin, scenarios, Builtin, BuiltinOptions, Scenario, TaskRun, TaskSettings,
+};
+use ornithopter::studies::envelope::{duty_envelope, duty_scan, trims_meeting, TrimCondition};
+use ornithopter::studies::linear::{LinearModel, STATE_NAMES};
+use ornithopter::studies::trim::{solve_trim, TrimPoint};
+use serde_json::json;
+
+use crate::commands::{load, trim_json};
+use crate::plot::{write_panel_plot, LinePlot, PanelPlot, Series, Style, RECONSTRUCTED_NOTE};
+use crate::report::FigureEntry;
+use crate::{Format, ModelArg};
+
+fn write_text(path: &Path, text: &str) -> Result<()> {
+    write_atomic(path, text.as_bytes()).with_context(|| format!("cannot write {}", path.display()))
+}
+
+fn vehicle(m: &LoadedModel) -> Vehicle {
+    Vehicle {
+        body: m.body,
+        aero: m.aero.clone(),
+    }
+}
+
+fn note(m: &LoadedModel) -> Option<String> {
+    m.reconstructed.then(|| RECONSTRUCTED_NOTE.to_string())
+}
+
+fn csv_head(m: &LoadedModel) -> String {
+    if m.reconstructed {
+        "# RECONSTRUCTED H2Bird data set (not the report's measurements)\n".into()
+    } else {
+        String::new()
+    }
+}
+
+/// Quotes a CSV field that holds a comma or a quote.
+fn q(s: &str) -> String {
+    if s.contains(',') || s.contains('"') {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}
+
+fn opt(x: Option<f64>) -> String {
+    x.map_or(String::new(), |v| format!("{v:.6}"))
+}
+
+// ----- trim --sweep -----
+
+/// Options of `trim --sweep`.
+#[derive(Args, Debug, Clone)]
+pub struct SweepArgs {
+    /// Sweep the trim envelope over duty cycle and flight-path angle instead of trimming
+    /// at one duty; writes tables and a figure into `--out`.
+    #[arg(long)]
+    pub sweep: bool,
+    /// Output folder of the sweep.
+    #[arg(long, value_name = "DIR", default_value = "trim_envelope")]
+    pub out: PathBuf,
+    /// Lowest duty of the sweep, percent.
+    #[arg(long, default_value_t = 0.0)]
+    pub duty_from_pct: f64,
+    /// Highest duty of the sweep, percent.
+    #[arg(long, default_value_t = 100.0)]
+    pub duty_to_pct: f64,
+    /// Duty step of the sweep, percent.
+    #[arg(long, default_value_t = 2.5)]
+    pub duty_step_pct: f64,
+    /// Lowest commanded flight-path angle, degrees (descent negative).
+    #[arg(long, default_value_t = -15.0, allow_hyphen_values = true)]
+    pub gamma_from_deg: f64,
+    /// Highest commanded flight-path angle, degrees.
+    #[arg(long, default_value_t = 10.0, allow_hyphen_values = true)]
+    pub gamma_to_deg: f64,
+    /// Flight-path step, degrees.
+    #[arg(long, default_value_t = 1.0)]
+    pub gamma_step_deg: f64,
+}
+
+fn range(from: f64, to: f64, step: f64, what: &str) -> Result<Vec<f64>> {
+    if !(from.is_finite() && to.is_finite() && step.is_finite() && step > 0.0 && to >= from) {
+        bail!("{what}: need finite from <= to and a positive step, got {from}, {to}, {step}");
+    }
+    let n = ((to - from) / step + 1e-9).floor() as usize;
+    if n > 10_000 {
+        bail!("{what}: {n} points is too many (at most 10000)");
+    }
+    Ok((0..=n).map(|i| from + i as f64 * step).collect())
+}
+
+/// The envelope tables as CSV: over duty, and over flight-path angle.
+pub fn envelope_tables(
+    m: &LoadedModel,
+    duties: &[f64],
+    gammas_deg: &[f64],
+) -> (String, String, Vec<ornithopter::studies::envelope::DutyRow>) {
+    let v = vehicle(m);
+    let rows = duty_envelope(&v, duties);
+    let mut a = csv_head(m);
+    a.push_str("duty_pct,status,equilibrium,airspeed_mps,aoa_deg,pitch_deg,flight_path_deg,passively_stable,out_of_grid,reason\n");
+    for r in &rows {
+        if r.equilibria.is_empty() {
+            let _ = writeln!(
+                a,
+                "{},none,,,,,,,{},{}",
+                r.duty_pct,
+                r.outside_grid,
+                q(r.reason.as_deref().unwrap_or(""))
+            );
+        }
+        for (i, t) in r.equilibria.iter().enumerate() {
+            let _ = writeln!(
+                a,
+                "{},trimmed,{},{:.6},{:.4},{:.4},{:.4},{},{},",
+                r.duty_pct,
+                i,
+                t.airspeed_mps,
+                t.aoa_rad.to_degrees(),
+                t.pitch_rad.to_degrees(),
+                t.flight_path_rad.to_degrees(),
+                t.passively_stable,
+                r.outside_grid
+            );
+        }
+    }
+    let scan = duty_scan(&v);
+    let conds: Vec<TrimCondition> = gammas_deg
+        .iter()
+        .map(|g| TrimCondition::FlightPath {
+            rad: g.to_radians(),
+        })
+        .collect();
+    let mut b = csv_head(m);
+    b.push_str(
+        "flight_path_deg,status,duty_pct,airspeed_mps,aoa_deg,pitch_deg,passively_stable,reason\n",
+    );
+    for (g, row) in gammas_deg.iter().zip(trims_meeting(&v, &scan, &conds)) {
+        if row.trims.is_empty() {
+            let _ = writeln!(
+                b,
+                "{g},none,,,,,,{}",
+                q(row.reason.as_deref().unwrap_or(""))
+            );
+        }
+        for t in &row.trims {
+            let _ = writeln!(
+                b,
+                "{g},trimmed,{:.6},{:.6},{:.4},{:.4},{},",
+                t.duty_pct,
+                t.airspeed_mps,
+                t.aoa_rad.to_degrees(),
+                t.pitch_rad.to_degrees(),
+                t.passively_stable
+            );
+        }
+    }
+    (a, b, rows)
+}
+
+fn envelope_figure(
+    m: &LoadedModel,
+    rows: &[ornithopter::studies::envelope::DutyRow],
+    title: &str,
+    stem: &Path,
+) -> Result<()> {
+    let pts = |f: &dyn Fn(&TrimPoint) -> f64| -> Vec<(f64, f64)> {
+        rows.iter()
+            .map(|r| (r.duty_pct, r.primary().map_or(f64::NAN, f)))
+            .collect()
+    };
+    // Rows without an equilibrium are marked along the bottom of the speed panel.
+    let floor = rows
+        .iter()
+        .filter_map(|r| r.primary().map(|t| t.airspeed_mps))
+        .fold(f64::INFINITY, f64::min);
+    let floor = if floor.is_finite() { floor } else { 0.0 };
+    let none: Vec<(f64, f64)> = rows
+        .iter()
+        .filter(|r| r.primary().is_none())
+        .map(|r| (r.duty_pct, floor))
+        .collect();
+    let panel = |y: &str, s: Vec<(f64, f64)>, label: &str| LinePlot {
+        x_label: "duty cycle [%]".into(),
+        y_label: y.into(),
+        series: vec![Series {
+            label: label.into(),
+            points: s,
+            style: Style::LineMarkers,
+        }],
+        x_range: Some((0.0, 100.0)),
+        ..LinePlot::default()
+    };
+    let mut speed = panel("airspeed [m/s]", pts(&|t| t.airspeed_mps), "equilibrium");
+    let mut aoa = panel(
+        "angle of attack [deg]",
+        pts(&|t| t.aoa_rad.to_degrees()),
+        "",
+    );
+    aoa.series.push(Series {
+        label: "flight-path angle".into(),
+        points: pts(&|t| t.flight_path_rad.to_degrees()),
+        style: Style::Dashed,
+    });
+    aoa.series[0].label = "angle of attack".into();
+    let pitch = panel("pitch [deg]", pts(&|t| t.pitch_rad.to_degrees()), "pitch");
+    if !none.is_empty() {
+        speed.series.push(Series {
+            label: "no equilibrium claimed (outside the duty grid, or none)".into(),
+            points: none,
+            style: Style::Markers,
+        });
+        speed.y_range = None;
+    }
+    write_panel_plot(
+        &PanelPlot {
+            title: title.into(),
+            panels: vec![speed, aoa, pitch],
+            note: note(m),
+        },
+        stem,
+    )?;
+    Ok(())
+}
+
+/// `ornithopter trim --sweep`.
+pub fn trim_sweep(model: &ModelArg, a: &SweepArgs) -> Result<()> {
+    let duties = range(
+        a.duty_from_pct,
+        a.duty_to_pct,
+        a.duty_step_pct,
+        "duty sweep",
+    )?;
+    if duties.iter().any(|d| !(0.0..=100.0).contains(d)) {
+        bail!("the duty sweep must stay within 0 to 100 %");
+    }
+    let gammas = range(
+        a.gamma_from_deg,
+        a.gamma_to_deg,
+        a.gamma_step_deg,
+        "flight-path sweep",
+    )?;
+    let m = load(model)?;
+    let (by_duty, by_gamma, rows) = envelope_tables(&m, &duties, &gammas);
+    std::fs::create_dir_all(&a.out)
+        .with_context(|| format!("cannot create {}", a.out.display()))?;
+    // Draw first: a figure failure must not leave the tables half updated beside it.
+    envelope_figure(
+        &m,
+        &rows,
+        "Trim envelope over duty cycle",
+        &a.out.join("trim_envelope"),
+    )?;
+    write_text(&a.out.join("trim_envelope.csv"), &by_duty)?;
+    write_text(&a.out.join("trim_flight_path.csv"), &by_gamma)?;
+    let found = rows.iter().filter(|r| r.primary().is_some()).count();
+    let reached = by_gamma.lines().filter(|l| l.contains(",trimmed,")).count();
+    println!(
+        "trim envelope ({}): {found} of {} duties trimmed, {} of {} flight-path angles reached; wrote {0}/trim_envelope.csv, trim_flight_path.csv, trim_envelope.svg/.png",
+        a.out.display(),
+        duties.len(),
+        reached,
+        gammas.len()
+    );
+    Ok(())
+}
+
+// ----- linearize -----
+
+/// Arguments of `linearize`.
+#[derive(Args, Debug)]
+pub struct LinearizeArgs {
+    /// Trim at this duty cycle, percent.
+    #[arg(long, value_name = "P", conflicts_with = "flight_path_deg")]
+    pub duty_pct: Option<f64>,
+    /// Trim at this commanded flight-path angle, degrees (climb positive); the duty is
+    /// solved for.
+    #[arg(long, value_name = "DEG", allow_hyphen_values = true)]
+    pub flight_path_deg: Option<f64>,
+    #[command(flatten)]
+    pub model: ModelArg,
+    /// Output format on standard output.
+    #[arg(long, value_enum, default_value_t = Format::Text)]
+    pub format: Format,
+    /// Also write the JSON to this file.
+    #[arg(long, value_name = "FILE.json")]
+    pub out: Option<PathBuf>,
+}
+
+/// The linear model as JSON (SI units; the input is the duty in percent).
+pub fn linear_json(lm: &LinearModel) -> serde_json::Value {
+    json!({
+        "trim": trim_json(&lm.trim),
+        "states": STATE_NAMES,
+        "input": "duty_pct",
+        "a": (0..6).map(|r| (0..6).map(|c| lm.a[(r, c)]).collect::<Vec<_>>()).collect::<Vec<_>>(),
+        "b": lm.b.iter().collect::<Vec<_>>(),
+        "units": "A in SI per state unit (e.g. 1/s, m/s^2 per rad); B per percent of duty",
+        "differentiation": "exact: analytic gradient of the interpolated table chained through alpha = atan2(w, u), V = |(u, w)|",
+        "kinks": lm.kinks,
+        "out_of_grid": lm.out_of_grid,
+        "modes": lm.modes.iter().map(|m| json!({
+            "re_per_s": m.re_per_s, "im_radps": m.im_radps, "damping_ratio": m.damping_ratio, "period_s": m.period_s
+        })).collect::<Vec<_>>(),
+        "passively_stable": lm.passively_stable,
+    })
+}
+
+/// `ornithopter linearize`.
+pub fn linearize(a: LinearizeArgs) -> Result<()> {
+    let m = load(&a.model)?;
+    let v = vehicle(&m);
+    let trim = match (a.duty_pct, a.flight_path_deg) {
+        (Some(d), None) => {
+            if !(0.0..=100.0).contains(&d) {
+                bail!("--duty-pct must be between 0 and 100, got {d}");
+            }
+            let row = &duty_envelope(&v, &[d])[0];
+            match row.primary() {
+                Some(t) => t.clone(),
+                None => bail!(
+                    "no trim to linearise about: {}",
+                    row.reason.clone().unwrap_or_default()
+                ),
+            }
+        }
+        (None, Some(g)) => {
+            let rows = trims_meeting(
+                &v,
+                &duty_scan(&v),
+                &[TrimCondition::FlightPath {
+                    rad: g.to_radians(),
+                }],
+            );
+            let row = &rows[0];
+            if row.trims.len() > 1 {
+                eprintln!(
+                    "note: {} trims reach {g} deg; using the first (lowest duty)",
+                    row.trims.len()
+                );
+            }
+            match row.trims.first() {
+                Some(t) => t.clone(),
+                None => bail!(
+                    "no trim to linearise about: {}",
+                    row.reason.clone().unwrap_or_default()
+                ),
+            }
+        }
+        _ => bail!("give --duty-pct or --flight-path-deg"),
+    };
+    let lm = LinearModel::about(&v, &trim);
+    let j = linear_json(&lm);
+    if let Some(p) = &a.out {
+        write_text(p, &serde_json::to_string_pretty(&j)?)?;
+    }
+    match a.format {
+        Format::Json => println!("{}", serde_json::to_string_pretty(&j)?),
+        Format::Text => {
+            let t = &lm.trim;
+            println!(
+                "Linearisation of equation 1.1 at {:.3} % duty ({}): airspeed {:.4} m/s, angle of attack {:.3} deg, pitch {:.3} deg, flight path {:.3} deg",
+                t.duty_pct, m.name, t.airspeed_mps, t.aoa_rad.to_degrees(), t.pitch_rad.to_degrees(), t.flight_path_rad.to_degrees()
+            );
+            println!(
+                "  exact derivatives of the interpolated model{}",
+                if lm.kinks.is_empty() {
+                    String::new()
+                } else {
+                    format!(
+                        " (on a table node along {}: mean of the one-sided slopes)",
+                        lm.kinks.join(", ")
+                    )
+                }
+            );
+            println!("  states: {}", STATE_NAMES.join(", "));
+            println!("  A =");
+            for r in 0..6 {
+                let row: Vec<String> = (0..6).map(|c| format!("{:>11.4e}", lm.a[(r, c)])).collect();
+                println!("    [{}]", row.join(" "));
+            }
+            let b: Vec<String> = lm.b.iter().map(|x| format!("{x:.4e}")).collect();
+            println!("  B (per % duty) = [{}]'", b.join(", "));
+            println!("  modes of (u, w, theta, Q) (x and z add two zero eigenvalues):");
+            for md in &lm.modes {
+                match md.period_s {
+                    Some(p) => println!(
+                        "    {:+.4} +/- {:.4}i 1/s  damping ratio {:.3}, period {:.3} s",
+                        md.re_per_s, md.im_radps, md.damping_ratio, p
+                    ),
+                    None => println!(
+                        "    {:+.4} 1/s (real; time constant {:.3} s)",
+                        md.re_per_s,
+                        -1.0 / md.re_per_s
+                    ),
+                }
+            }
+            println!(
+                "  passively stable: {}",
+                if lm.passively_stable {
+                    "yes (every mode decays)"
+                } else {
+                    "NO (a mode grows)"
+                }
+            );
+            if let Some(p) = &a.out {
+                println!("  wrote {}", p.display());
+            }
+        }
+    }
+    Ok(())
+}
+
+// ----- control compare -----
+
+/// `control` subcommands.
+#[derive(Subcommand, Debug)]
+pub enum ControlCommand {
+    /// Fly PID, LQR and MPC through the four tasks (hold altitude, altitude step, speed
+    /// step, pitch disturbance); write the table of measures and the figures.
+    Compare(CompareArgs),
+}
+
+/// Arguments of `control compare`.
+#[derive(Args, Debug)]
+pub struct CompareArgs {
+    /// Output folder.
+    #[arg(long, value_name = "DIR", default_value = "control_compare")]
+    pub out: PathBuf,
+    #[command(flatten)]
+    pub model: ModelArg,
+    /// Controller rate of all three controllers, Hz.
+    #[arg(long, default_value_t = 50.0)]
+    pub rate_hz: f64,
+    /// MPC horizon, steps.
+    #[arg(long, default_value_t = 50)]
+    pub horizon: usize,
+    /// Duty rate limit (enforced by the MPC, counted for all), %/s.
+    #[arg(long, default_value_t = 250.0)]
+    pub rate_limit_pct_per_s: f64,
+    /// Flight time of each task, s.
+    #[arg(long, default_value_t = 15.0)]
+    pub duration_s: f64,
+    /// Altitude step, m.
+    #[arg(long, default_value_t = 0.5, allow_hyphen_values = true)]
+    pub altitude_step_m: f64,
+    /// Target airspeed of the speed step, m/s.
+    #[arg(long, default_value_t = 1.2)]
+    pub target_airspeed_mps: f64,
+    /// Pitch-rate kick of the disturbance task, degrees/s.
+    #[arg(long, default_value_t = 300.0, allow_hyphen_values = true)]
+    pub pitch_kick_dps: f64,
+}
+
+/// Runs the comparison and writes its table, time histories and figures into `out`;
+/// returns the figure entries (ids `C.2` to `C.5`) and a JSON summary.
+pub fn compare_into(
+    m: &LoadedModel,
+    settings: &TaskSettings,
+    opts: &BuiltinOptions,
+    out: &Path,
+) -> Result<(Vec<FigureEntry>, serde_json::Value)> {
+    let v = vehicle(m);
+    let tasks = scenarios(&v, settings)?;
+    let mut runs: Vec<(Scenario, Vec<TaskRun>)> = Vec::new();
+    for sc in &tasks {
+        let r: Result<Vec<TaskRun>, _> = Builtin::ALL
+            .iter()
+            .map(|&k| run_builtin(&v, sc, k, opts))
+            .collect();
+        runs.push((sc.clone(), r?));
+    }
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    let mut figs = Vec::new();
+    for (i, (sc, rs)) in runs.iter().enumerate() {
+        let stem = format!("control_{}", sc.task.name());
+        let id = format!("C.{}", i + 2);
+        let tracked = |p: &ornithopter::sim::Sample| sc.tracked(&p.state);
+        let panel =
+            |y: &str, f: &dyn Fn(&ornithopter::sim::Sample) -> f64, with_ref: Option<f64>| {
+                let mut series: Vec<Series> = rs
+                    .iter()
+                    .map(|r| Series {
+                        label: format!(
+                            "{}{}",
+                            r.controller,
+                            if r.diverged.is_some() {
+                                " (diverged)"
+                            } else {
+                                ""
+                            }
+                        ),
+                        points: r.samples.iter().step_by(2).map(|p| (p.t_s, f(p))).collect(),
+                        style: Style::Line,
+                    })
+                    .collect();
+                if let Some(rv) = with_ref {
+                    series.push(Series {
+                        label: "set-point".into(),
+                        points: vec![(0.0, rv), (sc.duration_s, rv)],
+                        style: Style::Dashed,
+                    });
+                }
+                LinePlot {
+                    x_label: "time [s]".into(),
+                    y_label: y.into(),
+                    series,
+                    ..LinePlot::default()
+                }
+            };
+        let y_label = if sc.target_z_m.is_some() {
+            "altitude z [m]"
+        } else {
+            "airspeed [m/s]"
+        };
+        let panels = vec![
+            panel(y_label, &tracked, Some(sc.reference())),
+            panel("pitch [deg]", &|p| p.state.theta_rad.to_degrees(), None),
+            panel("duty cycle [%]", &|p| p.duty_pct, None),
+        ];
+        let title = format!("Figure {id}: {} (PID, LQR, MPC)", sc.task.title());
+        write_panel_plot(
+            &PanelPlot {
+                title: title.clone(),
+                panels,
+                note: note(m),
+            },
+            &out.join(&stem),
+        )?;
+        let mut hist = csv_head(m);
+        hist.push_str("controller,t_s,x_m,z_m,airspeed_mps,aoa_deg,pitch_deg,q_dps,duty_pct\n");
+        for r in rs {
+            for p in &r.samples {
+                let s = p.state;
+                let _ = writeln!(
+                    hist,
+                    "{},{:.3},{:.5},{:.5},{:.5},{:.4},{:.4},{:.4},{:.4}",
+                    r.controller,
+                    p.t_s,
+                    s.x_m,
+                    s.z_m,
+                    s.airspeed_mps(),
+                    s.aoa_rad().to_degrees(),
+                    s.theta_rad.to_degrees(),
+                    s.q_radps.to_degrees(),
+                    p.duty_pct
+                );
+            }
+        }
+        write_text(&out.join(format!("{stem}.csv")), &hist)?;
+        let summary: Vec<String> = rs
+            .iter()
+            .map(|r| match (&r.diverged, &r.metrics) {
+                (Some(d), _) => format!("{} diverged ({d})", r.controller),
+                (None, Some(mm)) => format!(
+                    "{} settles in {}",
+                    r.controller,
+                    mm.settling_time_s
+                        .map_or("never".into(), |t| format!("{t:.2} s"))
+                ),
+                _ => String::new(),
+            })
+            .collect();
+        figs.push(FigureEntry {
+            id,
+            title: sc.task.title().into(),
+            caption: format!(
+                "{}: design trim {:.2} % duty, {:.3} m/s; controllers at {:.0} Hz. {}. Table: control_compare.csv.",
+                sc.task.title(),
+                sc.design_trim.duty_pct,
+                sc.design_trim.airspeed_mps,
+                1.0 / sc.control_period_s,
+                summary.join("; ")
+            ),
+            stem: stem.clone(),
+            csv: vec![format!("{stem}.csv"), "control_compare.csv".into()],
+        });
+    }
+    let mut table = csv_head(m);
+    table.push_str("task,controller,diverged,tracked,rise_time_s,overshoot_pct,peak_error,settling_time_s,settle_band,final_error,effort_rms_pct,duty_travel_pct,saturated_steps,rate_violations,below_grid_steps,constraint_violations,out_of_grid_lookups,mpc_solves,mpc_mean_solve_ms,mpc_max_solve_ms,mpc_mean_iterations\n");
+    let mut rows_json = Vec::new();
+    for (sc, rs) in &runs {
+        for r in rs {
+            let mm = r.metrics;
+            let st = r.solve_stats;
+            let _ = writeln!(
+                table,
+                "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+                sc.task.name(),
+                r.controller,
+                q(r.diverged.as_deref().unwrap_or("")),
+                sc.tracked_label(),
+                opt(mm.and_then(|m| m.rise_time_s)),
+                opt(mm.and_then(|m| m.overshoot_pct)),
+                opt(mm.map(|m| m.peak_error)),
+                opt(mm.and_then(|m| m.settling_time_s)),
+                opt(mm.map(|m| m.settle_band)),
+                opt(mm.map(|m| m.final_error)),
+                opt(mm.map(|m| m.effort_rms_pct)),
+                opt(mm.map(|m| m.duty_travel_pct)),
+                mm.map_or(String::new(), |m| m.saturated_steps.to_string()),
+                mm.map_or(String::new(), |m| m.rate_violations.to_string()),
+                mm.map_or(String::new(), |m| m.below_grid_steps.to_string()),
+                mm.map_or(String::new(), |m| m.constraint_violations.to_string()),
+                mm.map_or(String::new(), |m| m.out_of_grid_lookups.to_string()),
+                st.map_or(String::new(), |s| s.solves.to_string()),
+                opt(st.map(|s| s.mean_s * 1e3)),
+                opt(st.map(|s| s.max_s * 1e3)),
+                opt(st.map(|s| s.mean_iterations)),
+            );
+            rows_json.push(json!({
+                "task": sc.task.name(), "controller": r.controller, "diverged": r.diverged,
+                "tracked": sc.tracked_label(), "metrics": r.metrics, "mpc_solve_stats": r.solve_stats,
+            }));
+        }
+    }
+    write_text(&out.join("control_compare.csv"), &table)?;
+    let summary = json!({
+        "settings": settings,
+        "mpc_horizon": opts.mpc_horizon,
+        "mpc_duty_min_pct": opts.mpc_duty_min_pct,
+        "note": "MPC solve times are wall-clock times of this run (debug or release build as invoked)",
+        "runs": rows_json,
+    });
+    write_text(
+        &out.join("control_compare.json"),
+        &serde_json::to_string_pretty(&summary)?,
+    )?;
+    Ok((figs, summary))
+}
+
+/// `ornithopter control ...`.
+pub fn run(c: ControlCommand) -> Result<()> {
+    match c {
+        ControlCommand::Compare(a) => {
+            if !(a.rate_hz.is_finite() && a.rate_hz > 0.0 && a.rate_hz <= 1000.0) {
+                bail!("--rate-hz must be in (0, 1000], got {}", a.rate_hz);
+            }
+            let m = load(&a.model)?;
+            let settings = TaskSettings {
+                altitude_step_m: a.altitude_step_m,
+                target_airspeed_mps: a.target_airspeed_mps,
+                pitch_kick_radps: a.pitch_kick_dps.to_radians(),
+                duration_s: a.duration_s,
+                control_period_s: 1.0 / a.rate_hz,
+                rate_limit_pct_per_s: a.rate_limit_pct_per_s,
+            };
+            let opts = BuiltinOptions {
+                mpc_horizon: a.horizon,
+                ..BuiltinOptions::default()
+            };
+            let (figs, summary) = compare_into(&m, &settings, &opts, &a.out)?;
+            print_table(&summary);
+            println!(
+                "wrote {}/control_compare.csv, control_compare.json and {} figures (SVG + PNG) with their time histories",
+                a.out.display(),
+                figs.len()
+            );
+        }
+    }
+    Ok(())
+}
+
+fn print_table(summary: &serde_json::Value) {
+    println!(
+        "{:<18} {:<5} {:>8} {:>10} {:>9} {:>9} {:>8} {:>6} {:>10}",
+        "task", "ctrl", "rise s", "overshoot%", "settle s", "peak err", "effort%", "viol", "MPC ms"
+    );
+    let f = |v: &serde_json::Value| v.as_f64().map_or("-".to_string(), |x| format!("{x:.2}"));
+    for r in summary["runs"].as_array().into_iter().flatten() {
+        let m = &r["metrics"];
+        println!(
+            "{:<18} {:<5} {:>8} {:>10} {:>9} {:>9.4} {:>8} {:>6} {:>10}{}",
+            r["task"].as_str().unwrap_or(""),
+            r["controller"].as_str().unwrap_or(""),
+            f(&m["rise_time_s"]),
+            f(&m["overshoot_pct"]),
+            f(&m["settling_time_s"]),
+            m["peak_error"].as_f64().unwrap_or(f64::NAN),
+            f(&m["effort_rms_pct"]),
+            m["constraint_violations"]
+                .as_u64()
+                .map_or("-".into(), |x| x.to_string()),
+            r["mpc_solve_stats"]["mean_s"]
+                .as_f64()
+                .map_or(String::new(), |s| format!("{:.3}", s * 1e3)),
+            if r["diverged"].is_null() {
+                String::new()
+            } else {
+                format!("  DIVERGED: {}", r["diverged"])
+            }
+        );
+    }
+}
+
+/// The control study of `reproduce`: the trim envelope (Figure C.1) and the comparison
+/// (Figures C.2 to C.5), written into `out`; returns the figures and a summary.
+pub fn reproduce(m: &LoadedModel, out: &Path) -> Result<(Vec<FigureEntry>, serde_json::Value)> {
+    let duties = range(0.0, 100.0, 2.5, "duty sweep")?;
+    let gammas = range(-15.0, 10.0, 1.0, "flight-path sweep")?;
+    let (by_duty, by_gamma, rows) = envelope_tables(m, &duties, &gammas);
+    envelope_figure(
+        m,
+        &rows,
+        "Figure C.1: Trim envelope over duty cycle",
+        &out.join("figC_1"),
+    )?;
+    write_text(&out.join("trim_envelope.csv"), &by_duty)?;
+    write_text(&out.join("trim_flight_path.csv"), &by_gamma)?;
+    let mut figs = vec![FigureEntry {
+        id: "C.1".into(),
+        title: "Trim envelope".into(),
+        caption: "Equilibrium airspeed, angle of attack, flight-path angle and pitch over duty cycle (passively stable equilibrium where there are several). Below the model's lowest duty the tables only repeat their edge values, so no equilibrium is claimed there (markers). trim_flight_path.csv lists the trims over commanded flight-path angles, and says where none exists.".into(),
+        stem: "figC_1".into(),
+        csv: vec!["trim_envelope.csv".into(), "trim_flight_path.csv".into()],
+    }];
+    let (f, summary) = compare_into(m, &TaskSettings::default(), &BuiltinOptions::default(), out)?;
+    figs.extend(f);
+    let level = solve_trim(&vehicle(m), 85.0).ok().map(|t| trim_json(&t));
+    Ok((
+        figs,
+        json!({ "comparison": summary, "trim_at_85_pct": level }),
+    ))
+}
