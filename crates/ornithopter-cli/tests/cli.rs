@@ -176,6 +176,11 @@ fn val_reproduce_writes_figures_data_summary_and_index() {
         assert!(index.contains(&format!("Figure {id}.")), "caption of {id}");
     }
     assert!(index.contains("Reconstructed data"));
+    // The control study: envelope (C.1) and the four tasks (C.2 to C.5).
+    for id in ["C.1", "C.2", "C.3", "C.4", "C.5"] {
+        assert!(index.contains(&format!("Figure {id}.")), "caption of {id}");
+    }
+    assert!(d.join("control_compare.csv").exists() && d.join("figC_1.svg").exists());
     let s: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(d.join("summary.json")).unwrap()).unwrap();
     let rows = s["duty_cycles"].as_array().unwrap();
@@ -186,4 +191,100 @@ fn val_reproduce_writes_figures_data_summary_and_index() {
         assert_eq!(r["simulated"]["settled"], true);
     }
     let _ = std::fs::remove_dir_all(d);
+}
+
+#[test]
+fn val_trim_sweep_writes_the_envelope_and_says_where_none_exists() {
+    let d = scratch("sweep");
+    let out = d.join("env");
+    let o = run(&[
+        "trim",
+        "--sweep",
+        "--out",
+        out.to_str().unwrap(),
+        "--duty-step-pct",
+        "10",
+        "--gamma-step-deg",
+        "5",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let t = std::fs::read_to_string(out.join("trim_envelope.csv")).unwrap();
+    assert!(t.contains("duty_pct,status,"));
+    assert!(t.lines().any(|l| l.starts_with("20,none,")), "{t}");
+    assert!(t.lines().any(|l| l.starts_with("80,trimmed,")));
+    let g = std::fs::read_to_string(out.join("trim_flight_path.csv")).unwrap();
+    assert!(g
+        .lines()
+        .any(|l| l.starts_with("-15,none,") && l.contains("reaches")));
+    assert!(g.lines().any(|l| l.starts_with("0,trimmed,85.0000")), "{g}");
+    assert!(out.join("trim_envelope.svg").exists() && out.join("trim_envelope.png").exists());
+    // Without --sweep the duty is still required.
+    assert!(!run(&["trim"]).status.success());
+}
+
+#[test]
+fn val_linearize_json_has_a_b_and_modes() {
+    let d = scratch("lin");
+    let f = d.join("lin.json");
+    let o = run(&[
+        "linearize",
+        "--duty-pct",
+        "85",
+        "--format",
+        "json",
+        "--out",
+        f.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&f).unwrap()).unwrap();
+    assert_eq!(j["a"].as_array().unwrap().len(), 6);
+    assert_eq!(j["b"].as_array().unwrap().len(), 6);
+    assert_eq!(j["passively_stable"], true);
+    assert_eq!(j["modes"].as_array().unwrap().len(), 3);
+    let o = run(&["linearize", "--flight-path-deg", "40"]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("no trim"), "{}", stderr(&o));
+}
+
+#[test]
+fn val_control_compare_runs_three_controllers_on_four_tasks() {
+    let d = scratch("cmp");
+    let out = d.join("cmp");
+    let o = run(&[
+        "control",
+        "compare",
+        "--out",
+        out.to_str().unwrap(),
+        "--duration-s",
+        "3",
+        "--horizon",
+        "20",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let t = std::fs::read_to_string(out.join("control_compare.csv")).unwrap();
+    let rows: Vec<&str> = t.lines().filter(|l| !l.starts_with('#')).skip(1).collect();
+    assert_eq!(rows.len(), 12, "{t}");
+    for task in [
+        "hold_altitude",
+        "altitude_step",
+        "speed_step",
+        "pitch_disturbance",
+    ] {
+        for c in ["PID", "LQR", "MPC"] {
+            assert!(rows.iter().any(|r| r.starts_with(&format!("{task},{c},"))));
+        }
+        assert!(out.join(format!("control_{task}.svg")).exists());
+        assert!(out.join(format!("control_{task}.png")).exists());
+    }
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("control_compare.json")).unwrap())
+            .unwrap();
+    let mpc = j["runs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["controller"] == "MPC")
+        .unwrap();
+    assert_eq!(mpc["mpc_solve_stats"]["solves"], 150);
+    assert_eq!(mpc["metrics"]["constraint_violations"], 0);
 }

@@ -118,6 +118,9 @@ impl LqrDesign {
         weights: &LqrWeights,
         kind: LqrKind,
     ) -> Result<Self, DesignError> {
+        model
+            .check_states(states)
+            .map_err(DesignError::InvalidSetting)?;
         let (a, b) = model.reduced(states);
         let (q, r) = weights.matrices(states.len())?;
         let riccati = match kind {

@@ -151,6 +151,9 @@ impl MpcController {
     ) -> Result<Self, DesignError> {
         let d0 = model.trim.duty_pct;
         settings.validate(d0)?;
+        model
+            .check_states(states)
+            .map_err(DesignError::InvalidSetting)?;
         let n_x = states.len();
         let n = settings.horizon;
         let (ac, bc) = model.reduced(states);

@@ -333,8 +333,10 @@ pub struct TaskRun {
     /// Recorded samples (empty when the simulation stopped with an error).
     pub samples: Vec<Sample>,
     /// Why the flight counts as diverged, if it does: a simulation error (divergence,
-    /// NaN, controller failure) or the output leaving the task's envelope (3 m of
-    /// altitude error, 0.5 m/s of airspeed error, or 60 degrees from the trim pitch).
+    /// NaN, controller failure), the output leaving the task's envelope (3 m of
+    /// altitude error, 0.5 m/s of airspeed error, or 60 degrees from the trim pitch), or
+    /// ending farther from the set-point than 1.5 times the initial error and 10 times
+    /// the settling band.
     pub diverged: Option<String>,
     /// Measures (present whenever samples are).
     pub metrics: Option<Metrics>,
@@ -374,12 +376,25 @@ pub fn run_scenario(
                     p.state.theta_rad.to_degrees()
                 ));
             }
-            run.metrics = Some(measure(
+            let m = measure(
                 sc,
                 &out.samples,
                 out.saturated_commands,
                 out.out_of_grid.total(),
-            ));
+            );
+            let e0 = out
+                .samples
+                .first()
+                .map_or(0.0, |p| (sc.tracked(&p.state) - r).abs());
+            if run.diverged.is_none() && m.final_error > (1.5 * e0).max(10.0 * m.settle_band) {
+                run.diverged = Some(format!(
+                    "ended farther from the set-point than it started ({} error {:.3} at the end, {:.3} at the start)",
+                    sc.tracked_label(),
+                    m.final_error,
+                    e0
+                ));
+            }
+            run.metrics = Some(m);
             run.samples = out.samples;
         }
     }

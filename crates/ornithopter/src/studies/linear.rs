@@ -232,6 +232,20 @@ impl LinearModel {
         }
     }
 
+    /// Checks that `states` can be regulated about this trim: the altitude only about a
+    /// level one (at a climb or descent z drifts at the trim itself, so holding it is not
+    /// an equilibrium of the linear model).
+    pub fn check_states(&self, states: ControlStates) -> Result<(), String> {
+        let g = self.trim.flight_path_rad;
+        if states == ControlStates::AttitudeAltitude && g.abs() > 1e-6 {
+            return Err(format!(
+                "altitude can only be held about a level trim; this trim climbs at {:.3} deg (use the (u, w, theta, Q) states, or trim at a flight-path angle of 0)",
+                g.to_degrees()
+            ));
+        }
+        Ok(())
+    }
+
     /// `(A, B)` restricted to `states` (rows and columns in the order of
     /// [`ControlStates::indices`]).
     pub fn reduced(&self, states: ControlStates) -> (DMatrix<f64>, DMatrix<f64>) {
