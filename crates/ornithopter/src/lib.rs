@@ -25,6 +25,35 @@
 //!
 //! Physics modules never do I/O: everything under [`data`] reads and writes, the rest
 //! computes.
+//!
+//! ```
+//! use ornithopter::control::{ControlError, Controller};
+//! use ornithopter::data::load_model;
+//! use ornithopter::dynamics::sagittal::SagittalState;
+//! use ornithopter::sim::{simulate, SimConfig, Vehicle};
+//! use ornithopter::studies::trim::solve_trim;
+//!
+//! // The bundled, reconstructed H2Bird model.
+//! let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/h2bird/model.toml");
+//! let m = load_model(&path)?;
+//! let vehicle = Vehicle { body: m.body, aero: m.aero };
+//!
+//! // Its equilibrium at 85 % duty is the report's free-flight point.
+//! let trim = solve_trim(&vehicle, 85.0)?;
+//! assert!((trim.airspeed_mps - 1.3).abs() < 1e-6 && trim.passively_stable);
+//!
+//! // A controller is one method: state in, duty cycle out.
+//! struct BangBang;
+//! impl Controller for BangBang {
+//!     fn duty_pct(&mut self, _t_s: f64, s: &SagittalState) -> Result<f64, ControlError> {
+//!         Ok(if s.z_m < 0.0 { 100.0 } else { 80.0 })
+//!     }
+//! }
+//! let cfg = SimConfig { duration_s: 2.0, ..SimConfig::default() };
+//! let out = simulate(&vehicle, &mut BangBang, trim.state(), &cfg)?;
+//! assert_eq!(out.out_of_grid.total(), 0);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 pub mod aero;
 pub mod control;
