@@ -356,6 +356,11 @@ pub enum ModelCommand {
     Export {
         #[command(flatten)]
         model: ModelArg,
+        /// Export an intermediate stage: the combined raw table with only the first K
+        /// correction steps applied (0 = uncorrected). Default: every step (the effective
+        /// model). Needs a model built from raw tables.
+        #[arg(long, value_name = "K")]
+        stage: Option<usize>,
         /// Output CSV file.
         #[arg(long, value_name = "FILE.csv")]
         out: PathBuf,

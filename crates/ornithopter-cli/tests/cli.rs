@@ -187,3 +187,48 @@ fn val_reproduce_writes_figures_data_summary_and_index() {
     }
     let _ = std::fs::remove_dir_all(d);
 }
+
+#[test]
+fn val_model_export_stage_zero_is_the_uncorrected_sum() {
+    let d = scratch("stage");
+    let raw = d.join("raw.csv");
+    let fin = d.join("final.csv");
+    assert!(run(&[
+        "model",
+        "export",
+        "--stage",
+        "0",
+        "--out",
+        raw.to_str().unwrap()
+    ])
+    .status
+    .success());
+    assert!(run(&["model", "export", "--out", fin.to_str().unwrap()])
+        .status
+        .success());
+    // At 85 %, 53 deg, 1.3 m/s the final model has zero moment; the raw one does not.
+    let a = run(&[
+        "trim",
+        "--duty-pct",
+        "85",
+        "--format",
+        "json",
+        "--model",
+        fin.to_str().unwrap(),
+    ]);
+    let j: serde_json::Value = serde_json::from_str(&stdout(&a)).unwrap();
+    assert!((j["airspeed_mps"].as_f64().unwrap() - 1.3).abs() < 1e-6);
+    let r = std::fs::read_to_string(&raw).unwrap();
+    let f = std::fs::read_to_string(&fin).unwrap();
+    assert_ne!(r, f);
+    let o = run(&[
+        "model",
+        "export",
+        "--stage",
+        "9",
+        "--out",
+        raw.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success() && stderr(&o).contains("only 2 correction steps"));
+    let _ = std::fs::remove_dir_all(d);
+}
