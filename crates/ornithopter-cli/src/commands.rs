@@ -475,10 +475,28 @@ pub fn model(c: ModelCommand) -> Result<()> {
                 }
             }
         }
-        ModelCommand::Export { model, out } => {
+        ModelCommand::Export { model, stage, out } => {
             let m = load(&model)?;
+            let (aero, what) = match stage {
+                None => (m.aero.clone(), "effective model".to_string()),
+                Some(k) => {
+                    if k > m.corrections.len() {
+                        bail!(
+                            "--stage {k}: the model has only {} correction steps",
+                            m.corrections.len()
+                        );
+                    }
+                    let staged = m.stage(|i| i < k).context(
+                        "--stage needs a model built from raw tables (closed_wing + flapping)",
+                    )??;
+                    (
+                        staged,
+                        format!("model after the first {k} correction step(s)"),
+                    )
+                }
+            };
             let comment = format!(
-                "# effective model exported from {}{}",
+                "# {what} exported from {}{}",
                 m.path.display(),
                 if m.reconstructed {
                     " (RECONSTRUCTED H2Bird data, not measurements)"
@@ -486,12 +504,12 @@ pub fn model(c: ModelCommand) -> Result<()> {
                     ""
                 }
             );
-            write_atomic(&out, effective_csv(&m.aero, Some(&comment)).as_bytes())
+            write_atomic(&out, effective_csv(&aero, Some(&comment)).as_bytes())
                 .with_context(|| format!("cannot write {}", out.display()))?;
             println!(
-                "wrote {} ({} grid nodes)",
+                "wrote {} ({what}, {} grid nodes)",
                 out.display(),
-                m.aero.nodes().count()
+                aero.nodes().count()
             );
         }
     }
