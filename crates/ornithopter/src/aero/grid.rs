@@ -102,6 +102,11 @@ pub enum GridError {
 pub struct Axis {
     name: String,
     nodes: Vec<f64>,
+    /// First and last node and the last cell index, kept beside the nodes so the hot
+    /// look-up reads three plain fields instead of indexing the vector.
+    lo: f64,
+    hi: f64,
+    last_cell: usize,
     /// `(first node, 1 / spacing)` when the nodes are evenly spaced, which makes the
     /// cell search O(1) instead of a binary search.
     uniform: Option<(f64, f64)>,
@@ -156,6 +161,9 @@ impl Axis {
             .then_some((nodes[0], 1.0 / step));
         Ok(Self {
             name: name.into(),
+            lo: nodes[0],
+            hi: nodes[n - 1],
+            last_cell: n - 2,
             nodes,
             uniform,
             policy,
@@ -180,11 +188,11 @@ impl Axis {
     }
     /// First node.
     pub fn min(&self) -> f64 {
-        self.nodes[0]
+        self.lo
     }
     /// Last node.
     pub fn max(&self) -> f64 {
-        self.nodes[self.nodes.len() - 1]
+        self.hi
     }
     /// The out-of-grid policy.
     pub fn policy(&self) -> OutOfGrid {
@@ -196,37 +204,44 @@ impl Axis {
     }
 
     /// Finds the cell of `x` under the axis policy.
-    #[inline]
+    #[inline(always)]
     pub fn locate(&self, x: f64) -> Located {
-        let n = self.nodes.len();
-        let lo = self.nodes[0];
-        let hi = self.nodes[n - 1];
+        let (lo, hi) = (self.lo, self.hi);
         let outside = !(x >= lo && x <= hi);
         let xc = if outside && self.policy != OutOfGrid::Extrapolate {
-            if x < lo {
-                lo
-            } else if x > hi {
+            // NaN lands on `lo`: callers detect non-finite states themselves.
+            if x > hi {
                 hi
             } else {
-                // NaN: callers detect non-finite states; pin to the first node.
                 lo
             }
         } else {
             x
         };
-        if let Some((x0, inv)) = self.uniform {
-            // Evenly spaced nodes: the cell and the fraction come from one multiply,
-            // with no search and no division (this is the simulator's hot path).
-            // Truncation equals floor for u > 0, and unlike `floor` it needs no libm call
-            // on the baseline x86-64 target (no SSE4.1 rounding instruction).
-            let u = (xc - x0) * inv;
-            let index = if u <= 0.0 { 0 } else { (u as usize).min(n - 2) };
-            return Located {
-                index,
-                frac: u - index as f64,
-                outside,
-            };
+        match self.uniform {
+            Some((x0, inv)) => {
+                // Evenly spaced nodes: the cell and the fraction come from one multiply,
+                // with no search and no division (this is the simulator's hot path).
+                // Truncation equals floor for u > 0, and unlike `floor` it needs no libm
+                // call on the baseline x86-64 target (no SSE4.1 rounding instruction).
+                let u = (xc - x0) * inv;
+                let index = if u <= 0.0 {
+                    0
+                } else {
+                    (u as usize).min(self.last_cell)
+                };
+                Located {
+                    index,
+                    frac: u - index as f64,
+                    outside,
+                }
+            }
+            None => self.locate_search(xc, outside),
         }
+    }
+
+    fn locate_search(&self, xc: f64, outside: bool) -> Located {
+        let n = self.nodes.len();
         let index = self.nodes.partition_point(|&v| v <= xc).clamp(1, n - 1) - 1;
         let a = self.nodes[index];
         let b = self.nodes[index + 1];
