@@ -199,11 +199,13 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
     };
     let summary = sagittal(&m, &ff, &mut r)?;
     r.pb.finish_and_clear();
+    let mut summary = summary;
     if !a.sagittal_only {
-        r.figures.extend(crate::yaw_cmd::reproduce(&a.out)?);
+        let (figs, yaw) = crate::yaw_cmd::reproduce(&a.out)?;
+        r.figures.extend(figs);
+        summary["yaw"] = yaw;
     }
     let figure_ids: Vec<&str> = r.figures.iter().map(|f| f.id.as_str()).collect();
-    let mut summary = summary;
     summary["figures"] = json!(figure_ids);
     let p = a.out.join("summary.json");
     write_atomic(&p, serde_json::to_string_pretty(&summary)?.as_bytes())?;

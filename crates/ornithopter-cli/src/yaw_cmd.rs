@@ -815,7 +815,9 @@ fn protocol_figure(
 }
 
 /// Writes Figures 4.1 to 4.5 (SVG, PNG and CSV) into `out_dir` and returns their entries.
-pub fn reproduce(out_dir: &Path) -> Result<Vec<FigureEntry>> {
+/// Writes Figures 4.1 to 4.5 into `out_dir`; returns their entries and the numbers for
+/// `summary.json`.
+pub fn reproduce(out_dir: &Path) -> Result<(Vec<FigureEntry>, serde_json::Value)> {
     let mut figs = Vec::new();
     // 4.1: identification of the bundled log.
     let log = parse_step_log(BUNDLED_YAW_STEP_LOG_CSV, "bundled yaw_step_response.csv")?;
@@ -841,6 +843,7 @@ pub fn reproduce(out_dir: &Path) -> Result<Vec<FigureEntry>> {
         "20 launches 0.8 m in front of the camera",
         out_dir,
     )?;
+    let front_rate = rate;
     e.caption = format!("Camera field of view and 20 simulated hand launches from 0.8 m in front of the camera, facing the window with the scenario's launch noise: {:.0} % succeed (report's flight experiments: 80 %).", 100.0 * rate);
     figs.push(e);
     let edge = protocol_trials(&sim, &edge_protocol_starts(&sim), EDGE_PROTOCOL_SEED);
@@ -851,6 +854,7 @@ pub fn reproduce(out_dir: &Path) -> Result<Vec<FigureEntry>> {
         "60 launches along the edges of the view",
         out_dir,
     )?;
+    let edge_rate = rate;
     e.caption = format!("Camera field of view and 60 simulated launches along its edges in 5 cm steps of distance from the window plane: {:.0} % succeed (report's flight experiments: 50 %).", 100.0 * rate);
     figs.push(e);
     // 4.4: reachable sets.
@@ -898,5 +902,18 @@ pub fn reproduce(out_dir: &Path) -> Result<Vec<FigureEntry>> {
         stem: "fig4_5".into(),
         csv: vec!["fig4_5.csv".into()],
     });
-    Ok(figs)
+    let summary = serde_json::json!({
+        "sysid": {
+            "k": fit.k, "k_std": fit.k_std, "r_s": fit.r_s, "r_s_std": fit.r_s_std,
+            "rise_time_s": fit.rise_time_s, "min_turn_radius_m": fit.min_turn_radius_m,
+            "report": { "k": 0.95, "r_s": 0.62, "rise_time_s": 1.4, "min_turn_radius_m": 1.07 },
+        },
+        "protocol_success": {
+            "front_0p8m": front_rate, "front_report": 0.8,
+            "view_edges": edge_rate, "view_edges_report": 0.5,
+        },
+        "reachable": { "grid_m": grid, "cells": cells.len(), "geometric_infeasible": geo_bad, "closed_loop_infeasible_only": sim_bad },
+        "montecarlo": { "grid_m": opts.grid_m, "trials_per_cell": opts.trials, "seed": opts.seed, "cells": mc.len(), "p_success_0p8m_front": p_front },
+    });
+    Ok((figs, summary))
 }

@@ -185,6 +185,17 @@ fn val_reproduce_writes_figures_data_summary_and_index() {
         assert!(r["free_flight"]["airspeed_mps"].is_f64());
         assert_eq!(r["simulated"]["settled"], true);
     }
+    let yaw = &s["yaw"];
+    assert!((yaw["sysid"]["k"].as_f64().unwrap() - 0.95).abs() < 0.019);
+    assert!(yaw["montecarlo"]["p_success_0p8m_front"].is_f64());
+    for id in ["4.1", "4.2", "4.3", "4.4", "4.5"] {
+        let stem = format!("fig{}", id.replace('.', "_"));
+        assert!(
+            d.join(format!("{stem}.svg")).exists() && d.join(format!("{stem}.png")).exists(),
+            "{stem}"
+        );
+        assert!(index.contains(&format!("Figure {id}.")), "caption of {id}");
+    }
     let _ = std::fs::remove_dir_all(d);
 }
 
