@@ -199,10 +199,12 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
     };
     let summary = sagittal(&m, &ff, &mut r)?;
     r.pb.finish_and_clear();
-    if !a.sagittal_only {
-        r.figures.extend(crate::yaw_cmd::reproduce(&a.out)?);
-    }
     let mut summary = summary;
+    if !a.sagittal_only {
+        let (figs, yaw) = crate::yaw_cmd::reproduce(&a.out)?;
+        r.figures.extend(figs);
+        summary["yaw"] = yaw;
+    }
     if !a.sagittal_only {
         let (figs, control) = crate::control_cmd::reproduce(&m, &a.out)?;
         r.figures.extend(figs);
