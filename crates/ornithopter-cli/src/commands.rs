@@ -7,8 +7,7 @@ use anyhow::{bail, Context, Result};
 use clap::{Args, Subcommand, ValueEnum};
 use ornithopter::control::{ConstantDuty, Controller, PidAltitudeHold, ScheduledDuty};
 use ornithopter::data::io::write_atomic;
-use ornithopter::data::model_file::{effective_csv, write_h2bird_bundle};
-use ornithopter::data::reconstruct::H2BirdReconstruction;
+use ornithopter::data::model_file::effective_csv;
 use ornithopter::data::{load_model, LoadedModel};
 use ornithopter::dynamics::sagittal::SagittalState;
 use ornithopter::integrate::Integrator;
@@ -351,6 +350,8 @@ pub enum ModelCommand {
         #[arg(long, value_enum, default_value_t = Format::Text)]
         format: Format,
     },
+    /// Build a model from raw wind-tunnel and motion-capture logs.
+    Build(crate::lab_cmd::BuildArgs),
     /// Write the effective model (corrections applied) on its grid in long form:
     /// duty_pct,aoa_deg,airspeed_mps,thrust_n,lift_n,moment_nmm.
     Export {
@@ -365,7 +366,8 @@ pub enum ModelCommand {
 /// `data` subcommands.
 #[derive(Subcommand, Debug)]
 pub enum DataCommand {
-    /// Regenerate the reconstructed H2Bird data set (model.toml and its CSV tables).
+    /// Regenerate the reconstructed H2Bird data set: the virtual lab's raw logs (in a
+    /// scratch folder) through `model build --correction report`.
     Generate {
         /// Output folder.
         #[arg(long, value_name = "DIR", default_value = "data/h2bird")]
@@ -411,6 +413,7 @@ fn model_json(m: &LoadedModel) -> serde_json::Value {
 /// `ornithopter model ...`.
 pub fn model(c: ModelCommand) -> Result<()> {
     match c {
+        ModelCommand::Build(a) => crate::lab_cmd::build(a)?,
         ModelCommand::Show { model, format } => {
             let m = load(&model)?;
             let j = model_json(&m);
@@ -496,12 +499,7 @@ pub fn model(c: ModelCommand) -> Result<()> {
 /// `ornithopter data ...`.
 pub fn data(c: DataCommand) -> Result<()> {
     match c {
-        DataCommand::Generate { out } => {
-            let files = write_h2bird_bundle(&out, &H2BirdReconstruction::default())?;
-            for f in files {
-                println!("wrote {}", f.display());
-            }
-        }
+        DataCommand::Generate { out } => crate::lab_cmd::generate_bundle(&out)?,
     }
     Ok(())
 }

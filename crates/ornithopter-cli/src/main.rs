@@ -3,6 +3,7 @@
 //! arguments, draws figures and writes reports.
 
 mod commands;
+mod lab_cmd;
 mod plot;
 mod report;
 mod reproduce;
@@ -57,6 +58,11 @@ enum Command {
     },
     /// Yaw-plane studies: heading model, system identification, window traversal.
     Yaw(yaw_cmd::YawArgs),
+    /// The virtual lab: synthetic raw wind-tunnel and motion-capture logs.
+    Lab(lab_cmd::LabArgs),
+    /// Steady states of the uncorrected, report-corrected and calibrated models against
+    /// free flight, duty 70 to 100 %.
+    Validate(lab_cmd::ValidateArgs),
 }
 
 /// `--model` flag shared by the commands.
@@ -87,6 +93,8 @@ fn main() -> ExitCode {
         Command::Model { command } => commands::model(command),
         Command::Data { command } => commands::data(command),
         Command::Yaw(a) => yaw_cmd::run(a),
+        Command::Lab(a) => lab_cmd::lab(a),
+        Command::Validate(a) => lab_cmd::validate(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -199,12 +199,15 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
     };
     let summary = sagittal(&m, &ff, &mut r)?;
     r.pb.finish_and_clear();
+    let (lab_figures, validation) = crate::lab_cmd::reproduce(&a.out)?;
+    r.figures.extend(lab_figures);
     if !a.sagittal_only {
         r.figures.extend(crate::yaw_cmd::reproduce(&a.out)?);
     }
     let figure_ids: Vec<&str> = r.figures.iter().map(|f| f.id.as_str()).collect();
     let mut summary = summary;
     summary["figures"] = json!(figure_ids);
+    summary["validation"] = validation;
     let p = a.out.join("summary.json");
     write_atomic(&p, serde_json::to_string_pretty(&summary)?.as_bytes())?;
     let p = a.out.join("index.html");

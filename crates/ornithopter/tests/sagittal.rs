@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use ornithopter::aero::{AeroModel, Axis, Interpolation, OutOfGrid, Table3};
 use ornithopter::control::{ConstantDuty, PidAltitudeHold};
-use ornithopter::data::model_file::h2bird_bundle;
+use ornithopter::data::model_build::h2bird_pipeline_bundle;
 use ornithopter::data::reconstruct::H2BirdReconstruction;
 use ornithopter::data::{load_model, LoadedModel};
 use ornithopter::dynamics::sagittal::{BodyParams, SagittalState};
@@ -32,8 +32,15 @@ fn vehicle() -> Vehicle {
 
 #[test]
 fn regress_bundled_data_regenerate_bit_for_bit() {
-    for (name, text) in h2bird_bundle(&H2BirdReconstruction::default()) {
-        let on_disk = std::fs::read_to_string(data_dir().join(name)).unwrap();
+    // The bundled tables are what the pipeline makes of the virtual lab's logs (fixed
+    // seed), so regenerating them runs the lab and `model build --correction report`.
+    let scratch = std::env::temp_dir().join(format!("ornithopter-regen-{}", std::process::id()));
+    let files = h2bird_pipeline_bundle(&scratch);
+    let _ = std::fs::remove_dir_all(&scratch);
+    let files = files.unwrap();
+    assert_eq!(files.len(), 7);
+    for (name, text) in files {
+        let on_disk = std::fs::read_to_string(data_dir().join(&name)).unwrap();
         assert!(
             on_disk == text,
             "data/h2bird/{name} differs from its generator; run `ornithopter data generate`"

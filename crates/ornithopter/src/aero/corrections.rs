@@ -40,6 +40,21 @@ pub enum Correction {
         /// Reference airspeed, m/s. Report: 3.0.
         reference_airspeed_mps: f64,
     },
+    /// The calibrated correction (`studies::calibrate`): what flapping in moving air adds
+    /// to the still-air flapping forces, which a fixed mount cannot see. Each channel gets
+    /// `airspeed * sum_k c[k] * s^k` (k = 0..3) with the scaled duty
+    /// `s = clamp((duty - duty_center_pct) / duty_half_range_pct, -1, 1)`. The term
+    /// vanishes in still air, so the measured still-air flapping table stays as measured,
+    /// and it is held constant outside the duty range it was fitted on.
+    AirflowInteraction {
+        /// Centre of the duty scaling, percent (the middle of the fitted range).
+        duty_center_pct: f64,
+        /// Half-width of the duty scaling, percent (must be positive).
+        duty_half_range_pct: f64,
+        /// Coefficients `[thrust N/(m/s), lift N/(m/s), moment N m/(m/s)]`, each for the
+        /// powers 0 to 3 of the scaled duty.
+        coefficients: [[f64; 4]; 3],
+    },
 }
 
 impl Correction {
@@ -48,6 +63,7 @@ impl Correction {
         match self {
             Correction::EquilibriumShift { .. } => "equilibrium_shift",
             Correction::PitchMomentAirspeedTerm { .. } => "pitch_moment_airspeed_term",
+            Correction::AirflowInteraction { .. } => "airflow_interaction",
         }
     }
 }
@@ -143,6 +159,37 @@ pub fn apply_steps(
                             for (k, &v) in axes[2].nodes().iter().enumerate().take(n2) {
                                 let f = table.flat(i, j, k);
                                 table.values_mut()[f][2] += gain * v;
+                            }
+                        }
+                    }
+                }
+                Correction::AirflowInteraction {
+                    duty_center_pct,
+                    duty_half_range_pct,
+                    coefficients,
+                } => {
+                    let finite = coefficients.iter().flatten().all(|c| c.is_finite());
+                    if !(duty_half_range_pct > 0.0 && duty_center_pct.is_finite() && finite) {
+                        return Err(AeroError::Correction {
+                            name: step.name.clone(),
+                            reason: "duty_half_range_pct must be positive and every coefficient finite"
+                                .into(),
+                        });
+                    }
+                    let axes = table.axes().clone();
+                    for i in 0..axes[0].len() {
+                        let s = ((axes[0].nodes()[i] - duty_center_pct) / duty_half_range_pct)
+                            .clamp(-1.0, 1.0);
+                        let powers = [1.0, s, s * s, s * s * s];
+                        let per_mps: [f64; 3] = std::array::from_fn(|c| {
+                            (0..4).map(|k| coefficients[c][k] * powers[k]).sum()
+                        });
+                        for j in 0..axes[1].len() {
+                            for (k, &v) in axes[2].nodes().iter().enumerate() {
+                                let f = table.flat(i, j, k);
+                                for (c, g) in per_mps.iter().enumerate() {
+                                    table.values_mut()[f][c] += g * v;
+                                }
                             }
                         }
                     }

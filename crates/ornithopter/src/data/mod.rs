@@ -3,10 +3,14 @@
 pub mod csv_table;
 pub mod error;
 pub mod io;
+pub mod mocap;
+pub mod model_build;
 pub mod model_file;
+pub mod provenance;
 pub mod reconstruct;
 pub mod scenario;
 pub mod step_log;
+pub mod wind_tunnel;
 pub mod yaw_reconstruction;
 
 pub use error::DataError;

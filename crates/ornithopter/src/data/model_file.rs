@@ -64,6 +64,9 @@ pub struct ModelFile {
     /// Correction steps, applied in order.
     #[serde(default)]
     pub corrections: Vec<CorrectionEntry>,
+    /// Where the model came from (written by `model build`; optional).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub provenance: Option<super::provenance::Provenance>,
 }
 
 /// The `[tables]` section: either the raw pair or one effective table.
@@ -142,6 +145,19 @@ pub enum CorrectionKind {
         /// m/s.
         reference_airspeed_mps: f64,
     },
+    /// See [`Correction::AirflowInteraction`].
+    AirflowInteraction {
+        /// Percent.
+        duty_center_pct: f64,
+        /// Percent.
+        duty_half_range_pct: f64,
+        /// Thrust coefficients for the powers 0 to 3 of the scaled duty, N/(m/s).
+        thrust_n_per_mps: [f64; 4],
+        /// Lift coefficients, N/(m/s).
+        lift_n_per_mps: [f64; 4],
+        /// Pitch-moment coefficients, N mm/(m/s).
+        moment_nmm_per_mps: [f64; 4],
+    },
 }
 
 impl CorrectionEntry {
@@ -165,6 +181,21 @@ impl CorrectionEntry {
             } => Correction::PitchMomentAirspeedTerm {
                 moment_nm_at_reference: moment_nmm_at_reference * 1e-3,
                 reference_airspeed_mps,
+            },
+            CorrectionKind::AirflowInteraction {
+                duty_center_pct,
+                duty_half_range_pct,
+                thrust_n_per_mps,
+                lift_n_per_mps,
+                moment_nmm_per_mps,
+            } => Correction::AirflowInteraction {
+                duty_center_pct,
+                duty_half_range_pct,
+                coefficients: [
+                    thrust_n_per_mps,
+                    lift_n_per_mps,
+                    moment_nmm_per_mps.map(|c| c * 1e-3),
+                ],
             },
         };
         CorrectionStep {
@@ -194,6 +225,17 @@ impl CorrectionEntry {
             } => CorrectionKind::PitchMomentAirspeedTerm {
                 moment_nmm_at_reference: (moment_nm_at_reference * 1e12).round() / 1e9,
                 reference_airspeed_mps,
+            },
+            Correction::AirflowInteraction {
+                duty_center_pct,
+                duty_half_range_pct,
+                coefficients,
+            } => CorrectionKind::AirflowInteraction {
+                duty_center_pct,
+                duty_half_range_pct,
+                thrust_n_per_mps: coefficients[0],
+                lift_n_per_mps: coefficients[1],
+                moment_nmm_per_mps: coefficients[2].map(|c| c * 1e3),
             },
         };
         Self {
@@ -533,6 +575,7 @@ pub fn h2bird_bundle(r: &H2BirdReconstruction) -> Vec<(&'static str, String)> {
         },
         interpolation: InterpolationSection::default(),
         corrections: report_corrections().iter().map(CorrectionEntry::from_step).collect(),
+        provenance: None,
     };
     let toml_text = format!(
         "# RECONSTRUCTED H2Bird model (not the report's measurements). Format: docs/data.md.\n{}",

@@ -1,9 +1,12 @@
 //! Studies built on the models: trim, sweeps, system identification, reachability and
 //! Monte Carlo.
 
+pub mod calibrate;
 pub mod montecarlo;
 pub mod reachability;
 pub mod sweep;
 pub mod sysid;
 pub mod trim;
+pub mod validate;
+pub mod virtual_lab;
 pub mod window;

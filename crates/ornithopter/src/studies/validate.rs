@@ -1,0 +1,152 @@
+//! The validation study: steady states of the uncorrected, report-corrected and
+//! calibrated models against free flight (the report's Figures 3.5 to 3.10, for three
+//! models instead of one).
+//!
+//! Every model is flown open loop for 15 s from the report's initial condition (0.85
+//! m/s level, 40 degrees pitch) at every free-flight duty cycle; its steady state is
+//! the mean of the last 3 s ([`crate::studies::sweep::steady_state`]). Errors are
+//! simulation minus free flight. A flight that diverges or never settles is recorded as
+//! such, with no error values.
+
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::aero::{AeroModel, Interpolation, Policies, RawAero};
+use crate::control::ConstantDuty;
+use crate::data::reconstruct::FreeFlightPoint;
+use crate::dynamics::sagittal::{BodyParams, SagittalState};
+use crate::sim::{simulate, SimConfig, Vehicle};
+use crate::studies::calibrate::{
+    correction_steps, CalibrateError, CorrectionMethod, ReportOptions,
+};
+use crate::studies::sweep::{net_loads, steady_state, NetLoads, SteadyState};
+
+/// One duty cycle of one model.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ValidationRow {
+    /// Duty cycle, percent.
+    pub duty_pct: f64,
+    /// The simulated steady state, if the flight completed.
+    pub simulated: Option<SteadyState>,
+    /// The free-flight equilibrium.
+    pub free_flight: FreeFlightPoint,
+    /// Simulated minus free-flight speed, m/s.
+    pub speed_error_mps: Option<f64>,
+    /// Simulated minus free-flight angle of attack, degrees.
+    pub aoa_error_deg: Option<f64>,
+    /// Simulated minus free-flight pitch, degrees.
+    pub pitch_error_deg: Option<f64>,
+    /// `settled`, `not settled` (errors still given), or why the flight failed.
+    pub status: String,
+    /// The model's net loads at the free-flight equilibrium (zero if it is one).
+    pub loads_at_free_flight: NetLoads,
+    /// The model's net loads at its own simulated steady state.
+    pub loads_at_simulated: Option<NetLoads>,
+}
+
+/// The validation of one model.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ModelValidation {
+    /// `uncorrected`, `report` or `calibrated`.
+    pub model: String,
+    /// One row per free-flight duty cycle.
+    pub rows: Vec<ValidationRow>,
+}
+
+impl ModelValidation {
+    /// Largest absolute speed error over the rows with one, m/s (infinite if a flight failed).
+    pub fn max_abs_speed_error_mps(&self) -> f64 {
+        self.rows
+            .iter()
+            .map(|r| r.speed_error_mps.map_or(f64::INFINITY, f64::abs))
+            .fold(0.0, f64::max)
+    }
+    /// Largest absolute angle-of-attack error, degrees (infinite if a flight failed).
+    pub fn max_abs_aoa_error_deg(&self) -> f64 {
+        self.rows
+            .iter()
+            .map(|r| r.aoa_error_deg.map_or(f64::INFINITY, f64::abs))
+            .fold(0.0, f64::max)
+    }
+}
+
+/// Flies one model at every free-flight duty cycle.
+pub fn validate_model(name: &str, v: &Vehicle, ff: &[FreeFlightPoint]) -> ModelValidation {
+    let cfg = SimConfig::default();
+    let rows = ff
+        .par_iter()
+        .map(|p| {
+            let d = p.duty_pct;
+            let at_ff = net_loads(v, d, p.aoa_rad, p.airspeed_mps, p.pitch_rad);
+            let out = simulate(
+                v,
+                &mut ConstantDuty { duty_pct: d },
+                SagittalState::report_initial(),
+                &cfg,
+            );
+            let (steady, status) = match out {
+                Ok(o) => match steady_state(&o.samples, 3.0) {
+                    Some(s) if s.settled => (Some(s), "settled".to_string()),
+                    Some(s) => (Some(s), "not settled".to_string()),
+                    None => (None, "flight too short".to_string()),
+                },
+                Err(e) => (None, format!("failed: {e}")),
+            };
+            ValidationRow {
+                duty_pct: d,
+                simulated: steady,
+                free_flight: *p,
+                speed_error_mps: steady.map(|s| s.airspeed_mps - p.airspeed_mps),
+                aoa_error_deg: steady.map(|s| (s.aoa_rad - p.aoa_rad).to_degrees()),
+                pitch_error_deg: steady.map(|s| (s.pitch_rad - p.pitch_rad).to_degrees()),
+                status,
+                loads_at_free_flight: at_ff,
+                loads_at_simulated: steady
+                    .map(|s| net_loads(v, d, s.aoa_rad, s.airspeed_mps, s.pitch_rad)),
+            }
+        })
+        .collect();
+    ModelValidation {
+        model: name.into(),
+        rows,
+    }
+}
+
+/// The three models of the study from the raw tables and the free-flight equilibria
+/// `ff`, in the order uncorrected, report, calibrated.
+pub fn three_models(
+    raw: &RawAero,
+    body: &BodyParams,
+    interpolation: Interpolation,
+    policies: Policies,
+    ff: &[FreeFlightPoint],
+    report: &ReportOptions,
+) -> Result<Vec<(&'static str, Vehicle)>, CalibrateError> {
+    [
+        ("uncorrected", CorrectionMethod::None),
+        ("report", CorrectionMethod::Report),
+        ("calibrated", CorrectionMethod::Calibrated),
+    ]
+    .into_iter()
+    .map(|(name, m)| {
+        let (steps, _) = correction_steps(m, raw, body, interpolation, policies, ff, report)?;
+        let aero = AeroModel::from_raw(raw, &steps, body, interpolation, policies)?;
+        Ok((name, Vehicle { body: *body, aero }))
+    })
+    .collect()
+}
+
+/// The whole study.
+pub fn validate(
+    raw: &RawAero,
+    body: &BodyParams,
+    interpolation: Interpolation,
+    policies: Policies,
+    ff: &[FreeFlightPoint],
+    report: &ReportOptions,
+) -> Result<Vec<ModelValidation>, CalibrateError> {
+    Ok(three_models(raw, body, interpolation, policies, ff, report)?
+        .iter()
+        .map(|(n, v)| validate_model(n, v, ff))
+        .collect())
+}
