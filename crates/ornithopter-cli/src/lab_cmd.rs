@@ -195,7 +195,10 @@ pub fn build(a: BuildArgs) -> Result<()> {
     Ok(())
 }
 
-fn free_flight_points(path: Option<&Path>, model_ff: Option<&[FreeFlightPoint]>) -> Result<Vec<FreeFlightPoint>> {
+fn free_flight_points(
+    path: Option<&Path>,
+    model_ff: Option<&[FreeFlightPoint]>,
+) -> Result<Vec<FreeFlightPoint>> {
     match path {
         Some(p) if p.is_file() => Ok(read_free_flight(p)?),
         Some(p) => Ok(process_campaign(p, &MocapProcessing::default())
@@ -395,11 +398,19 @@ pub fn reproduce(out: &Path) -> Result<(Vec<FigureEntry>, serde_json::Value)> {
     let lab = VirtualLab::h2bird();
     let o = run_lab(&lab);
     write_lab(&lab_dir, &o, lab.seed)?;
-    let (wt, ffd) = (lab_dir.join(LAB_CAMPAIGNS[0]), lab_dir.join(LAB_CAMPAIGNS[1]));
+    let (wt, ffd) = (
+        lab_dir.join(LAB_CAMPAIGNS[0]),
+        lab_dir.join(LAB_CAMPAIGNS[1]),
+    );
     let mut built = Vec::new();
     for m in [CorrectionMethod::Report, CorrectionMethod::Calibrated] {
         let b = build_model(&wt, &ffd, &BuildOptions::h2bird(m))?;
-        write_build(&lab_dir.join(format!("model_{}", m.as_str())).join("model.toml"), &b)?;
+        write_build(
+            &lab_dir
+                .join(format!("model_{}", m.as_str()))
+                .join("model.toml"),
+            &b,
+        )?;
         built.push(b);
     }
     let b = &built[0];
@@ -446,7 +457,13 @@ fn raw_figures(f: &mut Figures, wt: &Path, ff: &FreeFlightResult) -> Result<()> 
     let rows: Vec<Vec<f64>> = (0..n)
         .map(|i| {
             let fz = log.force_n[i];
-            vec![log.time_s[i], fz[0], fz[1], fz[2], log.torque_nm[i][0] * 1e3]
+            vec![
+                log.time_s[i],
+                fz[0],
+                fz[1],
+                fz[2],
+                log.torque_nm[i][0] * 1e3,
+            ]
         })
         .collect();
     let c = f.csv(
@@ -566,7 +583,11 @@ fn raw_figures(f: &mut Figures, wt: &Path, ff: &FreeFlightResult) -> Result<()> 
     Ok(())
 }
 
-fn validation_figures(f: &mut Figures, v: &[ModelValidation], ff: &[FreeFlightPoint]) -> Result<()> {
+fn validation_figures(
+    f: &mut Figures,
+    v: &[ModelValidation],
+    ff: &[FreeFlightPoint],
+) -> Result<()> {
     let mut rows = Vec::new();
     for (i, p) in ff.iter().enumerate() {
         let mut r = vec![
@@ -587,7 +608,8 @@ fn validation_figures(f: &mut Figures, v: &[ModelValidation], ff: &[FreeFlightPo
         }
         rows.push(r);
     }
-    let mut header = String::from("duty_pct,free_flight_airspeed_mps,free_flight_aoa_deg,free_flight_pitch_deg");
+    let mut header =
+        String::from("duty_pct,free_flight_airspeed_mps,free_flight_aoa_deg,free_flight_pitch_deg");
     for m in v {
         for q in [
             "airspeed_mps",
@@ -605,7 +627,13 @@ fn validation_figures(f: &mut Figures, v: &[ModelValidation], ff: &[FreeFlightPo
     let model_cols = |k: usize| -> Vec<Series> {
         v.iter()
             .enumerate()
-            .map(|(j, m)| series(&format!("Simulation, {}", m.model), col(4 + 6 * j + k), Style::LineMarkers))
+            .map(|(j, m)| {
+                series(
+                    &format!("Simulation, {}", m.model),
+                    col(4 + 6 * j + k),
+                    Style::LineMarkers,
+                )
+            })
             .collect()
     };
     let figs: [(&str, &str, &str, &str, usize, usize); 3] = [
@@ -614,7 +642,11 @@ fn validation_figures(f: &mut Figures, v: &[ModelValidation], ff: &[FreeFlightPo
         ("V.7", "Pitch: free flight and the three models", "Steady-state pitch of free flight and of the three models (report Figure 3.7).", "Pitch [deg]", 3, 2),
     ];
     for (id, title, cap, y, ffk, mk) in figs {
-        let mut s = vec![series("Free flight (motion capture)", col(ffk), Style::LineMarkers)];
+        let mut s = vec![series(
+            "Free flight (motion capture)",
+            col(ffk),
+            Style::LineMarkers,
+        )];
         s.extend(model_cols(mk));
         f.line(id, title, cap, "Duty cycle [%]", y, s, &c)?;
     }

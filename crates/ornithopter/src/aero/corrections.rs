@@ -172,8 +172,9 @@ pub fn apply_steps(
                     if !(duty_half_range_pct > 0.0 && duty_center_pct.is_finite() && finite) {
                         return Err(AeroError::Correction {
                             name: step.name.clone(),
-                            reason: "duty_half_range_pct must be positive and every coefficient finite"
-                                .into(),
+                            reason:
+                                "duty_half_range_pct must be positive and every coefficient finite"
+                                    .into(),
                         });
                     }
                     let axes = table.axes().clone();

@@ -243,7 +243,10 @@ pub fn parse_flights(path: &Path, text: &str) -> Result<(Vec<(u64, FlightSpec)>,
             return Err(DataError::Record {
                 path: path.into(),
                 line,
-                message: format!("expected 3 fields (flight,file,duty_pct), found {}", rec.len()),
+                message: format!(
+                    "expected 3 fields (flight,file,duty_pct), found {}",
+                    rec.len()
+                ),
             });
         }
         let duty: f64 = match rec[2].parse::<f64>() {
@@ -258,7 +261,12 @@ pub fn parse_flights(path: &Path, text: &str) -> Result<(Vec<(u64, FlightSpec)>,
             }
         };
         if rec[0].is_empty() {
-            return Err(field_err(path, line, "flight", "expected a flight name".into()));
+            return Err(field_err(
+                path,
+                line,
+                "flight",
+                "expected a flight name".into(),
+            ));
         }
         if let Some((l0, _)) = out.iter().find(|(_, f)| f.flight == rec[0]) {
             return Err(field_err(
@@ -289,7 +297,12 @@ pub fn flights_csv(comment: &str, flights: &[FlightSpec]) -> String {
     s.push_str(&FLIGHTS_COLUMNS.join(","));
     s.push('\n');
     for f in flights {
-        s.push_str(&format!("{},{},{}\n", f.flight, f.file, fmt_axis(f.duty_pct)));
+        s.push_str(&format!(
+            "{},{},{}\n",
+            f.flight,
+            f.file,
+            fmt_axis(f.duty_pct)
+        ));
     }
     s
 }
@@ -309,7 +322,10 @@ pub fn parse_flight(path: &Path, text: &str) -> Result<FlightLog, DataError> {
                 path,
                 *line,
                 "time_s",
-                format!("time must increase strictly from row to row: {} follows {prev}", r[0]),
+                format!(
+                    "time must increase strictly from row to row: {} follows {prev}",
+                    r[0]
+                ),
             ));
         }
         prev = r[0];
@@ -319,9 +335,7 @@ pub fn parse_flight(path: &Path, text: &str) -> Result<FlightLog, DataError> {
                 path,
                 *line,
                 "qw",
-                format!(
-                    "expected a unit quaternion (qw,qx,qy,qz), found one of norm {n:.4}"
-                ),
+                format!("expected a unit quaternion (qw,qx,qy,qz), found one of norm {n:.4}"),
             ));
         }
         log.time_s.push(r[0]);
@@ -375,7 +389,11 @@ fn differentiate(t: &[f64], p: &[[f64; 3]], window_s: f64) -> Vec<[f64; 3]> {
             hi += 1;
         }
         // Near the ends the window is one-sided; it still needs two points.
-        let (a, b) = if hi > lo { (lo, hi) } else { (k.saturating_sub(1), (k + 1).min(n - 1)) };
+        let (a, b) = if hi > lo {
+            (lo, hi)
+        } else {
+            (k.saturating_sub(1), (k + 1).min(n - 1))
+        };
         let m = (b - a + 1) as f64;
         let tm = t[a..=b].iter().sum::<f64>() / m;
         let stt: f64 = t[a..=b].iter().map(|x| (x - tm).powi(2)).sum();
@@ -563,7 +581,9 @@ pub fn process_campaign(dir: &Path, cfg: &MocapProcessing) -> Result<FreeFlightR
         .iter()
         .map(|(_, f)| {
             let p = dir.join(&f.file);
-            std::fs::read(&p).map(|b| (p.clone(), b)).map_err(|e| DataError::io(&p, e))
+            std::fs::read(&p)
+                .map(|b| (p.clone(), b))
+                .map_err(|e| DataError::io(&p, e))
         })
         .collect::<Result<_, _>>()?;
     let mut hash = Fnv1a64::default();
@@ -574,8 +594,8 @@ pub fn process_campaign(dir: &Path, cfg: &MocapProcessing) -> Result<FreeFlightR
         .par_iter()
         .zip(texts.par_iter())
         .map(|((_, f), (p, b))| {
-            let text =
-                std::str::from_utf8(b).map_err(|_| DataError::file(p, "the log is not UTF-8 text"))?;
+            let text = std::str::from_utf8(b)
+                .map_err(|_| DataError::file(p, "the log is not UTF-8 text"))?;
             let log = parse_flight(p, text)?;
             Ok(process_flight(f, &log, cfg))
         })
@@ -661,7 +681,10 @@ pub fn flight_equilibria_csv(comment: &str, flights: &[FlightResult]) -> String 
                 f.spec.flight,
                 fmt_axis(f.spec.duty_pct),
                 cut,
-                f.unsettled_reason.clone().unwrap_or_default().replace('"', "'")
+                f.unsettled_reason
+                    .clone()
+                    .unwrap_or_default()
+                    .replace('"', "'")
             )),
         }
     }
@@ -680,7 +703,10 @@ mod tests {
         // Body-to-capture rotation: heading about z, then pitch, with body z down.
         let r = nalgebra::Rotation3::from_axis_angle(&nalgebra::Vector3::z_axis(), heading)
             * nalgebra::Rotation3::from_axis_angle(&nalgebra::Vector3::y_axis(), -pitch)
-            * nalgebra::Rotation3::from_axis_angle(&nalgebra::Vector3::x_axis(), std::f64::consts::PI);
+            * nalgebra::Rotation3::from_axis_angle(
+                &nalgebra::Vector3::x_axis(),
+                std::f64::consts::PI,
+            );
         let q = nalgebra::UnitQuaternion::from_rotation_matrix(&r);
         FlightLog {
             time_s: (0..n).map(|i| i as f64 * 0.01).collect(),
@@ -725,13 +751,19 @@ mod tests {
             assert!((pitch_of(back.attitude[i]) - 0.8).abs() < 1e-5);
         }
         let head = FLIGHT_COLUMNS.join(",");
-        let e = parse_flight(Path::new("f.csv"), &format!("{head}\n0,0,0,0,1,0,0,0\n0.01,0,0,0,2,0,0,0\n0.02,0,0,0,1,0,0,0\n"))
-            .unwrap_err()
-            .to_string();
+        let e = parse_flight(
+            Path::new("f.csv"),
+            &format!("{head}\n0,0,0,0,1,0,0,0\n0.01,0,0,0,2,0,0,0\n0.02,0,0,0,1,0,0,0\n"),
+        )
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("line 3") && e.contains("unit quaternion"), "{e}");
-        let e = parse_flights(Path::new("flights.csv"), "flight,file,duty_pct\na,a.csv,120\n")
-            .unwrap_err()
-            .to_string();
+        let e = parse_flights(
+            Path::new("flights.csv"),
+            "flight,file,duty_pct\na,a.csv,120\n",
+        )
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("line 2") && e.contains("duty_pct"), "{e}");
     }
 
@@ -742,7 +774,11 @@ mod tests {
             file: "s.csv".into(),
             duty_pct: 90.0,
         };
-        let r = process_flight(&spec, &steady_log(1.5, 0.0, 0.9, 0.0, 3.0), &MocapProcessing::default());
+        let r = process_flight(
+            &spec,
+            &steady_log(1.5, 0.0, 0.9, 0.0, 3.0),
+            &MocapProcessing::default(),
+        );
         assert!(r.equilibrium.is_none());
         assert!(r.unsettled_reason.unwrap().contains("lasts"));
         assert!(free_flight_table(&[]).is_empty());

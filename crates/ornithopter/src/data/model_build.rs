@@ -28,15 +28,17 @@ use super::model_file::{
 };
 use super::provenance::Provenance;
 use super::wind_tunnel::{
-    closed_uncertainty_csv, comment_lines, flapping_uncertainty_csv, ingest_campaign,
-    manifest_csv, trial_csv, WindTunnelResult,
+    closed_uncertainty_csv, comment_lines, flapping_uncertainty_csv, ingest_campaign, manifest_csv,
+    trial_csv, WindTunnelResult,
 };
 use crate::aero::{
     AeroError, AeroModel, ClosedWingTable, CorrectionStep, FlappingTable, Interpolation, Policies,
     RawAero,
 };
 use crate::dynamics::sagittal::BodyParams;
-use crate::studies::calibrate::{correction_steps, CalibrateError, CorrectionMethod, ReportOptions};
+use crate::studies::calibrate::{
+    correction_steps, CalibrateError, CorrectionMethod, ReportOptions,
+};
 use crate::studies::virtual_lab::{run_lab, LabOutput, VirtualLab};
 
 /// Errors of a build.
@@ -242,12 +244,30 @@ pub fn build_model(
     );
     let files = vec![
         ("model.toml".to_string(), toml_text),
-        (BUILD_TABLE_FILES[0].into(), closed_wing_csv(label, &wt.closed)),
-        (BUILD_TABLE_FILES[1].into(), flapping_csv(label, &wt.flapping)),
-        (BUILD_TABLE_FILES[2].into(), free_flight_table_csv(label, &ff.table)),
-        (BUILD_TABLE_FILES[3].into(), closed_uncertainty_csv(label, &wt)),
-        (BUILD_TABLE_FILES[4].into(), flapping_uncertainty_csv(label, &wt)),
-        (BUILD_TABLE_FILES[5].into(), flight_equilibria_csv(label, &ff.flights)),
+        (
+            BUILD_TABLE_FILES[0].into(),
+            closed_wing_csv(label, &wt.closed),
+        ),
+        (
+            BUILD_TABLE_FILES[1].into(),
+            flapping_csv(label, &wt.flapping),
+        ),
+        (
+            BUILD_TABLE_FILES[2].into(),
+            free_flight_table_csv(label, &ff.table),
+        ),
+        (
+            BUILD_TABLE_FILES[3].into(),
+            closed_uncertainty_csv(label, &wt),
+        ),
+        (
+            BUILD_TABLE_FILES[4].into(),
+            flapping_uncertainty_csv(label, &wt),
+        ),
+        (
+            BUILD_TABLE_FILES[5].into(),
+            flight_equilibria_csv(label, &ff.flights),
+        ),
     ];
     Ok(BuiltModel {
         files,
@@ -275,7 +295,11 @@ pub fn write_build(model_path: &Path, b: &BuiltModel) -> Result<Vec<PathBuf>, Da
         .files
         .iter()
         .map(|(n, t)| {
-            let name = if n == "model.toml" { model_name.clone() } else { n.clone() };
+            let name = if n == "model.toml" {
+                model_name.clone()
+            } else {
+                n.clone()
+            };
             (name, t.as_str())
         })
         .collect();

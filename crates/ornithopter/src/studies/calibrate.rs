@@ -139,7 +139,11 @@ pub fn report_steps(
             p.pitch_rad.to_degrees().round(),
         )
     } else {
-        (p.airspeed_mps, p.aoa_rad.to_degrees(), p.pitch_rad.to_degrees())
+        (
+            p.airspeed_mps,
+            p.aoa_rad.to_degrees(),
+            p.pitch_rad.to_degrees(),
+        )
     };
     Ok(vec![
         CorrectionStep {
@@ -216,7 +220,8 @@ pub fn calibrate(
         }
     }
     let np = 3 * POWERS;
-    let step_with = |coefficients: [[f64; POWERS]; 3]| CorrectionStep {
+    let step_with = |coefficients: [[f64; POWERS]; 3]| {
+        CorrectionStep {
         name: format!(
             "calibrated airflow interaction (fitted to {} free-flight equilibria, {lo} to {hi} % duty)",
             ff.len()
@@ -227,6 +232,7 @@ pub fn calibrate(
             duty_half_range_pct: half,
             coefficients,
         },
+    }
     };
     let mut zero = base.table().clone();
     zero.values_mut().iter_mut().for_each(|v| *v = [0.0; 3]);
@@ -374,7 +380,14 @@ mod tests {
                 }
             })
             .collect();
-        let c = calibrate(&raw, &r.body, Interpolation::Linear, Policies::default(), &ff).unwrap();
+        let c = calibrate(
+            &raw,
+            &r.body,
+            Interpolation::Linear,
+            Policies::default(),
+            &ff,
+        )
+        .unwrap();
         let Correction::AirflowInteraction {
             duty_center_pct,
             duty_half_range_pct,

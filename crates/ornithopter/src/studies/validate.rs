@@ -145,8 +145,10 @@ pub fn validate(
     ff: &[FreeFlightPoint],
     report: &ReportOptions,
 ) -> Result<Vec<ModelValidation>, CalibrateError> {
-    Ok(three_models(raw, body, interpolation, policies, ff, report)?
-        .iter()
-        .map(|(n, v)| validate_model(n, v, ff))
-        .collect())
+    Ok(
+        three_models(raw, body, interpolation, policies, ff, report)?
+            .iter()
+            .map(|(n, v)| validate_model(n, v, ff))
+            .collect(),
+    )
 }

@@ -339,7 +339,8 @@ pub struct LabOutput {
 fn stream(seed: u64, domain: u64, index: u64) -> Pcg64 {
     // Distinct, reproducible streams per (domain, index).
     Pcg64::seed_from_u64(
-        seed ^ domain.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ index.wrapping_mul(0xD1B5_4A32_D192_ED03),
+        seed ^ domain.wrapping_mul(0x9E37_79B9_7F4A_7C15)
+            ^ index.wrapping_mul(0xD1B5_4A32_D192_ED03),
     )
 }
 
@@ -380,7 +381,15 @@ pub fn tunnel_campaign(lab: &VirtualLab) -> Vec<SyntheticTrial> {
     }
     for &a in &attitudes {
         jobs.push((
-            mk(tare_name(a), Wings::Tare, 0.0, a, 0.0, rig.tare_window_s, String::new()),
+            mk(
+                tare_name(a),
+                Wings::Tare,
+                0.0,
+                a,
+                0.0,
+                rig.tare_window_s,
+                String::new(),
+            ),
             [0.0; 3],
         ));
     }
@@ -390,7 +399,15 @@ pub fn tunnel_campaign(lab: &VirtualLab) -> Vec<SyntheticTrial> {
         let w = closed.airspeed_mps[i % nv];
         let name = format!("c_a{}_v{}", fmt_node(a.to_degrees()), fmt_node(w));
         jobs.push((
-            mk(name, Wings::Closed, w, a, 0.0, rig.closed_window_s, tare_name(a)),
+            mk(
+                name,
+                Wings::Closed,
+                w,
+                a,
+                0.0,
+                rig.closed_window_s,
+                tare_name(a),
+            ),
             *val,
         ));
     }
@@ -423,7 +440,12 @@ pub fn tunnel_campaign(lab: &VirtualLab) -> Vec<SyntheticTrial> {
         .collect()
 }
 
-fn record_trial(lab: &VirtualLab, spec: &TrialSpec, mean: [f64; 3], rng: &mut Pcg64) -> Vec<[f64; 7]> {
+fn record_trial(
+    lab: &VirtualLab,
+    spec: &TrialSpec,
+    mean: [f64; 3],
+    rng: &mut Pcg64,
+) -> Vec<[f64; 7]> {
     let rig = &lab.tunnel;
     let v = &lab.vehicle;
     let dt = 1.0 / rig.sample_rate_hz;
@@ -551,7 +573,8 @@ fn fly(lab: &VirtualLab, model: &AeroModel, duty: f64, secs: f64, rng: &mut Pcg6
         let t = k as f64 * frame;
         let pn = [0, 1, 2].map(|_| rig.position_noise_m * gaussian(rng));
         log.time_s.push(t);
-        log.position_m.push([y[0] * ch + pn[0], y[0] * sh + pn[1], y[1] + pn[2]]);
+        log.position_m
+            .push([y[0] * ch + pn[0], y[0] * sh + pn[1], y[1] + pn[2]]);
         let r = Rotation3::from_axis_angle(&Vector3::z_axis(), heading)
             * Rotation3::from_axis_angle(&Vector3::y_axis(), -y[4])
             * Rotation3::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI);
@@ -586,7 +609,11 @@ mod tests {
         for &(d, v, a, th) in &FREE_FLIGHT {
             let t = solve_trim(&veh, d).unwrap();
             assert!(t.passively_stable, "{d} %");
-            assert!((t.airspeed_mps - v).abs() < 1e-6, "{d} %: {}", t.airspeed_mps);
+            assert!(
+                (t.airspeed_mps - v).abs() < 1e-6,
+                "{d} %: {}",
+                t.airspeed_mps
+            );
             assert!((t.aoa_rad.to_degrees() - a).abs() < 1e-5);
             assert!((t.pitch_rad.to_degrees() - th).abs() < 1e-5);
         }
