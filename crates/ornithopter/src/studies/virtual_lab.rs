@@ -376,7 +376,7 @@ pub fn tunnel_campaign(lab: &VirtualLab) -> Vec<SyntheticTrial> {
     let tare_name = |a: f64| format!("tare_a{}", fmt_node(a.to_degrees()));
     let mut jobs: Vec<(TrialSpec, [f64; 3])> = Vec::new();
     let mut attitudes: Vec<f64> = closed.aoa_rad.clone();
-    if !attitudes.iter().any(|&a| a == 0.0) {
+    if !attitudes.contains(&0.0) {
         attitudes.push(0.0);
     }
     for &a in &attitudes {
