@@ -254,9 +254,11 @@ pub fn flight_csv(out: &SimOutcome) -> String {
 /// Arguments of `trim`.
 #[derive(Args, Debug)]
 pub struct TrimArgs {
-    /// Duty cycle, percent.
-    #[arg(long, value_name = "P")]
-    pub duty_pct: f64,
+    /// Duty cycle, percent (required unless `--sweep`).
+    #[arg(long, value_name = "P", required_unless_present = "sweep")]
+    pub duty_pct: Option<f64>,
+    #[command(flatten)]
+    pub sweep: crate::control_cmd::SweepArgs,
     #[command(flatten)]
     pub model: ModelArg,
     /// Output format.
@@ -293,12 +295,18 @@ pub fn trim_json(t: &TrimPoint) -> serde_json::Value {
 
 /// `ornithopter trim`.
 pub fn trim(a: TrimArgs) -> Result<()> {
+    if a.sweep.sweep {
+        return crate::control_cmd::trim_sweep(&a.model, &a.sweep);
+    }
+    let duty_pct = a
+        .duty_pct
+        .context("--duty-pct is required unless --sweep")?;
     let m = load(&a.model)?;
     let v = Vehicle {
         body: m.body,
         aero: m.aero,
     };
-    let t = solve_trim(&v, a.duty_pct)?;
+    let t = solve_trim(&v, duty_pct)?;
     match a.format {
         Format::Json => println!("{}", serde_json::to_string_pretty(&trim_json(&t))?),
         Format::Text => {
@@ -357,6 +365,11 @@ pub enum ModelCommand {
     Export {
         #[command(flatten)]
         model: ModelArg,
+        /// Export an intermediate stage: the combined raw table with only the first K
+        /// correction steps applied (0 = uncorrected). Default: every step (the effective
+        /// model). Needs a model built from raw tables.
+        #[arg(long, value_name = "K")]
+        stage: Option<usize>,
         /// Output CSV file.
         #[arg(long, value_name = "FILE.csv")]
         out: PathBuf,
@@ -473,10 +486,28 @@ pub fn model(c: ModelCommand) -> Result<()> {
                 }
             }
         }
-        ModelCommand::Export { model, out } => {
+        ModelCommand::Export { model, stage, out } => {
             let m = load(&model)?;
+            let (aero, what) = match stage {
+                None => (m.aero.clone(), "effective model".to_string()),
+                Some(k) => {
+                    if k > m.corrections.len() {
+                        bail!(
+                            "--stage {k}: the model has only {} correction steps",
+                            m.corrections.len()
+                        );
+                    }
+                    let staged = m.stage(|i| i < k).context(
+                        "--stage needs a model built from raw tables (closed_wing + flapping)",
+                    )??;
+                    (
+                        staged,
+                        format!("model after the first {k} correction step(s)"),
+                    )
+                }
+            };
             let comment = format!(
-                "# effective model exported from {}{}",
+                "# {what} exported from {}{}",
                 m.path.display(),
                 if m.reconstructed {
                     " (RECONSTRUCTED H2Bird data, not measurements)"
@@ -484,12 +515,12 @@ pub fn model(c: ModelCommand) -> Result<()> {
                     ""
                 }
             );
-            write_atomic(&out, effective_csv(&m.aero, Some(&comment)).as_bytes())
+            write_atomic(&out, effective_csv(&aero, Some(&comment)).as_bytes())
                 .with_context(|| format!("cannot write {}", out.display()))?;
             println!(
-                "wrote {} ({} grid nodes)",
+                "wrote {} ({what}, {} grid nodes)",
                 out.display(),
-                m.aero.nodes().count()
+                aero.nodes().count()
             );
         }
     }

@@ -3,6 +3,7 @@
 //! arguments, draws figures and writes reports.
 
 mod commands;
+mod control_cmd;
 mod lab_cmd;
 mod plot;
 mod report;
@@ -63,6 +64,13 @@ enum Command {
     /// Steady states of the uncorrected, report-corrected and calibrated models against
     /// free flight, duty 70 to 100 %.
     Validate(lab_cmd::ValidateArgs),
+    /// Linearise equation 1.1 about a trim point: A and B, modes, passive stability.
+    Linearize(control_cmd::LinearizeArgs),
+    /// Controller design and comparison (PID, LQR, MPC).
+    Control {
+        #[command(subcommand)]
+        command: control_cmd::ControlCommand,
+    },
 }
 
 /// `--model` flag shared by the commands.
@@ -95,6 +103,8 @@ fn main() -> ExitCode {
         Command::Yaw(a) => yaw_cmd::run(a),
         Command::Lab(a) => lab_cmd::lab(a),
         Command::Validate(a) => lab_cmd::validate(a),
+        Command::Linearize(a) => control_cmd::linearize(a),
+        Command::Control { command } => control_cmd::run(command),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -201,11 +201,18 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
     r.pb.finish_and_clear();
     let (lab_figures, validation) = crate::lab_cmd::reproduce(&a.out)?;
     r.figures.extend(lab_figures);
+    let mut summary = summary;
     if !a.sagittal_only {
-        r.figures.extend(crate::yaw_cmd::reproduce(&a.out)?);
+        let (figs, yaw) = crate::yaw_cmd::reproduce(&a.out)?;
+        r.figures.extend(figs);
+        summary["yaw"] = yaw;
+    }
+    if !a.sagittal_only {
+        let (figs, control) = crate::control_cmd::reproduce(&m, &a.out)?;
+        r.figures.extend(figs);
+        summary["control"] = control;
     }
     let figure_ids: Vec<&str> = r.figures.iter().map(|f| f.id.as_str()).collect();
-    let mut summary = summary;
     summary["figures"] = json!(figure_ids);
     summary["validation"] = validation;
     let p = a.out.join("summary.json");

@@ -102,6 +102,11 @@ pub enum GridError {
 pub struct Axis {
     name: String,
     nodes: Vec<f64>,
+    /// First and last node and the last cell index, kept beside the nodes so the hot
+    /// look-up reads three plain fields instead of indexing the vector.
+    lo: f64,
+    hi: f64,
+    last_cell: usize,
     /// `(first node, 1 / spacing)` when the nodes are evenly spaced, which makes the
     /// cell search O(1) instead of a binary search.
     uniform: Option<(f64, f64)>,
@@ -156,6 +161,9 @@ impl Axis {
             .then_some((nodes[0], 1.0 / step));
         Ok(Self {
             name: name.into(),
+            lo: nodes[0],
+            hi: nodes[n - 1],
+            last_cell: n - 2,
             nodes,
             uniform,
             policy,
@@ -180,11 +188,11 @@ impl Axis {
     }
     /// First node.
     pub fn min(&self) -> f64 {
-        self.nodes[0]
+        self.lo
     }
     /// Last node.
     pub fn max(&self) -> f64 {
-        self.nodes[self.nodes.len() - 1]
+        self.hi
     }
     /// The out-of-grid policy.
     pub fn policy(&self) -> OutOfGrid {
@@ -196,37 +204,44 @@ impl Axis {
     }
 
     /// Finds the cell of `x` under the axis policy.
-    #[inline]
+    #[inline(always)]
     pub fn locate(&self, x: f64) -> Located {
-        let n = self.nodes.len();
-        let lo = self.nodes[0];
-        let hi = self.nodes[n - 1];
+        let (lo, hi) = (self.lo, self.hi);
         let outside = !(x >= lo && x <= hi);
         let xc = if outside && self.policy != OutOfGrid::Extrapolate {
-            if x < lo {
-                lo
-            } else if x > hi {
+            // NaN lands on `lo`: callers detect non-finite states themselves.
+            if x > hi {
                 hi
             } else {
-                // NaN: callers detect non-finite states; pin to the first node.
                 lo
             }
         } else {
             x
         };
-        if let Some((x0, inv)) = self.uniform {
-            // Evenly spaced nodes: the cell and the fraction come from one multiply,
-            // with no search and no division (this is the simulator's hot path).
-            // Truncation equals floor for u > 0, and unlike `floor` it needs no libm call
-            // on the baseline x86-64 target (no SSE4.1 rounding instruction).
-            let u = (xc - x0) * inv;
-            let index = if u <= 0.0 { 0 } else { (u as usize).min(n - 2) };
-            return Located {
-                index,
-                frac: u - index as f64,
-                outside,
-            };
+        match self.uniform {
+            Some((x0, inv)) => {
+                // Evenly spaced nodes: the cell and the fraction come from one multiply,
+                // with no search and no division (this is the simulator's hot path).
+                // Truncation equals floor for u > 0, and unlike `floor` it needs no libm
+                // call on the baseline x86-64 target (no SSE4.1 rounding instruction).
+                let u = (xc - x0) * inv;
+                let index = if u <= 0.0 {
+                    0
+                } else {
+                    (u as usize).min(self.last_cell)
+                };
+                Located {
+                    index,
+                    frac: u - index as f64,
+                    outside,
+                }
+            }
+            None => self.locate_search(xc, outside),
         }
+    }
+
+    fn locate_search(&self, xc: f64, outside: bool) -> Located {
+        let n = self.nodes.len();
         let index = self.nodes.partition_point(|&v| v <= xc).clamp(1, n - 1) - 1;
         let a = self.nodes[index];
         let b = self.nodes[index + 1];
@@ -276,6 +291,62 @@ impl Axis {
         let im1 = i.saturating_sub(1);
         let ip2 = (i + 2).min(n - 1);
         ([im1, i, i + 1, ip2], w)
+    }
+}
+
+impl Axis {
+    /// Interpolation weights over four consecutive nodes (as [`Axis::weights`]) together
+    /// with their derivatives with respect to the coordinate, per unit of the axis.
+    ///
+    /// The derivative is that of the interpolant inside the cell `loc` names; at a node
+    /// the interpolant of [`Interpolation::Linear`] has a kink and this is the slope of
+    /// the cell on the node's upper side (the cell `locate` picks). Outside the axis
+    /// under [`OutOfGrid::Clamp`] or [`OutOfGrid::Error`] the value is held, so the
+    /// slopes are zero; under [`OutOfGrid::Extrapolate`] they are the edge cell's.
+    pub(crate) fn weights_and_slopes(
+        &self,
+        loc: Located,
+        method: Interpolation,
+    ) -> ([usize; 4], [f64; 4], [f64; 4]) {
+        let (idx, w) = self.weights(loc, method);
+        let i = loc.index;
+        let t = loc.frac;
+        let x = &self.nodes;
+        let n = x.len();
+        let h = x[i + 1] - x[i];
+        if loc.outside && self.policy != OutOfGrid::Extrapolate {
+            return (idx, w, [0.0; 4]);
+        }
+        if method == Interpolation::Linear || !(0.0..=1.0).contains(&t) {
+            return (idx, w, [-1.0 / h, 1.0 / h, 0.0, 0.0]);
+        }
+        // d/dt of the cubic Hermite basis, then d/dx = (d/dt) / h.
+        let t2 = t * t;
+        let d00 = 6.0 * t2 - 6.0 * t;
+        let d10 = 3.0 * t2 - 4.0 * t + 1.0;
+        let d01 = -6.0 * t2 + 6.0 * t;
+        let d11 = 3.0 * t2 - 2.0 * t;
+        let mut d = [0.0, d00, d01, 0.0];
+        if i > 0 {
+            let c = d10 * h / (x[i + 1] - x[i - 1]);
+            d[2] += c;
+            d[0] -= c;
+        } else {
+            d[2] += d10;
+            d[1] -= d10;
+        }
+        if i + 2 < n {
+            let c = d11 * h / (x[i + 2] - x[i]);
+            d[3] += c;
+            d[1] -= c;
+        } else {
+            d[2] += d11;
+            d[1] -= d11;
+        }
+        for v in &mut d {
+            *v /= h;
+        }
+        (idx, w, d)
     }
 }
 

@@ -2,6 +2,9 @@
 //! Monte Carlo.
 
 pub mod calibrate;
+pub mod compare;
+pub mod envelope;
+pub mod linear;
 pub mod montecarlo;
 pub mod reachability;
 pub mod sweep;
