@@ -4,6 +4,7 @@
 
 mod commands;
 mod control_cmd;
+mod lab_cmd;
 mod plot;
 mod report;
 mod reproduce;
@@ -58,6 +59,11 @@ enum Command {
     },
     /// Yaw-plane studies: heading model, system identification, window traversal.
     Yaw(yaw_cmd::YawArgs),
+    /// The virtual lab: synthetic raw wind-tunnel and motion-capture logs.
+    Lab(lab_cmd::LabArgs),
+    /// Steady states of the uncorrected, report-corrected and calibrated models against
+    /// free flight, duty 70 to 100 %.
+    Validate(lab_cmd::ValidateArgs),
     /// Linearise equation 1.1 about a trim point: A and B, modes, passive stability.
     Linearize(control_cmd::LinearizeArgs),
     /// Controller design and comparison (PID, LQR, MPC).
@@ -95,6 +101,8 @@ fn main() -> ExitCode {
         Command::Model { command } => commands::model(command),
         Command::Data { command } => commands::data(command),
         Command::Yaw(a) => yaw_cmd::run(a),
+        Command::Lab(a) => lab_cmd::lab(a),
+        Command::Validate(a) => lab_cmd::validate(a),
         Command::Linearize(a) => control_cmd::linearize(a),
         Command::Control { command } => control_cmd::run(command),
     };

@@ -199,6 +199,8 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
     };
     let summary = sagittal(&m, &ff, &mut r)?;
     r.pb.finish_and_clear();
+    let (lab_figures, validation) = crate::lab_cmd::reproduce(&a.out)?;
+    r.figures.extend(lab_figures);
     let mut summary = summary;
     if !a.sagittal_only {
         let (figs, yaw) = crate::yaw_cmd::reproduce(&a.out)?;
@@ -212,6 +214,7 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
     }
     let figure_ids: Vec<&str> = r.figures.iter().map(|f| f.id.as_str()).collect();
     summary["figures"] = json!(figure_ids);
+    summary["validation"] = validation;
     let p = a.out.join("summary.json");
     write_atomic(&p, serde_json::to_string_pretty(&summary)?.as_bytes())?;
     let p = a.out.join("index.html");

@@ -1,6 +1,7 @@
 //! Studies built on the models: trim, sweeps, system identification, reachability and
 //! Monte Carlo.
 
+pub mod calibrate;
 pub mod compare;
 pub mod envelope;
 pub mod linear;
@@ -9,4 +10,6 @@ pub mod reachability;
 pub mod sweep;
 pub mod sysid;
 pub mod trim;
+pub mod validate;
+pub mod virtual_lab;
 pub mod window;
