@@ -5,7 +5,7 @@
 
 use std::path::Path;
 
-use super::error::DataError;
+use super::error::{field_err, DataError};
 
 /// A parsed numeric table: one `Vec<f64>` per record, with the record's line number.
 #[derive(Debug, Clone, PartialEq)]
@@ -17,27 +17,28 @@ pub struct NumericTable {
 }
 
 /// Parses CSV text whose header must be exactly `expected` (extra trailing columns are
-/// refused, so a misspelt unit is caught). Every value must be a finite number.
-pub fn parse_numeric_csv(
+/// refused, so a misspelt unit is caught) and whose every record has that many fields.
+/// Returns each record with its line number.
+pub fn parse_text_csv(
     path: &Path,
     text: &str,
     expected: &[&str],
-) -> Result<NumericTable, DataError> {
+) -> Result<Vec<(u64, csv::StringRecord)>, DataError> {
     let mut rdr = csv::ReaderBuilder::new()
         .comment(Some(b'#'))
         .trim(csv::Trim::All)
         .flexible(true)
         .from_reader(text.as_bytes());
-    let header = rdr.headers().map_err(|e| DataError::Record {
-        path: path.into(),
-        line: e.position().map_or(1, |p| p.line()),
-        message: e.to_string(),
-    })?;
     // The csv crate reports the header at line 1 even after skipped comment lines.
     let header_line = text
         .lines()
         .position(|l| !l.trim_start().starts_with('#') && !l.trim().is_empty())
         .map_or(1, |i| i as u64 + 1);
+    let header = rdr.headers().map_err(|e| DataError::Record {
+        path: path.into(),
+        line: header_line,
+        message: e.to_string(),
+    })?;
     let found: Vec<String> = header.iter().map(str::to_owned).collect();
     if found
         .iter()
@@ -82,21 +83,38 @@ pub fn parse_numeric_csv(
                 ),
             });
         }
+        rows.push((line, rec));
+    }
+    Ok(rows)
+}
+
+/// Parses CSV text whose header must be exactly `expected` and whose every value is a
+/// finite number.
+pub fn parse_numeric_csv(
+    path: &Path,
+    text: &str,
+    expected: &[&str],
+) -> Result<NumericTable, DataError> {
+    let records = parse_text_csv(path, text, expected)?;
+    let mut rows = Vec::with_capacity(records.len());
+    for (line, rec) in records {
         let mut vals = Vec::with_capacity(rec.len());
         for (i, field) in rec.iter().enumerate() {
-            let v: f64 = field.parse().map_err(|_| DataError::Field {
-                path: path.into(),
-                line,
-                column: expected[i].into(),
-                message: format!("expected a number, found `{field}`"),
+            let v: f64 = field.parse().map_err(|_| {
+                field_err(
+                    path,
+                    line,
+                    expected[i],
+                    format!("expected a number, found `{field}`"),
+                )
             })?;
             if !v.is_finite() {
-                return Err(DataError::Field {
-                    path: path.into(),
+                return Err(field_err(
+                    path,
                     line,
-                    column: expected[i].into(),
-                    message: format!("expected a finite number, found `{field}`"),
-                });
+                    expected[i],
+                    format!("expected a finite number, found `{field}`"),
+                ));
             }
             vals.push(v);
         }
@@ -109,9 +127,29 @@ pub fn parse_numeric_csv(
         ));
     }
     Ok(NumericTable {
-        columns: found,
+        columns: expected.iter().map(|c| c.to_string()).collect(),
         rows,
     })
+}
+
+/// Checks that column `col` increases strictly from row to row (a time or duty axis).
+pub fn require_increasing(path: &Path, table: &NumericTable, col: usize) -> Result<(), DataError> {
+    let mut prev = f64::NEG_INFINITY;
+    for (line, r) in &table.rows {
+        if r[col] <= prev {
+            return Err(field_err(
+                path,
+                *line,
+                &table.columns[col],
+                format!(
+                    "`{}` must increase strictly from row to row: {} follows {prev}",
+                    table.columns[col], r[col]
+                ),
+            ));
+        }
+        prev = r[col];
+    }
+    Ok(())
 }
 
 /// Reads and parses a numeric CSV file.

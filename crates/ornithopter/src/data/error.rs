@@ -76,3 +76,18 @@ impl DataError {
         }
     }
 }
+
+/// A field error at `line`, `column` of `path`.
+pub(crate) fn field_err(
+    path: &std::path::Path,
+    line: u64,
+    column: &str,
+    message: String,
+) -> DataError {
+    DataError::Field {
+        path: path.into(),
+        line,
+        column: column.into(),
+        message,
+    }
+}

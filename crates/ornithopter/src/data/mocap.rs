@@ -27,8 +27,10 @@ use std::path::{Path, PathBuf};
 
 use rayon::prelude::*;
 
-use super::csv_table::{fmt_axis, fmt_value, parse_numeric_csv};
-use super::error::DataError;
+use super::csv_table::{
+    fmt_axis, fmt_value, parse_numeric_csv, parse_text_csv, require_increasing,
+};
+use super::error::{field_err, DataError};
 use super::model_file::FREE_FLIGHT_COLUMNS;
 use super::provenance::{fnv1a64, Fnv1a64, InputCampaign};
 use super::reconstruct::FreeFlightPoint;
@@ -192,63 +194,14 @@ impl FreeFlightResult {
     }
 }
 
-fn field_err(path: &Path, line: u64, column: &str, message: String) -> DataError {
-    DataError::Field {
-        path: path.into(),
-        line,
-        column: column.into(),
-        message,
-    }
-}
-
 /// Parses a flights manifest; returns the flights with their lines and whether a
 /// comment declares the campaign synthetic.
 pub fn parse_flights(path: &Path, text: &str) -> Result<(Vec<(u64, FlightSpec)>, bool), DataError> {
     let synthetic = text
         .lines()
         .any(|l| l.trim_start().starts_with('#') && l.contains("SYNTHETIC"));
-    let mut rdr = csv::ReaderBuilder::new()
-        .comment(Some(b'#'))
-        .trim(csv::Trim::All)
-        .flexible(true)
-        .from_reader(text.as_bytes());
-    let header_line = text
-        .lines()
-        .position(|l| !l.trim_start().starts_with('#') && !l.trim().is_empty())
-        .map_or(1, |i| i as u64 + 1);
-    let header = rdr.headers().map_err(|e| DataError::Record {
-        path: path.into(),
-        line: header_line,
-        message: e.to_string(),
-    })?;
-    let found: Vec<&str> = header.iter().collect();
-    if found != FLIGHTS_COLUMNS {
-        return Err(DataError::Header {
-            path: path.into(),
-            line: header_line,
-            expected: FLIGHTS_COLUMNS.join(","),
-            found: found.join(","),
-            detail: String::new(),
-        });
-    }
     let mut out: Vec<(u64, FlightSpec)> = Vec::new();
-    for rec in rdr.records() {
-        let rec = rec.map_err(|e| DataError::Record {
-            path: path.into(),
-            line: e.position().map_or(0, |p| p.line()),
-            message: e.to_string(),
-        })?;
-        let line = rec.position().map_or(0, |p| p.line());
-        if rec.len() != 3 {
-            return Err(DataError::Record {
-                path: path.into(),
-                line,
-                message: format!(
-                    "expected 3 fields (flight,file,duty_pct), found {}",
-                    rec.len()
-                ),
-            });
-        }
+    for (line, rec) in parse_text_csv(path, text, &FLIGHTS_COLUMNS)? {
         let duty: f64 = match rec[2].parse::<f64>() {
             Ok(v) if v.is_finite() && v > 0.0 && v <= 100.0 => v,
             _ => {
@@ -315,20 +268,8 @@ pub fn parse_flight(path: &Path, text: &str) -> Result<FlightLog, DataError> {
         position_m: Vec::with_capacity(t.rows.len()),
         attitude: Vec::with_capacity(t.rows.len()),
     };
-    let mut prev = f64::NEG_INFINITY;
+    require_increasing(path, &t, 0)?;
     for (line, r) in &t.rows {
-        if r[0] <= prev {
-            return Err(field_err(
-                path,
-                *line,
-                "time_s",
-                format!(
-                    "time must increase strictly from row to row: {} follows {prev}",
-                    r[0]
-                ),
-            ));
-        }
-        prev = r[0];
         let n = (r[4] * r[4] + r[5] * r[5] + r[6] * r[6] + r[7] * r[7]).sqrt();
         if (n - 1.0).abs() > QUATERNION_NORM_TOLERANCE {
             return Err(field_err(

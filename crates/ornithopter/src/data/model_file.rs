@@ -5,7 +5,9 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use super::csv_table::{fmt_axis, fmt_value, grid_from_long_form, read_numeric_csv};
+use super::csv_table::{
+    fmt_axis, fmt_value, grid_from_long_form, read_numeric_csv, require_increasing,
+};
 use super::error::DataError;
 use super::reconstruct::{report_corrections, FreeFlightPoint, H2BirdReconstruction};
 use crate::aero::{
@@ -468,21 +470,9 @@ pub fn read_effective_csv(
 /// Reads a free-flight reference table.
 pub fn read_free_flight(path: &Path) -> Result<Vec<FreeFlightPoint>, DataError> {
     let t = read_numeric_csv(path, &FREE_FLIGHT_COLUMNS)?;
-    let mut prev = f64::NEG_INFINITY;
+    require_increasing(path, &t, 0)?;
     let mut out = Vec::with_capacity(t.rows.len());
-    for (line, r) in &t.rows {
-        if r[0] <= prev {
-            return Err(DataError::Field {
-                path: path.into(),
-                line: *line,
-                column: "duty_pct".into(),
-                message: format!(
-                    "duty must increase from row to row: {} follows {prev}",
-                    r[0]
-                ),
-            });
-        }
-        prev = r[0];
+    for (_, r) in &t.rows {
         out.push(FreeFlightPoint {
             duty_pct: r[0],
             airspeed_mps: r[1],

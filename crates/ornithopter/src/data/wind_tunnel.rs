@@ -31,8 +31,10 @@ use std::path::{Path, PathBuf};
 use nalgebra::{Rotation3, Vector3};
 use rayon::prelude::*;
 
-use super::csv_table::{fmt_axis, fmt_value, parse_numeric_csv};
-use super::error::DataError;
+use super::csv_table::{
+    fmt_axis, fmt_value, parse_numeric_csv, parse_text_csv, require_increasing,
+};
+use super::error::{field_err, DataError};
 use super::provenance::{fnv1a64, Fnv1a64, InputCampaign};
 use crate::aero::{ClosedWingTable, FlappingTable};
 
@@ -165,73 +167,13 @@ pub struct WindTunnelResult {
     pub campaign: InputCampaign,
 }
 
-fn field_err(path: &Path, line: u64, column: &str, message: String) -> DataError {
-    DataError::Field {
-        path: path.into(),
-        line,
-        column: column.into(),
-        message,
-    }
-}
-
 /// Parses a manifest.
 pub fn parse_manifest(path: &Path, text: &str) -> Result<Manifest, DataError> {
     let synthetic = text
         .lines()
         .any(|l| l.trim_start().starts_with('#') && l.contains("SYNTHETIC"));
-    let mut rdr = csv::ReaderBuilder::new()
-        .comment(Some(b'#'))
-        .trim(csv::Trim::All)
-        .flexible(true)
-        .from_reader(text.as_bytes());
-    let header_line = text
-        .lines()
-        .position(|l| !l.trim_start().starts_with('#') && !l.trim().is_empty())
-        .map_or(1, |i| i as u64 + 1);
-    let header = rdr.headers().map_err(|e| DataError::Record {
-        path: path.into(),
-        line: header_line,
-        message: e.to_string(),
-    })?;
-    let found: Vec<&str> = header.iter().collect();
-    if found != MANIFEST_COLUMNS {
-        let missing: Vec<&str> = MANIFEST_COLUMNS
-            .iter()
-            .copied()
-            .filter(|c| !found.contains(c))
-            .collect();
-        return Err(DataError::Header {
-            path: path.into(),
-            line: header_line,
-            expected: MANIFEST_COLUMNS.join(","),
-            found: found.join(","),
-            detail: if missing.is_empty() {
-                String::new()
-            } else {
-                format!(" (missing `{}`)", missing.join("`, `"))
-            },
-        });
-    }
     let mut trials = Vec::new();
-    for rec in rdr.records() {
-        let rec = rec.map_err(|e| DataError::Record {
-            path: path.into(),
-            line: e.position().map_or(0, |p| p.line()),
-            message: e.to_string(),
-        })?;
-        let line = rec.position().map_or(0, |p| p.line());
-        if rec.len() != MANIFEST_COLUMNS.len() {
-            return Err(DataError::Record {
-                path: path.into(),
-                line,
-                message: format!(
-                    "expected {} fields ({}), found {}",
-                    MANIFEST_COLUMNS.len(),
-                    MANIFEST_COLUMNS.join(","),
-                    rec.len()
-                ),
-            });
-        }
+    for (line, rec) in parse_text_csv(path, text, &MANIFEST_COLUMNS)? {
         let num = |i: usize| -> Result<f64, DataError> {
             let f = &rec[i];
             match f.parse::<f64>() {
@@ -395,20 +337,8 @@ pub fn parse_trial(path: &Path, text: &str) -> Result<TrialLog, DataError> {
         force_n: Vec::with_capacity(t.rows.len()),
         torque_nm: Vec::with_capacity(t.rows.len()),
     };
-    let mut prev = f64::NEG_INFINITY;
-    for (line, r) in &t.rows {
-        if r[0] <= prev {
-            return Err(field_err(
-                path,
-                *line,
-                "time_s",
-                format!(
-                    "time must increase strictly from row to row: {} follows {prev}",
-                    r[0]
-                ),
-            ));
-        }
-        prev = r[0];
+    require_increasing(path, &t, 0)?;
+    for (_, r) in &t.rows {
         log.time_s.push(r[0]);
         log.force_n.push([r[1], r[2], r[3]]);
         log.torque_nm.push([r[4] * 1e-3, r[5] * 1e-3, r[6] * 1e-3]);
