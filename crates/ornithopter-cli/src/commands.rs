@@ -429,7 +429,13 @@ pub fn model(c: ModelCommand) -> Result<()> {
         ModelCommand::Build(a) => crate::lab_cmd::build(a)?,
         ModelCommand::Show { model, format } => {
             let m = load(&model)?;
-            let j = model_json(&m);
+            let mut j = model_json(&m);
+            let provenance = if m.path.extension().is_some_and(|e| e == "toml") {
+                ornithopter::data::provenance::read_model_provenance(&m.path)?
+            } else {
+                None
+            };
+            j["provenance"] = serde_json::to_value(&provenance)?;
             match format {
                 Format::Json => println!("{}", serde_json::to_string_pretty(&j)?),
                 Format::Text => {
@@ -465,6 +471,31 @@ pub fn model(c: ModelCommand) -> Result<()> {
                         m.policies.aoa.as_str(),
                         m.policies.airspeed.as_str()
                     );
+                    if let Some(p) = &provenance {
+                        println!(
+                            "  built by {} with correction `{}` from:",
+                            p.built_by, p.correction
+                        );
+                        for (what, c) in [
+                            ("wind tunnel", &p.wind_tunnel),
+                            ("free flight", &p.free_flight),
+                        ] {
+                            println!(
+                                "    {what}: {} ({} logs{}), manifest FNV-1a {}, logs FNV-1a {}",
+                                c.manifest,
+                                c.files,
+                                if c.synthetic { ", SYNTHETIC" } else { "" },
+                                c.manifest_fnv1a64,
+                                c.files_fnv1a64
+                            );
+                        }
+                        if !p.unsettled_flights.is_empty() {
+                            println!(
+                                "    flights left out (never settled): {}",
+                                p.unsettled_flights.join(", ")
+                            );
+                        }
+                    }
                     if m.aero.applied_corrections().is_empty() {
                         println!(
                             "  corrections: none (an effective table has them applied already)"

@@ -122,6 +122,9 @@ fn val_model_show_json_lists_body_and_corrections() {
     assert_eq!(c.len(), 2);
     assert_eq!(c[1]["kind"], "equilibrium_shift");
     assert_eq!(j["reconstructed"], true);
+    // The bundled model records the (synthetic) campaigns it was built from.
+    assert_eq!(j["provenance"]["wind_tunnel"]["synthetic"], true);
+    assert_eq!(j["provenance"]["correction"], "report");
 }
 
 #[test]
