@@ -347,3 +347,28 @@ fn val_control_compare_runs_three_controllers_on_four_tasks() {
     assert_eq!(mpc["mpc_solve_stats"]["solves"], 150);
     assert_eq!(mpc["metrics"]["constraint_violations"], 0);
 }
+
+#[test]
+fn regress_trim_outside_the_duty_grid_is_refused_not_clamped() {
+    let o = run(&["trim", "--duty-pct", "30"]);
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(
+        e.contains("outside the model's duty grid (50 to 100 %)"),
+        "{e}"
+    );
+}
+
+#[test]
+fn regress_missing_model_file_message_says_it_once() {
+    let o = run(&[
+        "trim",
+        "--duty-pct",
+        "85",
+        "--model",
+        "/nonexistent/model.toml",
+    ]);
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert_eq!(e.matches("No such file").count(), 1, "{e}");
+}

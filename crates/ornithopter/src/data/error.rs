@@ -7,12 +7,14 @@ use thiserror::Error;
 #[derive(Debug, Error)]
 pub enum DataError {
     /// The file could not be read or written.
-    #[error("{path}: {source}")]
+    #[error("{path}: {io_error}")]
     Io {
         /// The file.
         path: PathBuf,
         /// The OS error.
-        source: std::io::Error,
+        // Not named `source`: the message already carries it, and an error chain would
+        // print it twice.
+        io_error: std::io::Error,
     },
     /// The header does not have the expected columns.
     #[error("{path}, line {line}: expected columns `{expected}`, found `{found}`{detail}")]
@@ -65,7 +67,7 @@ impl DataError {
     pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
         DataError::Io {
             path: path.into(),
-            source,
+            io_error: source,
         }
     }
     /// A whole-file error on `path`.

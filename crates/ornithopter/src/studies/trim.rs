@@ -166,7 +166,25 @@ pub fn find_equilibria(v: &Vehicle, duty_pct: f64) -> Vec<TrimPoint> {
 
 /// The equilibrium at `duty_pct`: the passively stable one if there is one (the one a
 /// long open-loop flight settles into), otherwise the first found.
+///
+/// A duty outside the model's duty axis is refused unless that axis extrapolates: under
+/// `clamp` or `error` the model only repeats its edge values there, and an "equilibrium"
+/// would be the edge's, not the duty's.
 pub fn solve_trim(v: &Vehicle, duty_pct: f64) -> Result<TrimPoint, TrimError> {
+    let duty_axis = &v.aero.table().axes()[0];
+    let inside = duty_pct >= duty_axis.min() && duty_pct <= duty_axis.max();
+    if !inside && duty_axis.policy() != crate::aero::OutOfGrid::Extrapolate {
+        return Err(TrimError::NoEquilibrium {
+            duty_pct,
+            reason: format!(
+                "the duty is outside the model's duty grid ({} to {} %) and the axis policy is `{}`, \
+                 so the model only repeats its edge values there",
+                duty_axis.min(),
+                duty_axis.max(),
+                duty_axis.policy().as_str()
+            ),
+        });
+    }
     find_equilibria(v, duty_pct)
         .into_iter()
         .next()
