@@ -320,31 +320,36 @@ pub fn trim(a: TrimArgs) -> Result<()> {
             );
             println!("  u, w              {:.4}, {:.4} m/s", t.u_mps, t.w_mps);
             println!("  residual          {:.2e}", t.residual);
-            println!("  modes of (u, w, theta, Q) (x and z add two zero eigenvalues):");
-            for md in &t.modes {
-                match md.period_s {
-                    Some(p) => println!(
-                        "    {:+.4} +/- {:.4}i 1/s  damping ratio {:.3}, period {:.3} s",
-                        md.re_per_s, md.im_radps, md.damping_ratio, p
-                    ),
-                    None => println!(
-                        "    {:+.4} 1/s (real; time constant {:.3} s)",
-                        md.re_per_s,
-                        -1.0 / md.re_per_s
-                    ),
-                }
-            }
-            println!(
-                "  passively stable: {}",
-                if t.passively_stable {
-                    "yes (every mode decays)"
-                } else {
-                    "NO (a mode grows)"
-                }
-            );
+            print_modes(&t.modes, t.passively_stable);
         }
     }
     Ok(())
+}
+
+/// Prints the linear modes of a trim and whether it is passively stable.
+pub fn print_modes(modes: &[ornithopter::studies::trim::Mode], passively_stable: bool) {
+    println!("  modes of (u, w, theta, Q) (x and z add two zero eigenvalues):");
+    for md in modes {
+        match md.period_s {
+            Some(p) => println!(
+                "    {:+.4} +/- {:.4}i 1/s  damping ratio {:.3}, period {:.3} s",
+                md.re_per_s, md.im_radps, md.damping_ratio, p
+            ),
+            None => println!(
+                "    {:+.4} 1/s (real; time constant {:.3} s)",
+                md.re_per_s,
+                -1.0 / md.re_per_s
+            ),
+        }
+    }
+    println!(
+        "  passively stable: {}",
+        if passively_stable {
+            "yes (every mode decays)"
+        } else {
+            "NO (a mode grows)"
+        }
+    );
 }
 
 /// `model` subcommands.

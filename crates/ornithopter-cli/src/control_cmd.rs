@@ -393,28 +393,7 @@ pub fn linearize(a: LinearizeArgs) -> Result<()> {
             }
             let b: Vec<String> = lm.b.iter().map(|x| format!("{x:.4e}")).collect();
             println!("  B (per % duty) = [{}]'", b.join(", "));
-            println!("  modes of (u, w, theta, Q) (x and z add two zero eigenvalues):");
-            for md in &lm.modes {
-                match md.period_s {
-                    Some(p) => println!(
-                        "    {:+.4} +/- {:.4}i 1/s  damping ratio {:.3}, period {:.3} s",
-                        md.re_per_s, md.im_radps, md.damping_ratio, p
-                    ),
-                    None => println!(
-                        "    {:+.4} 1/s (real; time constant {:.3} s)",
-                        md.re_per_s,
-                        -1.0 / md.re_per_s
-                    ),
-                }
-            }
-            println!(
-                "  passively stable: {}",
-                if lm.passively_stable {
-                    "yes (every mode decays)"
-                } else {
-                    "NO (a mode grows)"
-                }
-            );
+            crate::commands::print_modes(&lm.modes, lm.passively_stable);
             if let Some(p) = &a.out {
                 println!("  wrote {}", p.display());
             }

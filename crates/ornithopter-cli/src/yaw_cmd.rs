@@ -322,15 +322,7 @@ fn simulate(a: SimulateArgs) -> Result<()> {
         outcome.time_s(),
         outcome
     );
-    println!(
-        "wrote {} and {}",
-        a.out.display(),
-        files
-            .iter()
-            .map(|f| f.display().to_string())
-            .collect::<Vec<_>>()
-            .join(", ")
-    );
+    println!("wrote {} and {}", a.out.display(), join_paths(&files));
     Ok(())
 }
 
@@ -458,14 +450,7 @@ fn sysid(a: SysidArgs) -> Result<()> {
         Format::Json => println!("{}", serde_json::to_string_pretty(&sysid_json(&fit))?),
         Format::Text => {
             print!("{}", sysid_text(&fit));
-            println!(
-                "wrote {}",
-                files
-                    .iter()
-                    .map(|f| f.display().to_string())
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            );
+            println!("wrote {}", join_paths(&files));
         }
     }
     Ok(())
@@ -557,15 +542,7 @@ fn reachable(a: ReachableArgs) -> Result<()> {
         geo,
         cl
     );
-    println!(
-        "wrote {} and {}",
-        a.out.display(),
-        files
-            .iter()
-            .map(|f| f.display().to_string())
-            .collect::<Vec<_>>()
-            .join(", ")
-    );
+    println!("wrote {} and {}", a.out.display(), join_paths(&files));
     Ok(())
 }
 
@@ -685,15 +662,7 @@ fn montecarlo(a: MontecarloArgs) -> Result<()> {
         elapsed.as_secs_f64(),
         100.0 * succ as f64 / total.max(1) as f64
     );
-    println!(
-        "wrote {} and {}",
-        a.out.display(),
-        files
-            .iter()
-            .map(|f| f.display().to_string())
-            .collect::<Vec<_>>()
-            .join(", ")
-    );
+    println!("wrote {} and {}", a.out.display(), join_paths(&files));
     Ok(())
 }
 
@@ -916,4 +885,13 @@ pub fn reproduce(out_dir: &Path) -> Result<(Vec<FigureEntry>, serde_json::Value)
         "montecarlo": { "grid_m": opts.grid_m, "trials_per_cell": opts.trials, "seed": opts.seed, "cells": mc.len(), "p_success_0p8m_front": p_front },
     });
     Ok((figs, summary))
+}
+
+/// The written files as one comma-separated list for a status line.
+fn join_paths(files: &[std::path::PathBuf]) -> String {
+    files
+        .iter()
+        .map(|f| f.display().to_string())
+        .collect::<Vec<_>>()
+        .join(", ")
 }
