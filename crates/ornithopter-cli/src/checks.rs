@@ -3,12 +3,16 @@
 //! names the flag, the value and the limit.
 
 use anyhow::{bail, Result};
-use ornithopter::aero::OutOfGrid;
-use ornithopter::data::LoadedModel;
-use ornithopter::limits::{
-    fmt_value, human_bytes, human_count, SimBudget, MAX_POSITION_M, MAX_RECORDED_ROWS,
-    MAX_SIM_STEPS, MAX_THREADS,
-};
+use ornithopter::limits::fmt_value;
+use ornithopter::limits::human_bytes;
+use ornithopter::limits::human_count;
+use ornithopter::limits::SimBudget;
+use ornithopter::limits::MAX_POSITION_M;
+use ornithopter::limits::MAX_RECORDED_ROWS;
+use ornithopter::limits::MAX_SIM_STEPS;
+use ornithopter::limits::MAX_THREADS;
+use ornithopter::models::aero::OutOfGrid;
+use ornithopter::pipeline::LoadedModel;
 
 /// `flag` must be finite and positive.
 pub fn positive(flag: &str, v: f64) -> Result<()> {

@@ -1,21 +1,30 @@
 //! `simulate`, `trim`, `model` and `data` commands.
 
+use crate::shared::{load, print_modes, trim_json};
 use std::fmt::Write as _;
 use std::io::Write as _;
 use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
 use clap::{Args, Subcommand, ValueEnum};
-use ornithopter::control::{ConstantDuty, Controller, PidAltitudeHold, ScheduledDuty};
-use ornithopter::data::model_file::effective_csv;
-use ornithopter::data::{load_model, LoadedModel};
-use ornithopter::dynamics::sagittal::SagittalState;
+use ornithopter::analysis::trim::solve_trim;
+use ornithopter::control::ConstantDuty;
+use ornithopter::control::Controller;
+use ornithopter::control::PidAltitudeHold;
+use ornithopter::control::ScheduledDuty;
 use ornithopter::integrate::Integrator;
-use ornithopter::sim::{simulate_into, SimConfig, SimOutcome, Vehicle};
-use ornithopter::studies::trim::{solve_trim, TrimPoint};
+use ornithopter::models::sagittal::SagittalState;
+use ornithopter::models::Vehicle;
+use ornithopter::pipeline::model_file::effective_csv;
+use ornithopter::pipeline::LoadedModel;
+use ornithopter::sim::simulate_into;
+use ornithopter::sim::SimConfig;
+use ornithopter::sim::SimOutcome;
 use serde_json::json;
 
-use crate::{Format, ModelArg};
+use crate::Format;
+
+use crate::ModelArg;
 
 /// Which controller flies a `simulate` run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -104,12 +113,6 @@ pub struct SimulateArgs {
     /// Output CSV file.
     #[arg(long, value_name = "FILE.csv")]
     pub out: PathBuf,
-}
-
-/// Loads the model named by `--model`, with context.
-pub fn load(m: &ModelArg) -> Result<LoadedModel> {
-    let p = m.path();
-    load_model(&p).context("cannot load the model")
 }
 
 fn parse_schedule(s: &str) -> Result<Vec<(f64, f64)>> {
@@ -432,33 +435,6 @@ pub struct TrimArgs {
     pub format: Format,
 }
 
-/// A trim point as JSON with file units.
-pub fn trim_json(t: &TrimPoint) -> serde_json::Value {
-    json!({
-        "duty_pct": t.duty_pct,
-        "airspeed_mps": t.airspeed_mps,
-        "aoa_deg": t.aoa_rad.to_degrees(),
-        "pitch_deg": t.pitch_rad.to_degrees(),
-        "flight_path_deg": t.flight_path_rad.to_degrees(),
-        "u_mps": t.u_mps,
-        "w_mps": t.w_mps,
-        "thrust_n": t.forces.thrust_n,
-        "lift_n": t.forces.lift_n,
-        "moment_nmm": t.forces.moment_nm * 1e3,
-        "residual": t.residual,
-        "passively_stable": t.passively_stable,
-        "eigenvalues": t.modes.iter().flat_map(|m| {
-            let mut v = vec![json!({"re_per_s": m.re_per_s, "im_radps": m.im_radps})];
-            if m.im_radps > 0.0 { v.push(json!({"re_per_s": m.re_per_s, "im_radps": -m.im_radps})); }
-            v
-        }).collect::<Vec<_>>(),
-        "modes": t.modes.iter().map(|m| json!({
-            "re_per_s": m.re_per_s, "im_radps": m.im_radps, "damping_ratio": m.damping_ratio, "period_s": m.period_s
-        })).collect::<Vec<_>>(),
-        "neutral_states": "x and z do not feed back: two zero eigenvalues, omitted",
-    })
-}
-
 /// `ornithopter trim`.
 pub fn trim(a: TrimArgs) -> Result<()> {
     if a.sweep.sweep {
@@ -491,32 +467,6 @@ pub fn trim(a: TrimArgs) -> Result<()> {
         }
     }
     Ok(())
-}
-
-/// Prints the linear modes of a trim and whether it is passively stable.
-pub fn print_modes(modes: &[ornithopter::studies::trim::Mode], passively_stable: bool) {
-    println!("  modes of (u, w, theta, Q) (x and z add two zero eigenvalues):");
-    for md in modes {
-        match md.period_s {
-            Some(p) => println!(
-                "    {:+.4} +/- {:.4}i 1/s  damping ratio {:.3}, period {:.3} s",
-                md.re_per_s, md.im_radps, md.damping_ratio, p
-            ),
-            None => println!(
-                "    {:+.4} 1/s (real; time constant {:.3} s)",
-                md.re_per_s,
-                -1.0 / md.re_per_s
-            ),
-        }
-    }
-    println!(
-        "  passively stable: {}",
-        if passively_stable {
-            "yes (every mode decays)"
-        } else {
-            "NO (a mode grows)"
-        }
-    );
 }
 
 /// `model` subcommands.
@@ -592,7 +542,7 @@ fn model_json(m: &LoadedModel) -> serde_json::Value {
             "kind": c.step.correction.kind(),
             "enabled": c.step.enabled,
             "applied": c.applied,
-            "parameters": serde_json::to_value(ornithopter::data::model_file::CorrectionEntry::from_step(&c.step).kind).unwrap_or_default(),
+            "parameters": serde_json::to_value(ornithopter::pipeline::model_file::CorrectionEntry::from_step(&c.step).kind).unwrap_or_default(),
             "thrust_offset_n": c.thrust_offset_n,
             "lift_offset_n": c.lift_offset_n,
             "moment_offset_nmm": c.moment_offset_nm * 1e3,
@@ -608,7 +558,7 @@ pub fn model(c: ModelCommand) -> Result<()> {
             let m = load(&model)?;
             let mut j = model_json(&m);
             let provenance = if m.path.extension().is_some_and(|e| e == "toml") {
-                ornithopter::data::provenance::read_model_provenance(&m.path)?
+                ornithopter::formats::provenance::read_model_provenance(&m.path)?
             } else {
                 None
             };
@@ -723,11 +673,11 @@ pub fn model(c: ModelCommand) -> Result<()> {
                     ""
                 }
             );
-            let sidecar = ornithopter::data::io::sidecar_path(&out);
+            let sidecar = ornithopter::formats::io::sidecar_path(&out);
             crate::output::write(&out, effective_csv(&aero).as_bytes())?;
             crate::output::write(
                 &sidecar,
-                ornithopter::data::io::sidecar_json(&provenance, m.reconstructed).as_bytes(),
+                ornithopter::formats::io::sidecar_json(&provenance, m.reconstructed).as_bytes(),
             )?;
             crate::output::commit()?;
             println!(

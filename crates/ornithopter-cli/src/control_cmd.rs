@@ -6,22 +6,38 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Result};
 use clap::{Args, Subcommand};
-use ornithopter::data::LoadedModel;
-use ornithopter::sim::Vehicle;
-use ornithopter::studies::compare::{
-    run_builtin, scenarios, Builtin, BuiltinOptions, Scenario, TaskRun, TaskSettings,
-};
-use ornithopter::studies::envelope::{duty_envelope, duty_scan, trims_meeting, TrimCondition};
-use ornithopter::studies::linear::{LinearModel, STATE_NAMES};
-use ornithopter::studies::trim::{solve_trim, TrimPoint};
+use ornithopter::analysis::envelope::duty_envelope;
+use ornithopter::analysis::envelope::duty_scan;
+use ornithopter::analysis::envelope::trims_meeting;
+use ornithopter::analysis::envelope::TrimCondition;
+use ornithopter::analysis::linear::LinearModel;
+use ornithopter::analysis::linear::STATE_NAMES;
+use ornithopter::analysis::trim::solve_trim;
+use ornithopter::analysis::trim::TrimPoint;
+use ornithopter::models::Vehicle;
+use ornithopter::pipeline::LoadedModel;
+use ornithopter::studies::compare::run_builtin;
+use ornithopter::studies::compare::scenarios;
+use ornithopter::studies::compare::Builtin;
+use ornithopter::studies::compare::BuiltinOptions;
+use ornithopter::studies::compare::Scenario;
+use ornithopter::studies::compare::TaskRun;
+use ornithopter::studies::compare::TaskSettings;
 use serde_json::json;
 
-use crate::commands::{load, trim_json};
-use crate::plot::{
-    looks, write_panel_plot, LinePlot, PanelPlot, Series, Style, RECONSTRUCTED_NOTE,
-};
+use crate::shared::load;
+
+use crate::plot::looks;
+use crate::plot::write_panel_plot;
+use crate::plot::LinePlot;
+use crate::plot::PanelPlot;
+use crate::plot::Series;
+use crate::plot::Style;
+use crate::plot::RECONSTRUCTED_NOTE;
 use crate::report::FigureEntry;
-use crate::{Format, ModelArg};
+use crate::shared::trim_json;
+use crate::Format;
+use crate::ModelArg;
 
 fn write_text(path: &Path, text: &str) -> Result<()> {
     crate::output::write(path, text.as_bytes())
@@ -50,10 +66,10 @@ fn write_sidecar(csv: &Path, m: &LoadedModel) -> Result<()> {
             ""
         }
     );
-    let sidecar = ornithopter::data::io::sidecar_path(csv);
+    let sidecar = ornithopter::formats::io::sidecar_path(csv);
     write_text(
         &sidecar,
-        &ornithopter::data::io::sidecar_json(&what, m.reconstructed),
+        &ornithopter::formats::io::sidecar_json(&what, m.reconstructed),
     )
 }
 
@@ -128,7 +144,11 @@ pub fn envelope_tables(
     m: &LoadedModel,
     duties: &[f64],
     gammas_deg: &[f64],
-) -> (String, String, Vec<ornithopter::studies::envelope::DutyRow>) {
+) -> (
+    String,
+    String,
+    Vec<ornithopter::analysis::envelope::DutyRow>,
+) {
     let v = vehicle(m);
     let rows = duty_envelope(&v, duties);
     let mut a = String::new();
@@ -194,7 +214,7 @@ pub fn envelope_tables(
 
 fn envelope_figure(
     m: &LoadedModel,
-    rows: &[ornithopter::studies::envelope::DutyRow],
+    rows: &[ornithopter::analysis::envelope::DutyRow],
     title: &str,
     stem: &Path,
 ) -> Result<()> {
@@ -267,7 +287,7 @@ fn envelope_figure(
 
 /// Duty intervals `(from, to)` of consecutive rows without an equilibrium, each row
 /// covering half the way to its neighbours, clamped to 0 to 100 %.
-fn no_equilibrium_bands(rows: &[ornithopter::studies::envelope::DutyRow]) -> Vec<(f64, f64)> {
+fn no_equilibrium_bands(rows: &[ornithopter::analysis::envelope::DutyRow]) -> Vec<(f64, f64)> {
     let half = |i: usize, j: usize| 0.5 * (rows[i].duty_pct + rows[j].duty_pct);
     let mut bands: Vec<(f64, f64)> = Vec::new();
     let mut open: Option<f64> = None;
@@ -479,7 +499,7 @@ pub fn linearize(a: LinearizeArgs) -> Result<()> {
             }
             let b: Vec<String> = lm.b.iter().map(|x| format!("{x:.4e}")).collect();
             println!("  B (per % duty) = [{}]'", b.join(", "));
-            crate::commands::print_modes(&lm.modes, lm.passively_stable);
+            crate::shared::print_modes(&lm.modes, lm.passively_stable);
             if let Some(p) = &a.out {
                 println!("  wrote {}", p.display());
             }

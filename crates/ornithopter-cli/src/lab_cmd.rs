@@ -1,27 +1,43 @@
 //! `lab generate`, `model build`, `validate`, the regeneration of the bundled data and
 //! the validation figures of `reproduce`: the path from raw logs to a calibrated model.
 
+use crate::output::{stage_files, stage_lab_files};
+use crate::shared::stage_build;
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 use clap::{Args, Subcommand, ValueEnum};
-use ornithopter::data::mocap::{process_campaign, FreeFlightResult, MocapProcessing};
-use ornithopter::data::model_build::{
-    build_files, build_model, h2bird_pipeline_bundle, lab_files, BuildOptions, BuiltModel,
-    LAB_CAMPAIGNS,
-};
-use ornithopter::data::model_file::read_free_flight;
-use ornithopter::data::reconstruct::FreeFlightPoint;
-use ornithopter::data::wind_tunnel::parse_trial;
-use ornithopter::dynamics::sagittal::BodyParams;
-use ornithopter::studies::calibrate::{CorrectionMethod, ReportOptions};
-use ornithopter::studies::validate::{validate as run_validation, ModelValidation};
-use ornithopter::studies::virtual_lab::{run_lab, LabOutput, VirtualLab};
+use ornithopter::analysis::calibrate::CorrectionMethod;
+use ornithopter::analysis::calibrate::ReportOptions;
+use ornithopter::lab::lab_files::h2bird_pipeline_bundle;
+use ornithopter::lab::lab_files::lab_files;
+use ornithopter::lab::virtual_lab::run_lab;
+use ornithopter::lab::virtual_lab::LabOutput;
+use ornithopter::lab::virtual_lab::VirtualLab;
+use ornithopter::models::reference::FreeFlightPoint;
+use ornithopter::models::sagittal::BodyParams;
+use ornithopter::pipeline::mocap::process_campaign;
+use ornithopter::pipeline::mocap::FreeFlightResult;
+use ornithopter::pipeline::mocap::MocapProcessing;
+use ornithopter::pipeline::model_build::build_model;
+use ornithopter::pipeline::model_build::BuildOptions;
+use ornithopter::pipeline::model_build::LAB_CAMPAIGNS;
+use ornithopter::pipeline::model_file::read_free_flight;
+use ornithopter::pipeline::wind_tunnel::parse_trial;
+use ornithopter::studies::validate::validate as run_validation;
+use ornithopter::studies::validate::ModelValidation;
 use serde_json::json;
 
-use crate::plot::{looks, Look, Series, Style};
+use crate::plot::looks;
+
+use crate::plot::Look;
+
+use crate::plot::Series;
+
+use crate::plot::Style;
 use crate::report::FigureEntry;
-use crate::{Format, ModelArg};
+use crate::Format;
+use crate::ModelArg;
 
 /// Footnote of every figure made from virtual-lab data.
 pub const SYNTHETIC_NOTE: &str =
@@ -38,7 +54,7 @@ pub enum LabCommand {
         #[arg(long, value_name = "DIR")]
         out: PathBuf,
         /// Seed of every random stream (the bundled data use 2013).
-        #[arg(long, default_value_t = ornithopter::studies::virtual_lab::H2BIRD_LAB_SEED)]
+        #[arg(long, default_value_t = ornithopter::lab::virtual_lab::H2BIRD_LAB_SEED)]
         seed: u64,
         /// The true vehicle the lab measures.
         #[arg(long, value_enum, default_value_t = crate::truth_cmd::TruthArg::Reconstructed)]
@@ -99,7 +115,7 @@ pub struct BuildArgs {
     #[arg(long, default_value_t = 3.0e-5)]
     pub iyy_kgm2: f64,
     /// Linear pitch-rate damping, 1/s. Default: the reconstructed H2Bird's 20.
-    #[arg(long, default_value_t = ornithopter::dynamics::sagittal::H2BIRD_PITCH_DAMPING_PER_S)]
+    #[arg(long, default_value_t = ornithopter::models::sagittal::H2BIRD_PITCH_DAMPING_PER_S)]
     pub pitch_damping_per_s: f64,
     /// `report`: duty of the free-flight point of the equilibrium shift, percent.
     #[arg(long, default_value_t = 85.0)]
@@ -302,7 +318,7 @@ pub fn validation_text(v: &[ModelValidation]) -> String {
 
 /// `ornithopter validate`.
 pub fn validate(a: ValidateArgs) -> Result<()> {
-    let m = crate::commands::load(&a.model)?;
+    let m = crate::shared::load(&a.model)?;
     let raw = m.raw.as_ref().context(
         "validate needs a model built from the raw tables (closed_wing + flapping), not an effective table",
     )?;
@@ -345,47 +361,10 @@ pub fn generate_bundle(out: &Path) -> Result<()> {
     Ok(())
 }
 
-/// Stages `(relative name, contents)` pairs under `dir` in the command's output set.
-pub(crate) fn stage_files(dir: &Path, files: &[(String, &str)]) -> Result<Vec<PathBuf>> {
-    let mut out = Vec::with_capacity(files.len());
-    for (name, text) in files {
-        let p = dir.join(name);
-        crate::output::write(&p, text.as_bytes())?;
-        out.push(p);
-    }
-    Ok(out)
-}
-
-/// Stages a build: the model file at `model_path`, its tables next to it.
-pub(crate) fn stage_build(model_path: &Path, b: &BuiltModel) -> Result<Vec<PathBuf>> {
-    let (dir, files) = build_files(model_path, b);
-    stage_files(&dir, &files)
-}
-
 /// Stages the lab's two campaign folders under `dir`; each replaces an older campaign
 /// folder of the same name as a whole at commit.
 fn stage_lab(dir: &Path, o: &LabOutput, seed: u64) -> Result<Vec<PathBuf>> {
     stage_lab_files(dir, lab_files(o, seed))
-}
-
-/// [`stage_lab`] for campaign files as made by `lab_files` or `lab_files_labelled`.
-pub(crate) fn stage_lab_files(dir: &Path, files: Vec<(String, String)>) -> Result<Vec<PathBuf>> {
-    let mut staged = Vec::new();
-    for (c, marker) in LAB_CAMPAIGNS.iter().zip(["manifest.csv", "flights.csv"]) {
-        staged.push((*c, crate::output::stage_dir(&dir.join(c), marker)?));
-    }
-    for (name, text) in files {
-        let (c, rest) = name
-            .split_once('/')
-            .expect("lab files are under a campaign");
-        let s = &staged
-            .iter()
-            .find(|(k, _)| *k == c)
-            .expect("known campaign")
-            .1;
-        crate::output::write(&s.join(rest), text.as_bytes())?;
-    }
-    Ok(LAB_CAMPAIGNS.iter().map(|c| dir.join(c)).collect())
 }
 
 /// The lab's logs under `dir`, which is inside `reproduce`'s staged folder already.
@@ -496,7 +475,7 @@ pub fn reproduce(out: &Path) -> Result<(Vec<FigureEntry>, serde_json::Value)> {
         built.push(b);
     }
     let b = &built[0];
-    let raw = ornithopter::aero::RawAero {
+    let raw = ornithopter::models::aero::RawAero {
         closed: b.wind_tunnel.closed.clone(),
         flapping: b.wind_tunnel.flapping.clone(),
     };
@@ -504,8 +483,8 @@ pub fn reproduce(out: &Path) -> Result<(Vec<FigureEntry>, serde_json::Value)> {
     let v = run_validation(
         &raw,
         &BodyParams::h2bird(),
-        ornithopter::aero::Interpolation::Linear,
-        ornithopter::aero::Policies::default(),
+        ornithopter::models::aero::Interpolation::Linear,
+        ornithopter::models::aero::Policies::default(),
         &ff,
         &ReportOptions::default(),
     )?;
@@ -530,8 +509,10 @@ pub fn reproduce(out: &Path) -> Result<(Vec<FigureEntry>, serde_json::Value)> {
 
 fn raw_figures(f: &mut Figures, wt: &Path, ff: &FreeFlightResult) -> Result<()> {
     let trial = wt.join("trials/f_d80.csv");
-    let text =
-        ornithopter::data::io::read_text_limited(&trial, ornithopter::data::io::MAX_TABLE_BYTES)?;
+    let text = ornithopter::formats::io::read_text_limited(
+        &trial,
+        ornithopter::formats::io::MAX_TABLE_BYTES,
+    )?;
     let log = parse_trial(&trial, &text)?;
     let n = log.time_s.len().min(250);
     let rows: Vec<Vec<f64>> = (0..n)

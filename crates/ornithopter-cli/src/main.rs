@@ -25,6 +25,7 @@ mod output;
 mod plot;
 mod report;
 mod reproduce;
+mod shared;
 mod sim3d_cmd;
 mod study3d_cmd;
 mod trim3d_cmd;
@@ -39,8 +40,8 @@ use std::process::ExitCode;
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand, ValueEnum};
 
 /// The bundled, reconstructed H2Bird model, compiled into the binary (a `bundled:` path:
-/// see `ornithopter::data::io`), so the defaults work wherever the binary is.
-pub const BUNDLED_MODEL: &str = ornithopter::data::io::BUNDLED_MODEL;
+/// see `ornithopter::formats::io`), so the defaults work wherever the binary is.
+pub const BUNDLED_MODEL: &str = ornithopter::formats::io::BUNDLED_MODEL;
 
 /// Flight simulation of flapping-wing micro air vehicles (after Rose & Fearing,
 /// UCB/EECS-2013-60). SI units inside; angles in degrees and moments in N mm at the

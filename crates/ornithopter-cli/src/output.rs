@@ -530,6 +530,45 @@ pub fn forget_scratch(dir: &Path) {
     state().scratch.retain(|d| d != dir);
 }
 
+/// Stages `(relative name, contents)` pairs under `dir` in the command's output set.
+pub fn stage_files(dir: &Path, files: &[(String, &str)]) -> Result<Vec<PathBuf>> {
+    let mut out = Vec::with_capacity(files.len());
+    for (name, text) in files {
+        let p = dir.join(name);
+        write(&p, text.as_bytes())?;
+        out.push(p);
+    }
+    Ok(out)
+}
+
+/// Stages the virtual lab's campaign files (as made by `lab_files` or
+/// `lab_files_labelled`) under `dir`; each campaign folder replaces an older one of the
+/// same name as a whole at commit.
+pub fn stage_lab_files(dir: &Path, files: Vec<(String, String)>) -> Result<Vec<PathBuf>> {
+    let mut staged = Vec::new();
+    for (c, marker) in ornithopter::pipeline::model_build::LAB_CAMPAIGNS
+        .iter()
+        .zip(["manifest.csv", "flights.csv"])
+    {
+        staged.push((*c, stage_dir(&dir.join(c), marker)?));
+    }
+    for (name, text) in files {
+        let (c, rest) = name
+            .split_once('/')
+            .expect("lab files are under a campaign");
+        let s = &staged
+            .iter()
+            .find(|(k, _)| *k == c)
+            .expect("known campaign")
+            .1;
+        write(&s.join(rest), text.as_bytes())?;
+    }
+    Ok(ornithopter::pipeline::model_build::LAB_CAMPAIGNS
+        .iter()
+        .map(|c| dir.join(c))
+        .collect())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

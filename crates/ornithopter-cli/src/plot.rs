@@ -138,7 +138,9 @@ impl Look {
 /// colour-blind readers); line pattern and marker shape differ too, so curves stay
 /// apart in greyscale and where they coincide.
 pub mod looks {
-    use super::{Line, Look, Marker};
+    use super::Line;
+    use super::Look;
+    use super::Marker;
     use plotters::style::RGBColor;
 
     const BLACK: RGBColor = RGBColor(0, 0, 0);

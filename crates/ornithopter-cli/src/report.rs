@@ -51,9 +51,9 @@ pub fn line_figure(
 
 /// How a report names its model file: the bundled one by its place in the source tree,
 /// another by its file name only, so no machine path ends up in a shared report.
-pub fn model_label(m: &ornithopter::data::LoadedModel) -> String {
+pub fn model_label(m: &ornithopter::pipeline::LoadedModel) -> String {
     let p = m.path.to_string_lossy();
-    match p.strip_prefix(ornithopter::data::io::BUNDLED_PREFIX) {
+    match p.strip_prefix(ornithopter::formats::io::BUNDLED_PREFIX) {
         Some(rest) => format!("bundled {rest}"),
         None => m
             .path
@@ -71,14 +71,14 @@ fn esc(s: &str) -> String {
 /// The `index.html` that shows every figure with its caption and data.
 // Kept for callers on other branches; `reproduce` now uses `index_html_with_sections`.
 #[allow(dead_code)]
-pub fn index_html(m: &ornithopter::data::LoadedModel, figs: &[FigureEntry]) -> String {
+pub fn index_html(m: &ornithopter::pipeline::LoadedModel, figs: &[FigureEntry]) -> String {
     index_html_with_sections(m, figs, &[])
 }
 
 /// [`index_html`] with extra HTML sections (e.g. the interactive 3-D view) after the
 /// figures. The page's Content-Security-Policy forbids any network access.
 pub fn index_html_with_sections(
-    m: &ornithopter::data::LoadedModel,
+    m: &ornithopter::pipeline::LoadedModel,
     figs: &[FigureEntry],
     sections: &[String],
 ) -> String {

@@ -6,24 +6,37 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
-use ornithopter::aero::{AeroModel, Correction};
-use ornithopter::data::model_file::read_free_flight;
-use ornithopter::data::reconstruct::FreeFlightPoint;
-use ornithopter::data::LoadedModel;
-use ornithopter::dynamics::sagittal::SagittalState;
-use ornithopter::sim::{SimConfig, Vehicle};
-use ornithopter::studies::sweep::{
-    net_loads, net_loads_at_free_flight, open_loop_sweep, report_duties_pct, SweepFlight,
-};
-use ornithopter::studies::trim::{solve_trim, TrimPoint};
+use ornithopter::analysis::trim::solve_trim;
+use ornithopter::analysis::trim::TrimPoint;
+use ornithopter::models::aero::AeroModel;
+use ornithopter::models::aero::Correction;
+use ornithopter::models::reference::FreeFlightPoint;
+use ornithopter::models::sagittal::SagittalState;
+use ornithopter::models::Vehicle;
+use ornithopter::pipeline::model_file::read_free_flight;
+use ornithopter::pipeline::LoadedModel;
+use ornithopter::sim::SimConfig;
+use ornithopter::studies::sweep::net_loads;
+use ornithopter::studies::sweep::net_loads_at_free_flight;
+use ornithopter::studies::sweep::open_loop_sweep;
+use ornithopter::studies::sweep::report_duties_pct;
+use ornithopter::studies::sweep::SweepFlight;
 use serde_json::json;
 
-use crate::commands::{load, trim_json};
-use crate::plot::{
-    looks, sequence_look, write_line_plot, write_surface_plot, LinePlot, Look, Series, Style,
-    SurfacePlot, RECONSTRUCTED_NOTE,
-};
+use crate::shared::load;
+
+use crate::plot::looks;
+use crate::plot::sequence_look;
+use crate::plot::write_line_plot;
+use crate::plot::write_surface_plot;
+use crate::plot::LinePlot;
+use crate::plot::Look;
+use crate::plot::Series;
+use crate::plot::Style;
+use crate::plot::SurfacePlot;
+use crate::plot::RECONSTRUCTED_NOTE;
 use crate::report::FigureEntry;
+use crate::shared::trim_json;
 use crate::ModelArg;
 
 /// Arguments of `reproduce`.
@@ -360,9 +373,9 @@ fn chapter2(m: &LoadedModel, ff: &[FreeFlightPoint], r: &mut Report) -> Result<(
     r.pb.set_message("model surfaces (Chapter 2)");
     if let Some(raw) = &m.raw {
         let closed = AeroModel::from_raw(
-            &ornithopter::aero::RawAero {
+            &ornithopter::models::aero::RawAero {
                 closed: raw.closed.clone(),
-                flapping: ornithopter::aero::FlappingTable {
+                flapping: ornithopter::models::aero::FlappingTable {
                     duty_pct: vec![0.0, 1.0],
                     values: vec![[0.0; 3]; 2],
                 },

@@ -6,17 +6,24 @@ use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
 use clap::{Args, ValueEnum};
-use ornithopter::dynamics::body3d::{Input3d, State3d, Vehicle3d};
-use ornithopter::dynamics::sagittal::SagittalState;
-use ornithopter::dynamics::wind::{
-    DrydenParams, Gust, Severity, TurbulenceSeries, WindField, MAX_WIND_MPS,
-};
-use ornithopter::sim::Vehicle;
-use ornithopter::sim3d::{simulate3d_into, Sample3d, Sim3dConfig};
-use ornithopter::studies::trim::solve_trim;
+use ornithopter::analysis::trim::solve_trim;
+use ornithopter::models::body3d::Input3d;
+use ornithopter::models::body3d::State3d;
+use ornithopter::models::body3d::Vehicle3d;
+use ornithopter::models::sagittal::SagittalState;
+use ornithopter::models::wind::DrydenParams;
+use ornithopter::models::wind::Gust;
+use ornithopter::models::wind::Severity;
+use ornithopter::models::wind::TurbulenceSeries;
+use ornithopter::models::wind::WindField;
+use ornithopter::models::wind::MAX_WIND_MPS;
+use ornithopter::models::Vehicle;
+use ornithopter::sim::three_d::simulate3d_into;
+use ornithopter::sim::three_d::Sample3d;
+use ornithopter::sim::three_d::Sim3dConfig;
 
 use crate::checks;
-use crate::commands::load;
+use crate::shared::load;
 use crate::ModelArg;
 
 /// MIL-F-8785C turbulence severity.

@@ -5,17 +5,34 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use anyhow::{Context, Result};
-use ornithopter::data::LoadedModel;
-use ornithopter::dynamics::body3d::{Input3d, State3d, Vehicle3d};
-use ornithopter::dynamics::sagittal::SagittalState;
-use ornithopter::dynamics::wind::{Gust, WindField};
-use ornithopter::sim::Vehicle;
-use ornithopter::sim3d::{simulate3d, Sample3d, Sim3dConfig};
-use ornithopter::studies::gust::{gust_study, GustRun, GustSettings};
-use ornithopter::studies::trim::solve_trim;
+use ornithopter::analysis::trim::solve_trim;
+use ornithopter::models::body3d::Input3d;
+use ornithopter::models::body3d::State3d;
+use ornithopter::models::body3d::Vehicle3d;
+use ornithopter::models::sagittal::SagittalState;
+use ornithopter::models::wind::Gust;
+use ornithopter::models::wind::WindField;
+use ornithopter::models::Vehicle;
+use ornithopter::pipeline::LoadedModel;
+use ornithopter::sim::three_d::simulate3d;
+use ornithopter::sim::three_d::Sample3d;
+use ornithopter::sim::three_d::Sim3dConfig;
+use ornithopter::studies::gust::gust_study;
+use ornithopter::studies::gust::GustRun;
+use ornithopter::studies::gust::GustSettings;
 use serde_json::json;
 
-use crate::plot::{looks, sequence_look, write_panel_plot, LinePlot, PanelPlot, Series};
+use crate::plot::looks;
+
+use crate::plot::sequence_look;
+
+use crate::plot::write_panel_plot;
+
+use crate::plot::LinePlot;
+
+use crate::plot::PanelPlot;
+
+use crate::plot::Series;
 use crate::report::FigureEntry;
 
 /// One flight of the path figure.

@@ -6,23 +6,38 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use ornithopter::data::LoadedModel;
-use ornithopter::dynamics::body3d::Vehicle3d;
-use ornithopter::dynamics::yaw::{DEFAULT_MIN_TURN_RADIUS_M, DEFAULT_SPEED_MPS};
+use ornithopter::analysis::trim3d::maneuver_envelope;
+use ornithopter::analysis::trim3d::solve_trim3d;
+use ornithopter::analysis::trim3d::EnvelopeRow;
+use ornithopter::analysis::trim3d::EnvelopeSettings;
+use ornithopter::analysis::trim3d::Trim3d;
+use ornithopter::analysis::trim3d::Trim3dSpec;
+use ornithopter::analysis::trim3d::Turn;
+use ornithopter::analysis::trim3d::ELEVATOR_RANGE_RAD;
+use ornithopter::analysis::trim3d::MAX_TURN_RATE_RADPS;
+use ornithopter::analysis::trim3d::MIN_TURN_RADIUS_M;
 use ornithopter::limits::fmt_value;
-use ornithopter::studies::trim3d::{
-    maneuver_envelope, min_radius_at_speed, solve_trim3d, EnvelopeRow, EnvelopeSettings,
-    MinRadiusAtSpeed, Trim3d, Trim3dSpec, Turn, ELEVATOR_RANGE_RAD, MAX_TURN_RATE_RADPS,
-    MIN_TURN_RADIUS_M,
-};
+use ornithopter::models::body3d::Vehicle3d;
+use ornithopter::models::yaw::DEFAULT_MIN_TURN_RADIUS_M;
+use ornithopter::models::yaw::DEFAULT_SPEED_MPS;
+use ornithopter::pipeline::LoadedModel;
+use ornithopter::studies::turn_radius::min_radius_at_speed;
+use ornithopter::studies::turn_radius::MinRadiusAtSpeed;
 use serde_json::json;
 
 use crate::checks;
-use crate::commands::load;
-use crate::plot::{
-    looks, write_panel_plot, Line, LinePlot, Look, Marker, PanelPlot, Series, RECONSTRUCTED_NOTE,
-};
-use crate::{Format, ModelArg};
+use crate::plot::looks;
+use crate::plot::write_panel_plot;
+use crate::plot::Line;
+use crate::plot::LinePlot;
+use crate::plot::Look;
+use crate::plot::Marker;
+use crate::plot::PanelPlot;
+use crate::plot::Series;
+use crate::plot::RECONSTRUCTED_NOTE;
+use crate::shared::load;
+use crate::Format;
+use crate::ModelArg;
 
 /// Duty step of the envelope between the grid's nodes, percent.
 pub const ENVELOPE_DUTY_STEP_PCT: f64 = 2.5;

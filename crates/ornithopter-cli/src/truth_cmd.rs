@@ -6,24 +6,31 @@ use std::path::Path;
 
 use anyhow::Result;
 use clap::ValueEnum;
-use ornithopter::data::model_build::{
-    build_model, lab_files_labelled, BuildOptions, LAB_CAMPAIGNS,
-};
-use ornithopter::data::truth_bundle::{
-    comparison_csv, h2bird_truth_bundle, truth_log_label, truth_study,
-};
-use ornithopter::dynamics::sagittal::BodyParams;
-use ornithopter::sim::Vehicle;
-use ornithopter::studies::calibrate::CorrectionMethod;
-use ornithopter::studies::truth_compare::{
-    time_histories, truth_loads, HistorySample, TruthComparison, TruthFlightOptions,
-};
-use ornithopter::studies::truth_lab::{run_truth_lab, TruthLab};
+use ornithopter::analysis::calibrate::CorrectionMethod;
+use ornithopter::lab::lab_files::lab_files_labelled;
+use ornithopter::lab::truth_lab::run_truth_lab;
+use ornithopter::lab::truth_lab::TruthLab;
+use ornithopter::models::sagittal::BodyParams;
+use ornithopter::models::truth::WingDrive;
+use ornithopter::models::Vehicle;
+use ornithopter::pipeline::model_build::build_model;
+use ornithopter::pipeline::model_build::BuildOptions;
+use ornithopter::pipeline::model_build::LAB_CAMPAIGNS;
+use ornithopter::studies::truth_bundle::comparison_csv;
+use ornithopter::studies::truth_bundle::h2bird_truth_bundle;
+use ornithopter::studies::truth_bundle::truth_log_label;
+use ornithopter::studies::truth_bundle::truth_study;
+use ornithopter::studies::truth_compare::time_histories;
+use ornithopter::studies::truth_compare::truth_loads;
+use ornithopter::studies::truth_compare::HistorySample;
+use ornithopter::studies::truth_compare::TruthComparison;
+use ornithopter::studies::truth_compare::TruthFlightOptions;
 use ornithopter::studies::validate::ModelValidation;
-use ornithopter::truth::WingDrive;
 use serde_json::json;
 
-use crate::plot::{Series, Style};
+use crate::plot::Series;
+
+use crate::plot::Style;
 use crate::report::FigureEntry;
 
 /// Footnote of every figure made from the blade-element truth.
@@ -46,8 +53,7 @@ pub fn generate(out: &Path, seed: u64) -> Result<()> {
         ..TruthLab::h2bird()
     };
     let o = run_truth_lab(&lab);
-    let dirs =
-        crate::lab_cmd::stage_lab_files(out, lab_files_labelled(&o, &truth_log_label(seed)))?;
+    let dirs = crate::output::stage_lab_files(out, lab_files_labelled(&o, &truth_log_label(seed)))?;
     println!(
         "wrote {} wind-tunnel trials and {} free flights of the blade-element H2Bird (SYNTHETIC, seed {seed}) to {}",
         o.trials.len(),
@@ -70,7 +76,7 @@ pub fn generate_bundle(out: &Path) -> Result<()> {
     crate::output::forget_scratch(&scratch);
     let files = files?;
     let refs: Vec<(String, &str)> = files.iter().map(|(n, t)| (n.clone(), t.as_str())).collect();
-    let written = crate::lab_cmd::stage_files(out, &refs)?;
+    let written = crate::output::stage_files(out, &refs)?;
     crate::output::commit()?;
     for p in written {
         println!("wrote {}", p.display());
@@ -180,7 +186,7 @@ pub fn reproduce(out: &Path) -> Result<(Vec<FigureEntry>, serde_json::Value)> {
         crate::output::write(&lab_dir.join(name), text.as_bytes())?;
     }
     let (report_build, c) = truth_study(&lab, &lab_dir)?;
-    crate::lab_cmd::stage_build(
+    crate::shared::stage_build(
         &lab_dir.join("model_report").join("model.toml"),
         &report_build,
     )?;
@@ -189,7 +195,7 @@ pub fn reproduce(out: &Path) -> Result<(Vec<FigureEntry>, serde_json::Value)> {
         &lab_dir.join(LAB_CAMPAIGNS[1]),
         &BuildOptions::h2bird(CorrectionMethod::Calibrated),
     )?;
-    crate::lab_cmd::stage_build(&lab_dir.join("model_calibrated").join("model.toml"), &cal)?;
+    crate::shared::stage_build(&lab_dir.join("model_calibrated").join("model.toml"), &cal)?;
     let (csv, side) = comparison_csv(&c, lab.seed);
     crate::output::write(&out.join("truth_comparison.csv"), csv.as_bytes())?;
     crate::output::write(&out.join("truth_comparison.csv.json"), side.as_bytes())?;

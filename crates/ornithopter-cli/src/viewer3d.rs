@@ -20,7 +20,7 @@ pub const MAX_SAMPLES: usize = 360_000;
 /// Most tracks in one view (the legend has room for this many).
 pub const MAX_TRACKS: usize = 12;
 
-/// One sample of a flight, world frame of [`ornithopter::dynamics::body3d`].
+/// One sample of a flight, world frame of [`ornithopter::models::body3d`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TrackSample {
     /// Time, s.
@@ -41,7 +41,7 @@ pub struct TrackSample {
 
 impl TrackSample {
     /// The sample of a 3-D simulation's recorded sample.
-    pub fn from_sim(s: &ornithopter::sim3d::Sample3d) -> Self {
+    pub fn from_sim(s: &ornithopter::sim::three_d::Sample3d) -> Self {
         let p = s.state.position_m;
         let (roll_rad, pitch_rad, heading_rad) = s.state.euler_rad();
         Self {
@@ -290,18 +290,22 @@ const FLIGHT_S: f64 = 10.0;
 /// [`FLIGHTS_CSV`] in `out_dir` (staged, as every output) and returns the `index.html` section with the viewer,
 /// the CSV's name and a summary for `summary.json`.
 pub fn reproduce(
-    m: &ornithopter::data::LoadedModel,
+    m: &ornithopter::pipeline::LoadedModel,
     out_dir: &std::path::Path,
 ) -> anyhow::Result<(String, String, serde_json::Value)> {
     use anyhow::Context as _;
     use ornithopter::control::ControlError;
-    use ornithopter::dynamics::body3d::{Input3d, State3d, Vehicle3d};
-    use ornithopter::dynamics::sagittal::SagittalState;
-    use ornithopter::dynamics::wind::WindField;
+    use ornithopter::models::body3d::Input3d;
+    use ornithopter::models::body3d::State3d;
+    use ornithopter::models::body3d::Vehicle3d;
+    use ornithopter::models::sagittal::SagittalState;
+    use ornithopter::models::wind::WindField;
 
-    use ornithopter::sim3d::{simulate3d, Sim3dConfig};
+    use ornithopter::sim::three_d::simulate3d;
 
-    let v2 = ornithopter::sim::Vehicle {
+    use ornithopter::sim::three_d::Sim3dConfig;
+
+    let v2 = ornithopter::models::Vehicle {
         body: m.body,
         aero: m.aero.clone(),
     };
@@ -310,7 +314,7 @@ pub fn reproduce(
         duration_s: FLIGHT_S,
         ..Sim3dConfig::default()
     };
-    let trim = ornithopter::studies::trim::solve_trim(&v2, 85.0)
+    let trim = ornithopter::analysis::trim::solve_trim(&v2, 85.0)
         .context("3-D flights: trim at 85 % duty")?;
     let step_rad = 90f64.to_radians();
     let step_at_s = 0.5;

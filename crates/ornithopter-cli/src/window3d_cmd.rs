@@ -7,25 +7,42 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
-use ornithopter::data::load_model;
-use ornithopter::data::scenario::load_scenario;
-use ornithopter::data::scenario3d::{parse_window3d_params, split_window3d_overrides};
-use ornithopter::dynamics::body3d::Vehicle3d;
-use ornithopter::studies::window::{protocol_trials, success_map, SuccessMapOptions};
-use ornithopter::studies::window3d::{
-    edge_protocol_starts, front_protocol_starts, protocol_trials3d, success_map3d, Cell3dResult,
-    SuccessMap3dOptions, TrajectoryPoint3d, Window3dSim, OUTCOME3D_REASONS,
-};
+use ornithopter::models::body3d::Vehicle3d;
+use ornithopter::pipeline::load_model;
+use ornithopter::studies::window::protocol_trials;
+use ornithopter::studies::window::success_map;
+use ornithopter::studies::window::SuccessMapOptions;
+use ornithopter::studies::window3d::edge_protocol_starts;
+use ornithopter::studies::window3d::front_protocol_starts;
+use ornithopter::studies::window3d::protocol_trials3d;
+use ornithopter::studies::window3d::success_map3d;
+use ornithopter::studies::window3d::Cell3dResult;
+use ornithopter::studies::window3d::SuccessMap3dOptions;
+use ornithopter::studies::window3d::TrajectoryPoint3d;
+use ornithopter::studies::window3d::Window3dSim;
+use ornithopter::studies::window3d::OUTCOME3D_REASONS;
+use ornithopter::studies::window3d_scenario::parse_window3d_params;
+use ornithopter::studies::window3d_scenario::split_window3d_overrides;
+use ornithopter::studies::window_scenario::load_scenario;
 use rand::SeedableRng;
 
-use crate::plot::{self, looks, HeatmapPlot, LinePlot, Series};
+use crate::plot;
+
+use crate::plot::looks;
+
+use crate::plot::HeatmapPlot;
+
+use crate::plot::LinePlot;
+
+use crate::plot::Series;
 use crate::yaw_cmd::ScenarioArgs;
 use crate::ModelArg;
 
-use ornithopter::limits::{
-    MAX_BATCH_STEPS as MAX_TOTAL_STEPS, MAX_WINDOW3D_FLIGHTS as MAX_FLIGHTS,
-    MAX_WINDOW3D_RECORDED_STEPS as MAX_RECORDED_STEPS,
-};
+use ornithopter::limits::MAX_BATCH_STEPS as MAX_TOTAL_STEPS;
+
+use ornithopter::limits::MAX_WINDOW3D_FLIGHTS as MAX_FLIGHTS;
+
+use ornithopter::limits::MAX_WINDOW3D_RECORDED_STEPS as MAX_RECORDED_STEPS;
 
 /// 3-D window commands.
 #[derive(clap::Args, Debug)]
@@ -791,7 +808,7 @@ const REPRODUCE_TRIALS: u64 = 20;
 /// map, and the report's front and edge protocols in 3-D and 2-D. Files are staged in
 /// `out`; the caller commits them.
 pub fn reproduce(
-    m: &ornithopter::data::LoadedModel,
+    m: &ornithopter::pipeline::LoadedModel,
     out: &Path,
 ) -> Result<(Vec<crate::report::FigureEntry>, serde_json::Value)> {
     use crate::report::FigureEntry;

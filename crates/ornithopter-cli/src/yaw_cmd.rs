@@ -6,20 +6,40 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
-use ornithopter::data::scenario::load_scenario;
-use ornithopter::data::step_log::{parse_step_log, read_step_log};
-use ornithopter::data::yaw_reconstruction::BUNDLED_YAW_STEP_LOG_CSV;
-use ornithopter::studies::reachability::{geometric_feasible, reachable_set, ReachCell};
-use ornithopter::studies::sysid::{
-    fit_step_response, model_response, StepLog, SysIdFit, SysIdOptions,
-};
-use ornithopter::studies::window::{
-    protocol_trials, success_map, view_edge_starts, CellResult, ProtocolTrial, SuccessMapOptions,
-    TrajectoryPoint, WindowScenario, WindowSim,
-};
+use ornithopter::analysis::sysid::fit_step_response;
+use ornithopter::analysis::sysid::model_response;
+use ornithopter::analysis::sysid::StepLog;
+use ornithopter::analysis::sysid::SysIdFit;
+use ornithopter::analysis::sysid::SysIdOptions;
+use ornithopter::formats::step_log::parse_step_log;
+use ornithopter::formats::step_log::read_step_log;
+use ornithopter::lab::yaw_reconstruction::BUNDLED_YAW_STEP_LOG_CSV;
+use ornithopter::studies::reachability::geometric_feasible;
+use ornithopter::studies::reachability::reachable_set;
+use ornithopter::studies::reachability::ReachCell;
+use ornithopter::studies::window::protocol_trials;
+use ornithopter::studies::window::success_map;
+use ornithopter::studies::window::view_edge_starts;
+use ornithopter::studies::window::CellResult;
+use ornithopter::studies::window::ProtocolTrial;
+use ornithopter::studies::window::SuccessMapOptions;
+use ornithopter::studies::window::TrajectoryPoint;
+use ornithopter::studies::window::WindowScenario;
+use ornithopter::studies::window::WindowSim;
+use ornithopter::studies::window_scenario::load_scenario;
 use rand::SeedableRng;
 
-use crate::plot::{self, looks, HeatmapPlot, LinePlot, Series, RECONSTRUCTED_NOTE};
+use crate::plot;
+
+use crate::plot::looks;
+
+use crate::plot::HeatmapPlot;
+
+use crate::plot::LinePlot;
+
+use crate::plot::Series;
+
+use crate::plot::RECONSTRUCTED_NOTE;
 use crate::report::FigureEntry;
 use crate::Format;
 

@@ -395,7 +395,7 @@ fn regress_endless_and_oversized_inputs_are_refused_quickly() {
     // A table above the limit is refused from its size alone, without reading it.
     let big = d.join("big.csv");
     let f = std::fs::File::create(&big).unwrap();
-    f.set_len(ornithopter::data::io::MAX_TABLE_BYTES + 1)
+    f.set_len(ornithopter::formats::io::MAX_TABLE_BYTES + 1)
         .unwrap();
     let o = run_in(&d, &["trim", "--duty-pct", "80", "--model", "big.csv"]);
     assert!(!o.status.success());

@@ -7,13 +7,16 @@
 use std::hint::black_box;
 use std::path::Path;
 
-use ornithopter::data::load_model;
-use ornithopter::dynamics::body3d::{Input3d, State3d, Vehicle3d};
-use ornithopter::dynamics::wind::WindField;
+use ornithopter::analysis::trim::solve_trim;
 use ornithopter::integrate::rk4_step;
-use ornithopter::sim::Vehicle;
-use ornithopter::sim3d::{simulate3d, Sim3dConfig};
-use ornithopter::studies::trim::solve_trim;
+use ornithopter::models::body3d::Input3d;
+use ornithopter::models::body3d::State3d;
+use ornithopter::models::body3d::Vehicle3d;
+use ornithopter::models::wind::WindField;
+use ornithopter::models::Vehicle;
+use ornithopter::pipeline::load_model;
+use ornithopter::sim::three_d::simulate3d;
+use ornithopter::sim::three_d::Sim3dConfig;
 
 fn main() {
     divan::main();

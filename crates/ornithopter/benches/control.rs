@@ -6,12 +6,20 @@
 use std::hint::black_box;
 use std::path::Path;
 
-use ornithopter::control::lqr::{LqrDesign, LqrKind, LqrWeights};
-use ornithopter::control::mpc::{MpcController, MpcSettings};
-use ornithopter::data::load_model;
-use ornithopter::sim::{simulate, SimConfig, Vehicle};
-use ornithopter::studies::linear::{ControlStates, LinearModel};
-use ornithopter::studies::trim::solve_trim;
+use ornithopter::control::lqr::LqrDesign;
+
+use ornithopter::control::lqr::LqrKind;
+
+use ornithopter::analysis::linear::ControlStates;
+use ornithopter::analysis::linear::LinearModel;
+use ornithopter::analysis::trim::solve_trim;
+use ornithopter::control::lqr::LqrWeights;
+use ornithopter::control::mpc::MpcController;
+use ornithopter::control::mpc::MpcSettings;
+use ornithopter::models::Vehicle;
+use ornithopter::pipeline::load_model;
+use ornithopter::sim::simulate;
+use ornithopter::sim::SimConfig;
 
 fn main() {
     divan::main();

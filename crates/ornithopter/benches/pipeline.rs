@@ -8,11 +8,16 @@ use std::hint::black_box;
 use std::path::PathBuf;
 use std::sync::OnceLock;
 
-use ornithopter::data::mocap::{process_campaign, MocapProcessing};
-use ornithopter::data::model_build::{build_model, write_lab, BuildOptions};
-use ornithopter::data::wind_tunnel::ingest_campaign;
-use ornithopter::studies::calibrate::CorrectionMethod;
-use ornithopter::studies::virtual_lab::{run_lab, VirtualLab};
+use ornithopter::pipeline::mocap::process_campaign;
+
+use ornithopter::analysis::calibrate::CorrectionMethod;
+use ornithopter::lab::lab_files::write_lab;
+use ornithopter::lab::virtual_lab::run_lab;
+use ornithopter::lab::virtual_lab::VirtualLab;
+use ornithopter::pipeline::mocap::MocapProcessing;
+use ornithopter::pipeline::model_build::build_model;
+use ornithopter::pipeline::model_build::BuildOptions;
+use ornithopter::pipeline::wind_tunnel::ingest_campaign;
 
 fn main() {
     divan::main();

@@ -6,14 +6,17 @@
 use std::hint::black_box;
 use std::path::Path;
 
-use ornithopter::aero::Interpolation;
+use ornithopter::analysis::trim::solve_trim;
 use ornithopter::control::ConstantDuty;
-use ornithopter::data::load_model;
-use ornithopter::dynamics::sagittal::SagittalState;
 use ornithopter::integrate::rk4_step;
-use ornithopter::sim::{simulate, SimConfig, Vehicle};
-use ornithopter::studies::sweep::{open_loop_sweep, report_duties_pct};
-use ornithopter::studies::trim::solve_trim;
+use ornithopter::models::aero::Interpolation;
+use ornithopter::models::sagittal::SagittalState;
+use ornithopter::models::Vehicle;
+use ornithopter::pipeline::load_model;
+use ornithopter::sim::simulate;
+use ornithopter::sim::SimConfig;
+use ornithopter::studies::sweep::open_loop_sweep;
+use ornithopter::studies::sweep::report_duties_pct;
 
 fn main() {
     divan::main();
@@ -25,7 +28,7 @@ fn vehicle(method: Interpolation) -> Vehicle {
     let mut aero = m.aero;
     let mut table = aero.table().clone();
     table.set_interpolation(method);
-    aero = ornithopter::aero::AeroModel::from_effective(table);
+    aero = ornithopter::models::aero::AeroModel::from_effective(table);
     Vehicle { body: m.body, aero }
 }
 

@@ -8,8 +8,13 @@
 use std::hint::black_box;
 
 use ornithopter::integrate::rk4_step;
-use ornithopter::studies::truth_lab::{run_truth_lab, TruthLab};
-use ornithopter::truth::{fly_free, launch_state, H2BirdTruth, WingDrive, MOUNT_STATES};
+use ornithopter::lab::truth_lab::run_truth_lab;
+use ornithopter::lab::truth_lab::TruthLab;
+use ornithopter::models::truth::fly_free;
+use ornithopter::models::truth::launch_state;
+use ornithopter::models::truth::H2BirdTruth;
+use ornithopter::models::truth::WingDrive;
+use ornithopter::models::truth::MOUNT_STATES;
 
 fn main() {
     divan::main();

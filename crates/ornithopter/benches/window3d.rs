@@ -2,11 +2,12 @@
 //! the 300 Hz inner clock, and at 900 Hz for comparison) and a coarse success map.
 //! Run: `cargo bench -p ornithopter --bench window3d`.
 
-use ornithopter::dynamics::body3d::Vehicle3d;
+use ornithopter::models::body3d::Vehicle3d;
 use ornithopter::studies::window::WindowScenario;
-use ornithopter::studies::window3d::{
-    success_map3d, SuccessMap3dOptions, Window3dParams, Window3dSim,
-};
+use ornithopter::studies::window3d::success_map3d;
+use ornithopter::studies::window3d::SuccessMap3dOptions;
+use ornithopter::studies::window3d::Window3dParams;
+use ornithopter::studies::window3d::Window3dSim;
 
 fn main() {
     divan::main();
@@ -15,7 +16,7 @@ fn main() {
 fn sim(rk4_steps_per_inner_step: u32) -> Window3dSim {
     let path =
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/h2bird/model.toml");
-    let m = ornithopter::data::load_model(&path).expect("bundled model");
+    let m = ornithopter::pipeline::load_model(&path).expect("bundled model");
     let v = Vehicle3d::with_default_lateral(m.body, m.aero);
     let p = Window3dParams {
         rk4_steps_per_inner_step,

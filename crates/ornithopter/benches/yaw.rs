@@ -3,7 +3,10 @@
 //! Run: `cargo bench -p ornithopter --bench yaw`.
 
 use ornithopter::studies::reachability::reachable_set;
-use ornithopter::studies::window::{success_map, SuccessMapOptions, WindowScenario, WindowSim};
+use ornithopter::studies::window::success_map;
+use ornithopter::studies::window::SuccessMapOptions;
+use ornithopter::studies::window::WindowScenario;
+use ornithopter::studies::window::WindowSim;
 
 fn main() {
     divan::main();

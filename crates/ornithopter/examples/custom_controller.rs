@@ -9,13 +9,19 @@
 
 use std::path::Path;
 
-use ornithopter::control::{ControlError, Controller};
-use ornithopter::data::load_model;
-use ornithopter::dynamics::sagittal::SagittalState;
-use ornithopter::sim::Vehicle;
-use ornithopter::studies::compare::{
-    run_all, run_builtin, scenarios, Builtin, BuiltinOptions, TaskRun, TaskSettings,
-};
+use ornithopter::control::ControlError;
+
+use ornithopter::control::Controller;
+use ornithopter::models::sagittal::SagittalState;
+use ornithopter::models::Vehicle;
+use ornithopter::pipeline::load_model;
+use ornithopter::studies::compare::run_all;
+use ornithopter::studies::compare::run_builtin;
+use ornithopter::studies::compare::scenarios;
+use ornithopter::studies::compare::Builtin;
+use ornithopter::studies::compare::BuiltinOptions;
+use ornithopter::studies::compare::TaskRun;
+use ornithopter::studies::compare::TaskSettings;
 
 /// Duty = trim duty + gain on the altitude (or airspeed) error - damping on its rate.
 struct MyController {
@@ -53,7 +59,7 @@ fn print(run: &TaskRun) {
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let m = load_model(Path::new(ornithopter::data::io::BUNDLED_MODEL))?;
+    let m = load_model(Path::new(ornithopter::formats::io::BUNDLED_MODEL))?;
     let v = Vehicle {
         body: m.body,
         aero: m.aero,

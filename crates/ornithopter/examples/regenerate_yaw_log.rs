@@ -3,11 +3,11 @@
 
 use std::path::Path;
 
-use ornithopter::data::io::write_atomic;
-use ornithopter::data::step_log::step_log_to_csv;
-use ornithopter::data::yaw_reconstruction::{
-    recipe_metadata_toml, reconstruct_yaw_step_log, StepLogRecipe,
-};
+use ornithopter::formats::io::write_atomic;
+use ornithopter::formats::step_log::step_log_to_csv;
+use ornithopter::lab::yaw_reconstruction::recipe_metadata_toml;
+use ornithopter::lab::yaw_reconstruction::reconstruct_yaw_step_log;
+use ornithopter::lab::yaw_reconstruction::StepLogRecipe;
 
 fn main() -> std::io::Result<()> {
     let recipe = StepLogRecipe::default();

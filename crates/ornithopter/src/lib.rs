@@ -4,37 +4,41 @@
 //! C. Rose and R. S. Fearing, *Flight Simulation of an Ornithopter*, UC Berkeley
 //! EECS-2013-60 (2013).
 //!
-//! The crate is split the way the report's system is:
+//! The crate is built in layers. Each imports only from the layers below it (a test,
+//! `tests/layering.rs`, checks every import and that no two files import each other):
 //!
-//! - [`aero`]: look-up tables of thrust, lift and pitch moment over duty cycle, angle
-//!   of attack and airspeed, their interpolation and out-of-grid policies, and the
-//!   report's free-flight corrections as ordered, recorded steps.
-//! - [`dynamics`]: the sagittal rigid body of the report's equation 1.1, the
-//!   first-order yaw model (1.2) and the Dubins car (1.3).
-//! - [`integrate`]: fixed-step RK4 and adaptive Dormand-Prince, both from Butcher tables.
-//! - [`control`]: the controller interface (output: wing-drive duty cycle) and the
-//!   controllers the report and its predecessors use.
-//! - [`sim`]: the sagittal simulation loop with events and out-of-grid accounting.
-//! - [`studies`]: trim, duty sweeps, system identification, reachability, Monte Carlo.
-//! - [`data`]: file formats (model files, CSV tables) and the documented generator of
-//!   the bundled, *reconstructed* H2Bird data set.
+//! 0. [`limits`], [`integrate`], [`random`]: the limits every input is checked against,
+//!    fixed-step RK4 and adaptive Dormand-Prince from Butcher tables, seeded sampling.
+//! 1. [`formats`]: reading and writing bytes, with no physics: CSV tables whose columns
+//!    carry units, size-limited reads, the bundled data, atomic writes, provenance.
+//! 2. [`models`]: the physics, with no I/O: aerodynamic tables and the report's
+//!    corrections, the sagittal body (equation 1.1), the 3-D body, the heading lag (1.2)
+//!    and the Dubins car (1.3), wind, the blade-element truth, and the one vehicle
+//!    interface ([`models::vehicle::VehicleModel`]) both bodies implement.
+//! 3. [`analysis`]: trim, the trim envelope, linearisation, identification of the
+//!    heading model, calibration of the corrections, Riccati solvers.
+//! 4. [`control`]: the controllers (PID, LQR, MPC, guidance).
+//! 5. [`sim`]: the simulation loop, for either body.
+//! 6. [`pipeline`]: from raw wind-tunnel and motion-capture logs to a model file, and
+//!    the model file read back ([`pipeline::load_model`]).
+//! 7. [`lab`]: the virtual labs and the documented generators of the bundled,
+//!    *reconstructed* data sets.
+//! 8. [`studies`]: the report's studies on top.
 //!
 //! Units are SI inside (metres, seconds, newtons, newton metres, radians); degrees,
 //! percent and N mm appear only in files and at the command line, and every such
 //! quantity carries its unit in its name.
 //!
-//! Physics modules never do I/O: everything under [`data`] reads and writes, the rest
-//! computes.
-//!
 //! ```
 //! use ornithopter::control::{ControlError, Controller};
-//! use ornithopter::data::load_model;
-//! use ornithopter::dynamics::sagittal::SagittalState;
-//! use ornithopter::sim::{simulate, SimConfig, Vehicle};
-//! use ornithopter::studies::trim::solve_trim;
+//! use ornithopter::pipeline::load_model;
+//! use ornithopter::models::sagittal::SagittalState;
+//! use ornithopter::models::Vehicle;
+//! use ornithopter::sim::{simulate, SimConfig};
+//! use ornithopter::analysis::trim::solve_trim;
 //!
 //! // The bundled, reconstructed H2Bird model (compiled in: works from any folder).
-//! let path = std::path::Path::new(ornithopter::data::io::BUNDLED_MODEL);
+//! let path = std::path::Path::new(ornithopter::formats::io::BUNDLED_MODEL);
 //! let m = load_model(path)?;
 //! let vehicle = Vehicle { body: m.body, aero: m.aero };
 //!
@@ -55,16 +59,17 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
-pub mod aero;
+pub mod analysis;
 pub mod control;
-pub mod data;
-pub mod dynamics;
+pub mod formats;
 pub mod integrate;
+pub mod lab;
 pub mod limits;
+pub mod models;
+pub mod pipeline;
+pub mod random;
 pub mod sim;
-pub mod sim3d;
 pub mod studies;
-pub mod truth;
 
 /// Standard gravity used by the report, m/s^2.
 pub const G_MPS2: f64 = 9.81;

@@ -3,15 +3,29 @@
 
 use std::path::Path;
 
-use ornithopter::control::lqr::{LqrController, LqrDesign, LqrKind, LqrWeights};
-use ornithopter::control::mpc::{MpcController, MpcSettings};
-use ornithopter::control::{ControlError, Controller};
-use ornithopter::data::load_model;
-use ornithopter::dynamics::sagittal::SagittalState;
-use ornithopter::sim::{simulate, SimConfig, Vehicle};
-use ornithopter::studies::compare::{run_all, run_scenario, scenarios, TaskSettings};
-use ornithopter::studies::linear::{ControlStates, LinearModel};
-use ornithopter::studies::trim::solve_trim;
+use ornithopter::control::lqr::LqrController;
+
+use ornithopter::control::lqr::LqrDesign;
+
+use ornithopter::control::lqr::LqrKind;
+
+use ornithopter::analysis::linear::ControlStates;
+use ornithopter::analysis::linear::LinearModel;
+use ornithopter::analysis::trim::solve_trim;
+use ornithopter::control::lqr::LqrWeights;
+use ornithopter::control::mpc::MpcController;
+use ornithopter::control::mpc::MpcSettings;
+use ornithopter::control::ControlError;
+use ornithopter::control::Controller;
+use ornithopter::models::sagittal::SagittalState;
+use ornithopter::models::Vehicle;
+use ornithopter::pipeline::load_model;
+use ornithopter::sim::simulate;
+use ornithopter::sim::SimConfig;
+use ornithopter::studies::compare::run_all;
+use ornithopter::studies::compare::run_scenario;
+use ornithopter::studies::compare::scenarios;
+use ornithopter::studies::compare::TaskSettings;
 
 fn h2bird() -> Vehicle {
     let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/h2bird/model.toml");

@@ -2,14 +2,22 @@
 //! naming the field or key, before any work (docs/limits.md).
 
 use ornithopter::control::ConstantDuty;
-use ornithopter::data::load_model;
-use ornithopter::data::scenario::parse_scenario;
-use ornithopter::data::step_log::parse_step_log;
-use ornithopter::dynamics::sagittal::{BodyParams, SagittalState};
+use ornithopter::formats::step_log::parse_step_log;
 use ornithopter::integrate::Integrator;
-use ornithopter::sim::{simulate, DutyLimits, SimConfig, SimError, Vehicle};
-use ornithopter::studies::compare::{scenarios, TaskSettings};
-use ornithopter::studies::window::{batch_size, WindowScenario, WindowSim};
+use ornithopter::models::sagittal::BodyParams;
+use ornithopter::models::sagittal::SagittalState;
+use ornithopter::models::Vehicle;
+use ornithopter::pipeline::load_model;
+use ornithopter::sim::simulate;
+use ornithopter::sim::DutyLimits;
+use ornithopter::sim::SimConfig;
+use ornithopter::sim::SimError;
+use ornithopter::studies::compare::scenarios;
+use ornithopter::studies::compare::TaskSettings;
+use ornithopter::studies::window::batch_size;
+use ornithopter::studies::window::WindowScenario;
+use ornithopter::studies::window::WindowSim;
+use ornithopter::studies::window_scenario::parse_scenario;
 
 fn vehicle() -> Vehicle {
     let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/h2bird/model.toml");

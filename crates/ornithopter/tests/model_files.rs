@@ -2,10 +2,10 @@
 
 use std::path::{Path, PathBuf};
 
-use ornithopter::data::load_model;
-use ornithopter::data::model_file::effective_csv;
-use ornithopter::sim::Vehicle;
-use ornithopter::studies::trim::solve_trim;
+use ornithopter::analysis::trim::solve_trim;
+use ornithopter::models::Vehicle;
+use ornithopter::pipeline::load_model;
+use ornithopter::pipeline::model_file::effective_csv;
 
 fn data_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/h2bird")

@@ -5,15 +5,26 @@
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
-use ornithopter::aero::{Interpolation, Policies, RawAero};
-use ornithopter::data::load_model;
-use ornithopter::data::mocap::MocapProcessing;
-use ornithopter::data::model_build::{build_model, write_build, write_lab, BuildOptions};
-use ornithopter::data::provenance::read_model_provenance;
-use ornithopter::data::wind_tunnel::{ingest_campaign, Wings};
-use ornithopter::studies::calibrate::{CorrectionMethod, ReportOptions};
+use ornithopter::models::aero::Interpolation;
+
+use ornithopter::models::aero::Policies;
+
+use ornithopter::analysis::calibrate::CorrectionMethod;
+use ornithopter::analysis::calibrate::ReportOptions;
+use ornithopter::formats::provenance::read_model_provenance;
+use ornithopter::lab::lab_files::write_lab;
+use ornithopter::lab::virtual_lab::run_lab;
+use ornithopter::lab::virtual_lab::LabOutput;
+use ornithopter::lab::virtual_lab::VirtualLab;
+use ornithopter::models::aero::RawAero;
+use ornithopter::pipeline::load_model;
+use ornithopter::pipeline::mocap::MocapProcessing;
+use ornithopter::pipeline::model_build::build_model;
+use ornithopter::pipeline::model_build::write_build;
+use ornithopter::pipeline::model_build::BuildOptions;
+use ornithopter::pipeline::wind_tunnel::ingest_campaign;
+use ornithopter::pipeline::wind_tunnel::Wings;
 use ornithopter::studies::validate::validate;
-use ornithopter::studies::virtual_lab::{run_lab, LabOutput, VirtualLab};
 
 struct Lab {
     dir: PathBuf,
@@ -134,7 +145,7 @@ fn val_motion_capture_equilibria_match_the_true_vehicle_and_the_short_flight_is_
         .free_flight
         .table
         .iter()
-        .zip(ornithopter::data::reconstruct::FREE_FLIGHT)
+        .zip(ornithopter::lab::reconstruct::FREE_FLIGHT)
     {
         assert_eq!(row.point.duty_pct, want.0);
         assert_eq!(row.flights, 2);
@@ -154,12 +165,13 @@ fn val_motion_capture_equilibria_match_the_true_vehicle_and_the_short_flight_is_
 #[test]
 fn val_calibrated_model_meets_the_target_where_the_reports_misses_it() {
     let r = ingest_campaign(&wt()).unwrap();
-    let f = ornithopter::data::mocap::process_campaign(&ff(), &MocapProcessing::default()).unwrap();
+    let f =
+        ornithopter::pipeline::mocap::process_campaign(&ff(), &MocapProcessing::default()).unwrap();
     let raw = RawAero {
         closed: r.closed,
         flapping: r.flapping,
     };
-    let body = ornithopter::dynamics::sagittal::BodyParams::h2bird();
+    let body = ornithopter::models::sagittal::BodyParams::h2bird();
     let v = validate(
         &raw,
         &body,

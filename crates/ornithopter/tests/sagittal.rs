@@ -3,16 +3,32 @@
 
 use std::path::{Path, PathBuf};
 
-use ornithopter::aero::{AeroModel, Axis, Interpolation, OutOfGrid, Table3};
-use ornithopter::control::{ConstantDuty, PidAltitudeHold};
-use ornithopter::data::model_build::h2bird_pipeline_bundle;
-use ornithopter::data::reconstruct::H2BirdReconstruction;
-use ornithopter::data::{load_model, LoadedModel};
-use ornithopter::dynamics::sagittal::{BodyParams, SagittalState};
+use ornithopter::models::aero::AeroModel;
+
+use ornithopter::models::aero::Axis;
+
+use ornithopter::models::aero::Interpolation;
+
+use ornithopter::models::aero::OutOfGrid;
+
+use ornithopter::analysis::trim::solve_trim;
+use ornithopter::control::ConstantDuty;
+use ornithopter::control::PidAltitudeHold;
 use ornithopter::integrate::Integrator;
-use ornithopter::sim::{simulate, SimConfig, SimError, Termination, Vehicle};
-use ornithopter::studies::sweep::{open_loop_sweep, report_duties_pct};
-use ornithopter::studies::trim::solve_trim;
+use ornithopter::lab::lab_files::h2bird_pipeline_bundle;
+use ornithopter::lab::reconstruct::H2BirdReconstruction;
+use ornithopter::models::aero::Table3;
+use ornithopter::models::sagittal::BodyParams;
+use ornithopter::models::sagittal::SagittalState;
+use ornithopter::models::Vehicle;
+use ornithopter::pipeline::load_model;
+use ornithopter::pipeline::LoadedModel;
+use ornithopter::sim::simulate;
+use ornithopter::sim::SimConfig;
+use ornithopter::sim::SimError;
+use ornithopter::sim::Termination;
+use ornithopter::studies::sweep::open_loop_sweep;
+use ornithopter::studies::sweep::report_duties_pct;
 
 fn data_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/h2bird")

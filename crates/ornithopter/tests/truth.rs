@@ -3,15 +3,22 @@
 
 use std::path::Path;
 
-use ornithopter::data::truth_bundle::h2bird_truth_bundle;
-use ornithopter::studies::truth_compare::{
-    log_log_slope, truth_loads, truth_steady, TruthFlightOptions,
-};
-use ornithopter::studies::truth_lab::{run_truth_lab, TruthLab};
-use ornithopter::truth::{
-    fly_free, launch_state, wing_loads, H2BirdTruth, QuasiSteadyCoefficients, Stroke, WingDrive,
-    WingGeometry, WingPose,
-};
+use ornithopter::lab::truth_lab::run_truth_lab;
+use ornithopter::lab::truth_lab::TruthLab;
+use ornithopter::models::truth::fly_free;
+use ornithopter::models::truth::launch_state;
+use ornithopter::models::truth::wing_loads;
+use ornithopter::models::truth::H2BirdTruth;
+use ornithopter::models::truth::QuasiSteadyCoefficients;
+use ornithopter::models::truth::Stroke;
+use ornithopter::models::truth::WingDrive;
+use ornithopter::models::truth::WingGeometry;
+use ornithopter::models::truth::WingPose;
+use ornithopter::studies::truth_bundle::h2bird_truth_bundle;
+use ornithopter::studies::truth_compare::log_log_slope;
+use ornithopter::studies::truth_compare::truth_loads;
+use ornithopter::studies::truth_compare::truth_steady;
+use ornithopter::studies::truth_compare::TruthFlightOptions;
 
 /// Dickinson, Lehmann & Sane (1999) measured the translational force coefficients on
 /// a wing revolving at constant speed and angle of attack, and published the fits the
@@ -284,7 +291,7 @@ fn regress_truth_data_set_regenerates_bit_for_bit() {
 /// wing-beat frequency; the mirrored wings give no yaw moment without a yaw rate.
 #[test]
 fn val_flapping_wings_damp_yaw() {
-    use ornithopter::truth::blade_element::wings_yaw_moment;
+    use ornithopter::models::truth::blade_element::wings_yaw_moment;
     let t = H2BirdTruth::h2bird();
     let pose = t.pose(WingDrive::Flapping(85.0), 0.011);
     let n = |r: f64| {

@@ -7,7 +7,15 @@ use std::time::Duration;
 
 use serde_json::json;
 
-use super::webdriver::{find_browser, pixels, state, Browser, ELEMENT};
+use super::webdriver::find_browser;
+
+use super::webdriver::pixels;
+
+use super::webdriver::state;
+
+use super::webdriver::Browser;
+
+use super::webdriver::ELEMENT;
 
 const COLOURS: [[u8; 3]; 2] = [[0, 114, 178], [213, 94, 0]];
 

@@ -1,7 +1,9 @@
 //! PI airspeed hold: the PID counterpart for speed tasks.
 
-use super::{ControlError, Controller};
-use crate::dynamics::sagittal::SagittalState;
+use crate::control::ControlError;
+
+use crate::control::Controller;
+use crate::models::sagittal::SagittalState;
 
 /// PI control of airspeed around a feed-forward duty, with clamping anti-windup. The
 /// sign assumes more duty gives more speed, which holds on the low-duty branch of the

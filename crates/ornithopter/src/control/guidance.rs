@@ -3,7 +3,7 @@
 //! a P-D law that turns the image error into a desired heading.
 //!
 //! Angles follow the report's heading convention (from world +y, clockwise positive,
-//! see [`crate::dynamics::yaw`]). An *image angle* is the angle of a ray off the
+//! see [`crate::models::yaw`]). An *image angle* is the angle of a ray off the
 //! optical axis, positive towards the image's right (which is clockwise seen from
 //! above, because the camera looks along the floor plane).
 

@@ -8,10 +8,19 @@ use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 use thiserror::Error;
 
-use super::riccati::{solve_care, solve_dare, RiccatiError, RiccatiSolution};
-use super::{ControlError, Controller};
-use crate::dynamics::sagittal::SagittalState;
-use crate::studies::linear::{discretize, ControlStates, LinearModel};
+use crate::analysis::riccati::solve_care;
+
+use crate::analysis::riccati::solve_dare;
+
+use crate::analysis::riccati::RiccatiError;
+
+use crate::analysis::linear::discretize;
+use crate::analysis::linear::ControlStates;
+use crate::analysis::linear::LinearModel;
+use crate::analysis::riccati::RiccatiSolution;
+use crate::control::ControlError;
+use crate::control::Controller;
+use crate::models::sagittal::SagittalState;
 
 /// Errors of a controller design.
 #[derive(Debug, Error, Clone, PartialEq)]

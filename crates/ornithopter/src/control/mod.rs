@@ -9,11 +9,10 @@ pub mod airspeed;
 pub mod guidance;
 pub mod lqr;
 pub mod mpc;
-pub mod riccati;
 
 use thiserror::Error;
 
-use crate::dynamics::sagittal::SagittalState;
+use crate::models::sagittal::SagittalState;
 
 /// Errors a controller may raise.
 #[derive(Debug, Error, Clone, PartialEq)]

@@ -20,11 +20,16 @@ use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, NonnegativeCone
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 
-use super::lqr::{DesignError, LqrWeights};
-use super::riccati::solve_dare;
-use super::{ControlError, Controller};
-use crate::dynamics::sagittal::SagittalState;
-use crate::studies::linear::{discretize, ControlStates, LinearModel};
+use crate::control::lqr::DesignError;
+
+use crate::analysis::linear::discretize;
+use crate::analysis::linear::ControlStates;
+use crate::analysis::linear::LinearModel;
+use crate::analysis::riccati::solve_dare;
+use crate::control::lqr::LqrWeights;
+use crate::control::ControlError;
+use crate::control::Controller;
+use crate::models::sagittal::SagittalState;
 
 /// Settings of the MPC.
 #[derive(Debug, Clone, PartialEq, Serialize)]

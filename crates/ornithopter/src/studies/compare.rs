@@ -14,16 +14,29 @@
 use serde::Serialize;
 use thiserror::Error;
 
+use crate::analysis::envelope::duty_scan;
+use crate::analysis::envelope::trims_meeting;
+use crate::analysis::envelope::TrimCondition;
+use crate::analysis::linear::ControlStates;
+use crate::analysis::linear::LinearModel;
+use crate::analysis::trim::TrimPoint;
 use crate::control::airspeed::PiAirspeedHold;
-use crate::control::lqr::{DesignError, LqrController, LqrDesign, LqrKind, LqrWeights};
-use crate::control::mpc::{MpcController, MpcSettings, SolveStats};
-use crate::control::{Controller, PidAltitudeHold};
-use crate::dynamics::sagittal::SagittalState;
+use crate::control::lqr::DesignError;
+use crate::control::lqr::LqrController;
+use crate::control::lqr::LqrDesign;
+use crate::control::lqr::LqrKind;
+use crate::control::lqr::LqrWeights;
+use crate::control::mpc::MpcController;
+use crate::control::mpc::MpcSettings;
+use crate::control::mpc::SolveStats;
+use crate::control::Controller;
+use crate::control::PidAltitudeHold;
 use crate::integrate::Integrator;
-use crate::sim::{simulate, Sample, SimConfig, Vehicle};
-use crate::studies::envelope::{duty_scan, trims_meeting, TrimCondition};
-use crate::studies::linear::{ControlStates, LinearModel};
-use crate::studies::trim::TrimPoint;
+use crate::models::sagittal::SagittalState;
+use crate::models::Vehicle;
+use crate::sim::simulate;
+use crate::sim::Sample;
+use crate::sim::SimConfig;
 
 /// The four comparison tasks.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]

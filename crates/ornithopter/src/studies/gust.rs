@@ -10,15 +10,33 @@
 use serde::Serialize;
 use thiserror::Error;
 
-use crate::control::lqr::{LqrController, LqrDesign, LqrKind, LqrWeights};
-use crate::control::mpc::{MpcController, MpcSettings};
-use crate::control::{ConstantDuty, ControlError, Controller, PidAltitudeHold};
-use crate::dynamics::body3d::{Input3d, State3d, Vehicle3d};
-use crate::dynamics::wind::{Gust, WindField};
-use crate::sim::{SimError, Vehicle};
-use crate::sim3d::{simulate3d, Sample3d, Sim3dConfig};
-use crate::studies::linear::{ControlStates, LinearModel};
-use crate::studies::trim::{solve_trim, TrimError};
+use crate::control::lqr::LqrController;
+
+use crate::control::lqr::LqrDesign;
+
+use crate::control::lqr::LqrKind;
+
+use crate::analysis::linear::ControlStates;
+use crate::analysis::linear::LinearModel;
+use crate::analysis::trim::solve_trim;
+use crate::analysis::trim::TrimError;
+use crate::control::lqr::LqrWeights;
+use crate::control::mpc::MpcController;
+use crate::control::mpc::MpcSettings;
+use crate::control::ConstantDuty;
+use crate::control::ControlError;
+use crate::control::Controller;
+use crate::control::PidAltitudeHold;
+use crate::models::body3d::Input3d;
+use crate::models::body3d::State3d;
+use crate::models::body3d::Vehicle3d;
+use crate::models::wind::Gust;
+use crate::models::wind::WindField;
+use crate::models::Vehicle;
+use crate::sim::three_d::simulate3d;
+use crate::sim::three_d::Sample3d;
+use crate::sim::three_d::Sim3dConfig;
+use crate::sim::SimError;
 
 /// Settings of the gust study.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -240,7 +258,7 @@ mod tests {
     fn vehicles() -> (Vehicle, Vehicle3d) {
         let path =
             std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/h2bird/model.toml");
-        let m = crate::data::load_model(&path).unwrap();
+        let m = crate::pipeline::load_model(&path).unwrap();
         (
             Vehicle {
                 body: m.body,

@@ -1,20 +1,17 @@
-//! Studies built on the models: trim, sweeps, system identification, reachability and
-//! Monte Carlo.
+//! The report's studies (layer 8, on top): duty sweeps and validation against free
+//! flight, controller comparisons, the window task in 2-D and 3-D, reachability, Monte
+//! Carlo and the gust study.
 
-pub mod calibrate;
 pub mod compare;
-pub mod envelope;
 pub mod gust;
-pub mod linear;
 pub mod montecarlo;
 pub mod reachability;
 pub mod sweep;
-pub mod sysid;
-pub mod trim;
-pub mod trim3d;
+pub mod truth_bundle;
 pub mod truth_compare;
-pub mod truth_lab;
+pub mod turn_radius;
 pub mod validate;
-pub mod virtual_lab;
 pub mod window;
 pub mod window3d;
+pub mod window3d_scenario;
+pub mod window_scenario;

@@ -24,7 +24,9 @@
 
 use serde::Serialize;
 
-use super::window::{WindowParams, WindowSim};
+use crate::studies::window::WindowParams;
+
+use crate::studies::window::WindowSim;
 
 /// Whether a start at `(x_m, y_m)` heading perpendicular to the window plane can
 /// geometrically reach the opening with turning radius `min_radius_m`.
@@ -65,7 +67,7 @@ pub fn reachable_set(
 ) -> Vec<ReachCell> {
     let cells = sim.start_cells(grid_m);
     let r = sim.scenario.vehicle.min_radius_m();
-    super::montecarlo::run_monte_carlo(
+    crate::studies::montecarlo::run_monte_carlo(
         cells.len() as u64,
         0,
         |i, _| cells[i as usize],

@@ -4,10 +4,16 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::control::ConstantDuty;
-use crate::data::reconstruct::FreeFlightPoint;
-use crate::dynamics::frames::{aero_force_body, Attitude};
-use crate::dynamics::sagittal::SagittalState;
-use crate::sim::{simulate, Sample, SimConfig, SimError, SimOutcome, Vehicle};
+use crate::models::frames::aero_force_body;
+use crate::models::frames::Attitude;
+use crate::models::reference::FreeFlightPoint;
+use crate::models::sagittal::SagittalState;
+use crate::models::Vehicle;
+use crate::sim::simulate;
+use crate::sim::Sample;
+use crate::sim::SimConfig;
+use crate::sim::SimError;
+use crate::sim::SimOutcome;
 
 /// The mean state over the end of a flight.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]

@@ -17,14 +17,30 @@
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::aero::{AeroModel, Interpolation, Policies, RawAero};
+use crate::models::aero::AeroModel;
+
+use crate::models::aero::Interpolation;
+
+use crate::models::aero::Policies;
+
+use crate::analysis::calibrate::calibrate;
+use crate::analysis::calibrate::CalibrateError;
+use crate::analysis::calibrate::ReportOptions;
 use crate::control::ConstantDuty;
-use crate::data::reconstruct::FreeFlightPoint;
-use crate::dynamics::sagittal::{BodyParams, SagittalState};
-use crate::sim::{simulate, SimConfig, Vehicle};
-use crate::studies::calibrate::{calibrate, CalibrateError, ReportOptions};
-use crate::studies::validate::{three_models, validate_model, ModelValidation};
-use crate::truth::{fly_free, launch_state, H2BirdTruth, WingDrive};
+use crate::models::aero::RawAero;
+use crate::models::reference::FreeFlightPoint;
+use crate::models::sagittal::BodyParams;
+use crate::models::sagittal::SagittalState;
+use crate::models::truth::fly_free;
+use crate::models::truth::launch_state;
+use crate::models::truth::H2BirdTruth;
+use crate::models::truth::WingDrive;
+use crate::models::Vehicle;
+use crate::sim::simulate;
+use crate::sim::SimConfig;
+use crate::studies::validate::three_models;
+use crate::studies::validate::validate_model;
+use crate::studies::validate::ModelValidation;
 
 /// The truth's wing-beat-averaged steady state at one duty.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -214,7 +230,7 @@ pub fn min_stable_pitch_damping(v: &Vehicle, duty_pct: f64) -> Option<f64> {
             },
             aero: v.aero.clone(),
         };
-        crate::studies::trim::solve_trim(&w, duty_pct)
+        crate::analysis::trim::solve_trim(&w, duty_pct)
             .map(|t| t.passively_stable)
             .unwrap_or(false)
     };

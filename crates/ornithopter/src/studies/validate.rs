@@ -11,15 +11,28 @@
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::aero::{AeroModel, Interpolation, Policies, RawAero};
+use crate::models::aero::AeroModel;
+
+use crate::models::aero::Interpolation;
+
+use crate::models::aero::Policies;
+
+use crate::analysis::calibrate::correction_steps;
+use crate::analysis::calibrate::CalibrateError;
+use crate::analysis::calibrate::CorrectionMethod;
+use crate::analysis::calibrate::ReportOptions;
 use crate::control::ConstantDuty;
-use crate::data::reconstruct::FreeFlightPoint;
-use crate::dynamics::sagittal::{BodyParams, SagittalState};
-use crate::sim::{simulate, SimConfig, Vehicle};
-use crate::studies::calibrate::{
-    correction_steps, CalibrateError, CorrectionMethod, ReportOptions,
-};
-use crate::studies::sweep::{net_loads, steady_state, NetLoads, SteadyState};
+use crate::models::aero::RawAero;
+use crate::models::reference::FreeFlightPoint;
+use crate::models::sagittal::BodyParams;
+use crate::models::sagittal::SagittalState;
+use crate::models::Vehicle;
+use crate::sim::simulate;
+use crate::sim::SimConfig;
+use crate::studies::sweep::net_loads;
+use crate::studies::sweep::steady_state;
+use crate::studies::sweep::NetLoads;
+use crate::studies::sweep::SteadyState;
 
 /// One duty cycle of one model.
 #[derive(Debug, Clone, PartialEq, Serialize)]

@@ -28,8 +28,18 @@
 use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 
-use crate::control::guidance::{estimate_pose, Camera, PdGuidance};
-use crate::dynamics::yaw::{HeadingModel, TurnLimit, YawModel, YawModelError, YawState};
+use crate::random::gaussian;
+
+use crate::control::guidance::estimate_pose;
+
+use crate::control::guidance::Camera;
+
+use crate::control::guidance::PdGuidance;
+use crate::models::yaw::HeadingModel;
+use crate::models::yaw::TurnLimit;
+use crate::models::yaw::YawModel;
+use crate::models::yaw::YawModelError;
+use crate::models::yaw::YawState;
 
 /// Errors in a scenario's parameters.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -75,10 +85,10 @@ pub struct VehicleParams {
 impl Default for VehicleParams {
     fn default() -> Self {
         Self {
-            k: crate::dynamics::yaw::DEFAULT_K,
-            r_s: crate::dynamics::yaw::DEFAULT_R_S,
-            speed_mps: crate::dynamics::yaw::DEFAULT_SPEED_MPS,
-            min_turn_radius_m: crate::dynamics::yaw::DEFAULT_MIN_TURN_RADIUS_M,
+            k: crate::models::yaw::DEFAULT_K,
+            r_s: crate::models::yaw::DEFAULT_R_S,
+            speed_mps: crate::models::yaw::DEFAULT_SPEED_MPS,
+            min_turn_radius_m: crate::models::yaw::DEFAULT_MIN_TURN_RADIUS_M,
             max_steering_deg: None,
             inner_loop_hz: 300.0,
         }
@@ -499,7 +509,9 @@ fn check(
 /// Every scenario key finite and in its physical range (docs/limits.md), checked
 /// before the relations between keys.
 fn check_ranges(s: &WindowScenario) -> Result<(), ScenarioParamError> {
-    use crate::limits::{MAX_POSITION_M, MAX_YAW_FLIGHT_S, MAX_YAW_RATE_HZ};
+    use crate::limits::MAX_POSITION_M;
+    use crate::limits::MAX_YAW_FLIGHT_S;
+    use crate::limits::MAX_YAW_RATE_HZ;
     let p = MAX_POSITION_M;
     let within = |field: &'static str, x: f64, lo: f64, hi: f64, unit: &str| {
         check(
@@ -647,7 +659,8 @@ fn check_ranges(s: &WindowScenario) -> Result<(), ScenarioParamError> {
 
 /// What the scenario's own studies imply: steps per flight, start cells and flights.
 fn check_budget(s: &WindowScenario) -> Result<(), ScenarioParamError> {
-    use crate::limits::{human_count, MAX_YAW_FLIGHT_STEPS};
+    use crate::limits::human_count;
+    use crate::limits::MAX_YAW_FLIGHT_STEPS;
     let steps = (s.study.max_flight_s * s.vehicle.inner_loop_hz).round();
     check(
         steps <= MAX_YAW_FLIGHT_STEPS as f64,
@@ -681,7 +694,10 @@ fn check_budget(s: &WindowScenario) -> Result<(), ScenarioParamError> {
 /// (`MAX_GRID_CELLS`, `MAX_BATCH_FLIGHTS`, `MAX_BATCH_STEPS`). Computed in floating
 /// point so that no size overflows.
 pub fn batch_size(s: &WindowScenario, grid_m: f64, trials: u64) -> Result<(u64, u64), String> {
-    use crate::limits::{human_count, MAX_BATCH_FLIGHTS, MAX_BATCH_STEPS, MAX_GRID_CELLS};
+    use crate::limits::human_count;
+    use crate::limits::MAX_BATCH_FLIGHTS;
+    use crate::limits::MAX_BATCH_STEPS;
+    use crate::limits::MAX_GRID_CELLS;
     if !(grid_m.is_finite() && grid_m > 0.0) {
         return Err(format!("a positive grid spacing in m, got {grid_m}"));
     }
@@ -1129,13 +1145,6 @@ impl WindowSim {
     }
 }
 
-/// Standard normal sample by Box-Muller.
-pub fn gaussian<R: Rng + ?Sized>(rng: &mut R) -> f64 {
-    let u1: f64 = 1.0 - rng.random::<f64>();
-    let u2: f64 = rng.random::<f64>();
-    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
-}
-
 /// Success statistics of one Monte Carlo cell.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct CellResult {
@@ -1188,7 +1197,7 @@ pub fn success_map(
     );
     let n = cells.len() as u64 * opts.trials;
     let trials = opts.trials;
-    let outcomes = super::montecarlo::run_monte_carlo(
+    let outcomes = crate::studies::montecarlo::run_monte_carlo(
         n,
         opts.seed,
         |i, rng| {

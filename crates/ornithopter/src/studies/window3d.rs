@@ -1,5 +1,5 @@
 //! The window traversal in 3-D (issue 11, section 3): the yaw plane's camera loop
-//! flown by the 3-D body of [`crate::dynamics::body3d`], now with altitude.
+//! flown by the 3-D body of [`crate::models::body3d`], now with altitude.
 //!
 //! # Frames
 //!
@@ -33,14 +33,26 @@
 use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 
-use crate::control::guidance::{estimate_pose, Camera, PdGuidance, PoseEstimate};
-use crate::dynamics::body3d::{Input3d, State3d, Vehicle3d, STATE_LEN};
-use crate::dynamics::sagittal::SagittalState;
+use crate::control::guidance::estimate_pose;
+
+use crate::control::guidance::Camera;
+
+use crate::control::guidance::PdGuidance;
+
+use crate::control::guidance::PoseEstimate;
 use crate::integrate::rk4_step;
+use crate::models::body3d::Input3d;
+use crate::models::body3d::State3d;
+use crate::models::body3d::Vehicle3d;
+use crate::models::body3d::STATE_LEN;
+use crate::models::sagittal::SagittalState;
+use crate::random::gaussian;
 use crate::studies::reachability::geometric_feasible;
-use crate::studies::window::{
-    gaussian, view_edge_starts, Launch, ScenarioParamError, WindowScenario, WindowSim,
-};
+use crate::studies::window::view_edge_starts;
+use crate::studies::window::Launch;
+use crate::studies::window::ScenarioParamError;
+use crate::studies::window::WindowScenario;
+use crate::studies::window::WindowSim;
 
 /// The parameters the third dimension adds to a [`WindowScenario`]. Every field has a
 /// default; the ones the report does not give are marked ASSUMED.
@@ -969,7 +981,7 @@ pub struct SuccessMap3dOptions {
 
 /// The Monte Carlo success map on given start cells: `trials` launches a cell, the
 /// heading uniform in the study's range plus the launch noise, and pixel noise in
-/// flight, through [`super::montecarlo::run_monte_carlo`] (all draws in index order
+/// flight, through [`crate::studies::montecarlo::run_monte_carlo`] (all draws in index order
 /// from one seeded generator), so the result does not depend on the thread count.
 pub fn success_map3d(
     sim: &Window3dSim,
@@ -984,7 +996,7 @@ pub fn success_map3d(
     );
     let trials = opts.trials;
     let n = cells.len() as u64 * trials;
-    let outcomes = super::montecarlo::run_monte_carlo(
+    let outcomes = crate::studies::montecarlo::run_monte_carlo(
         n,
         opts.seed,
         |i, rng| {
@@ -1117,7 +1129,7 @@ mod tests {
     fn vehicle() -> Vehicle3d {
         let path =
             std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/h2bird/model.toml");
-        let m = crate::data::load_model(&path).unwrap();
+        let m = crate::pipeline::load_model(&path).unwrap();
         Vehicle3d::with_default_lateral(m.body, m.aero)
     }
 

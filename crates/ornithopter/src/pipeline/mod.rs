@@ -1,0 +1,10 @@
+//! The pipeline (layer 6): from raw logs to a model and back. Wind-tunnel balance logs
+//! and motion-capture runs in, the model file (`model.toml` and its tables) out, and the
+//! model file read back for everyone else.
+
+pub mod mocap;
+pub mod model_build;
+pub mod model_file;
+pub mod wind_tunnel;
+
+pub use model_file::{load_model, LoadedModel};

@@ -1,0 +1,14 @@
+//! Random numbers shared by the labs and the Monte Carlo studies (foundation layer).
+//!
+//! Every study draws from a seeded generator it owns; this module only turns uniform
+//! draws into the distributions they need, the same way on every platform.
+
+use rand::Rng;
+
+/// Standard normal sample by Box-Muller (two uniform draws per sample, the second
+/// output discarded, so a sequence of draws is reproducible from the seed alone).
+pub fn gaussian<R: Rng + ?Sized>(rng: &mut R) -> f64 {
+    let u1: f64 = 1.0 - rng.random::<f64>();
+    let u2: f64 = rng.random::<f64>();
+    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+}

@@ -1,0 +1,380 @@
+//! The 3-D simulation loop: fixed-step RK4 on the 13-state body of
+//! [`crate::models::body3d`], inputs held between control ticks, the wind evaluated at
+//! every stage.
+
+use serde::Serialize;
+
+use crate::control::ControlError;
+use crate::integrate::rk4_step;
+use crate::models::aero::OutOfGridCounts;
+use crate::models::body3d::heading_and_airspeed;
+use crate::models::body3d::Aux3d;
+use crate::models::body3d::Input3d;
+use crate::models::body3d::State3d;
+use crate::models::body3d::Vehicle3d;
+use crate::models::body3d::STATE_LEN;
+use crate::models::wind::WindField;
+use crate::sim::SimError;
+
+/// Settings of one 3-D flight.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Sim3dConfig {
+    /// Simulated time, s. Default 15.
+    pub duration_s: f64,
+    /// RK4 step, s. Default 0.001 (the report's 1 kHz).
+    pub step_s: f64,
+    /// Controller period, s; inputs are held between calls. Default 0.001.
+    pub control_period_s: f64,
+    /// Interval between recorded samples, s. Default 0.01.
+    pub record_every_s: f64,
+    /// Airspeed above which the run is declared divergent, m/s. Default 50.
+    pub max_airspeed_mps: f64,
+    /// Body rate above which the run is declared divergent, rad/s. Default 200.
+    pub max_rate_radps: f64,
+}
+
+impl Default for Sim3dConfig {
+    fn default() -> Self {
+        Self {
+            duration_s: 15.0,
+            step_s: 1e-3,
+            control_period_s: 1e-3,
+            record_every_s: 0.01,
+            max_airspeed_mps: 50.0,
+            max_rate_radps: 200.0,
+        }
+    }
+}
+
+/// One recorded sample.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Sample3d {
+    /// Time, s.
+    pub t_s: f64,
+    /// State.
+    pub state: State3d,
+    /// Inputs applied.
+    pub input: Input3d,
+    /// Airspeed, angles and forces at this sample.
+    pub aux: Aux3d,
+}
+
+/// A finished 3-D flight.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Sim3dOutcome {
+    /// Recorded samples, including t = 0 and the final state.
+    pub samples: Vec<Sample3d>,
+    /// Out-of-grid look-ups over the run (every stage counts).
+    pub out_of_grid: OutOfGridCounts,
+    /// Integrator steps in which the tail moment was saturated.
+    pub tail_saturated_steps: u64,
+}
+
+impl Sim3dConfig {
+    /// Checks every setting and what it implies (steps, rows) against
+    /// [`crate::limits`], before any work; the error names the field.
+    pub fn check(&self) -> Result<(), SimError> {
+        use crate::limits::SimBudget;
+        use crate::limits::MAX_RECORDED_ROWS;
+        use crate::limits::MAX_SIM_STEPS;
+        let bad = |m: String| Err(SimError::InvalidSetting(m));
+        for (name, v) in [
+            ("duration_s", self.duration_s),
+            ("step_s", self.step_s),
+            ("control_period_s", self.control_period_s),
+            ("record_every_s", self.record_every_s),
+            ("max_airspeed_mps", self.max_airspeed_mps),
+            ("max_rate_radps", self.max_rate_radps),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return bad(format!("{name} must be a positive number, got {v}"));
+            }
+        }
+        let h = self.step_s;
+        if self.duration_s < h {
+            return bad(format!(
+                "duration_s {} is shorter than one step ({h} s)",
+                self.duration_s
+            ));
+        }
+        for (name, v) in [
+            ("control_period_s", self.control_period_s),
+            ("record_every_s", self.record_every_s),
+        ] {
+            if v < h * (1.0 - 1e-9) {
+                return bad(format!(
+                    "{name} {v} is shorter than the step ({h} s); it cannot be obeyed"
+                ));
+            }
+        }
+        let b = SimBudget::of(self.duration_s, h, self.record_every_s);
+        if !b.within_limits() {
+            return bad(format!(
+                "duration_s {} at step_s {h} is {:.3e} steps and {:.3e} recorded rows; the limits are {MAX_SIM_STEPS} steps and {MAX_RECORDED_ROWS} rows",
+                self.duration_s, b.steps, b.rows
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Flies `vehicle` from `initial` with inputs from `pilot(t, state)` at every control
+/// tick, through `wind`. A pilot's error (a failed controller) ends the run.
+pub fn simulate3d(
+    vehicle: &Vehicle3d,
+    pilot: &mut dyn FnMut(f64, &State3d) -> Result<Input3d, ControlError>,
+    initial: State3d,
+    wind: &WindField,
+    cfg: &Sim3dConfig,
+) -> Result<Sim3dOutcome, SimError> {
+    let mut samples = Vec::new();
+    let mut out = simulate3d_into(vehicle, pilot, initial, wind, cfg, &mut |s| {
+        samples.push(*s)
+    })?;
+    out.samples = samples;
+    Ok(out)
+}
+
+/// [`simulate3d`] that hands each recorded sample to `sink` as it is taken, so memory
+/// stays bounded however long the flight; the outcome's `samples` holds only the last.
+pub fn simulate3d_into(
+    vehicle: &Vehicle3d,
+    pilot: &mut dyn FnMut(f64, &State3d) -> Result<Input3d, ControlError>,
+    initial: State3d,
+    wind: &WindField,
+    cfg: &Sim3dConfig,
+    sink: &mut dyn FnMut(&Sample3d),
+) -> Result<Sim3dOutcome, SimError> {
+    cfg.check()?;
+    vehicle.validate().map_err(SimError::InvalidSetting)?;
+    wind.validate()
+        .map_err(|e| SimError::InvalidSetting(e.to_string()))?;
+    let x0 = initial.to_array();
+    if x0.iter().any(|v| !v.is_finite()) {
+        return Err(SimError::InvalidSetting(format!(
+            "the initial state must be finite, got {initial:?}"
+        )));
+    }
+    if (x0[3] * x0[3] + x0[4] * x0[4] + x0[5] * x0[5] + x0[6] * x0[6] - 1.0).abs() > 1e-9 {
+        return Err(SimError::InvalidSetting(
+            "the initial attitude must be a unit quaternion".into(),
+        ));
+    }
+    let h = cfg.step_s;
+    let n_steps = (cfg.duration_s / h).round() as u64;
+    let control_every = ((cfg.control_period_s / h).round() as u64).max(1);
+    let record_every = ((cfg.record_every_s / h).round() as u64).max(1);
+    let mut y = initial.to_array();
+    let mut heading_ref = initial.euler_rad().2;
+    let mut input = Input3d::default();
+    let mut counts = OutOfGridCounts::default();
+    let mut tail_saturated_steps = 0;
+    let mut last: Option<Sample3d> = None;
+    let record = |t: f64, y: &[f64; STATE_LEN], input: &Input3d, href: f64| {
+        let (_, aux) = vehicle.derivative(y, input, wind.velocity_mps(t), href);
+        Sample3d {
+            t_s: t,
+            state: State3d::from_array(y),
+            input: *input,
+            aux,
+        }
+    };
+    for step in 0..n_steps {
+        let t = step as f64 * h;
+        if step.is_multiple_of(control_every) {
+            input = pilot(t, &State3d::from_array(&y))?;
+            if !(input.duty_pct.is_finite()
+                && input.heading_command_rad.is_finite()
+                && input.elevator_rad.is_finite())
+            {
+                return Err(ControlError::Failed {
+                    t_s: t,
+                    reason: format!("non-finite 3-D input {input:?}"),
+                }
+                .into());
+            }
+        }
+        if step.is_multiple_of(record_every) {
+            let r = record(t, &y, &input, heading_ref);
+            sink(&r);
+            last = Some(r);
+        }
+        let mut saturated = false;
+        let mut f = |ts: f64, s: &[f64; STATE_LEN]| {
+            let (d, aux) = vehicle.derivative(s, &input, wind.velocity_mps(ts), heading_ref);
+            if aux.outside != 0 {
+                counts.record(
+                    aux.outside,
+                    [input.duty_pct, aux.aoa_rad, aux.airspeed_mps],
+                    &vehicle.aero,
+                );
+            }
+            saturated |= aux.tail_saturated;
+            d
+        };
+        y = rk4_step(&mut f, t, &y, h);
+        if saturated {
+            tail_saturated_steps += 1;
+        }
+        // Renormalise the quaternion; keep the heading loop's angle continuous.
+        let n = (y[3] * y[3] + y[4] * y[4] + y[5] * y[5] + y[6] * y[6]).sqrt();
+        if !(n.is_finite() && n > 0.0) || y.iter().any(|v| !v.is_finite()) {
+            return Err(SimError::Diverged {
+                t_s: t + h,
+                what: "state became non-finite".into(),
+            });
+        }
+        for v in &mut y[3..7] {
+            *v /= n;
+        }
+        let (heading, airspeed) = heading_and_airspeed(&y, wind.velocity_mps(t + h), heading_ref);
+        heading_ref = heading;
+        if airspeed > cfg.max_airspeed_mps {
+            return Err(SimError::Diverged {
+                t_s: t + h,
+                what: format!(
+                    "airspeed {airspeed:.2} m/s exceeds {} m/s",
+                    cfg.max_airspeed_mps
+                ),
+            });
+        }
+        if y[10..13].iter().any(|w| w.abs() > cfg.max_rate_radps) {
+            return Err(SimError::Diverged {
+                t_s: t + h,
+                what: format!("a body rate exceeds {} rad/s", cfg.max_rate_radps),
+            });
+        }
+        if step + 1 == n_steps {
+            let r = record(t + h, &y, &input, heading_ref);
+            sink(&r);
+            last = Some(r);
+        }
+    }
+    Ok(Sim3dOutcome {
+        samples: last.into_iter().collect(),
+        out_of_grid: counts,
+        tail_saturated_steps,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::control::ConstantDuty;
+
+    use crate::models::sagittal::SagittalState;
+
+    use crate::sim::simulate;
+
+    use crate::sim::SimConfig;
+
+    use crate::analysis::trim::solve_trim;
+    use crate::models::Vehicle;
+
+    fn vehicles() -> (Vehicle, Vehicle3d) {
+        let path =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/h2bird/model.toml");
+        let m = crate::pipeline::load_model(&path).unwrap();
+        (
+            Vehicle {
+                body: m.body,
+                aero: m.aero.clone(),
+            },
+            Vehicle3d::with_default_lateral(m.body, m.aero),
+        )
+    }
+
+    #[test]
+    fn val_zero_yaw_command_flight_is_the_sagittal_flight() {
+        let (v2, v3) = vehicles();
+        for duty in [70.0, 85.0, 100.0] {
+            let cfg = SimConfig::default();
+            let init = SagittalState::report_initial();
+            let flat = simulate(&v2, &mut ConstantDuty { duty_pct: duty }, init, &cfg).unwrap();
+            let mut pilot = |_t: f64, _s: &State3d| {
+                Ok(Input3d {
+                    duty_pct: duty,
+                    heading_command_rad: 0.0,
+                    elevator_rad: 0.0,
+                })
+            };
+            let out = simulate3d(
+                &v3,
+                &mut pilot,
+                State3d::from_sagittal(&init),
+                &WindField::calm(),
+                &Sim3dConfig::default(),
+            )
+            .unwrap();
+            assert_eq!(flat.samples.len(), out.samples.len());
+            for (a, b) in flat.samples.iter().zip(&out.samples) {
+                assert_eq!(a.t_s, b.t_s);
+                let p = b.state.position_m;
+                assert!(
+                    (p[0] - a.state.x_m).abs() < 1e-9,
+                    "duty {duty} t {}: x {} vs {}",
+                    a.t_s,
+                    p[0],
+                    a.state.x_m
+                );
+                assert!(
+                    (p[2] - a.state.z_m).abs() < 1e-9,
+                    "duty {duty} t {}: z {} vs {}",
+                    a.t_s,
+                    p[2],
+                    a.state.z_m
+                );
+                assert_eq!(p[1], 0.0);
+                let (roll, pitch, heading) = b.state.euler_rad();
+                assert_eq!((roll, heading), (0.0, 0.0));
+                assert!((pitch - a.state.theta_rad).abs() < 1e-9);
+            }
+        }
+    }
+
+    #[test]
+    fn val_heading_step_at_level_trim_follows_the_identified_lag() {
+        let (v2, v3) = vehicles();
+        let trim = solve_trim(&v2, 85.0).unwrap();
+        let init = State3d::from_sagittal(&trim.state());
+        let step = 90f64.to_radians();
+        let k = v3.heading.k;
+        let mut pilot = |t: f64, _s: &State3d| {
+            Ok(Input3d {
+                duty_pct: 85.0,
+                heading_command_rad: if t >= 0.5 { step / k } else { 0.0 },
+                elevator_rad: 0.0,
+            })
+        };
+        let cfg = Sim3dConfig {
+            duration_s: 8.0,
+            ..Sim3dConfig::default()
+        };
+        let out = simulate3d(&v3, &mut pilot, init, &WindField::calm(), &cfg).unwrap();
+        let heading: Vec<(f64, f64)> = out
+            .samples
+            .iter()
+            .map(|s| (s.t_s, s.aux.heading_rad))
+            .collect();
+        let last = heading.last().unwrap().1;
+        // Final value K * (step / K) = the step, within 1 % (after 7.5 s = 12 R).
+        assert!(
+            (last - step).abs() < 0.01 * step,
+            "final heading {}",
+            last.to_degrees()
+        );
+        let cross = |frac: f64| {
+            heading
+                .windows(2)
+                .find(|w| w[0].1 < frac * step && w[1].1 >= frac * step)
+                .map(|w| w[0].0 + (frac * step - w[0].1) / (w[1].1 - w[0].1) * (w[1].0 - w[0].0))
+                .unwrap()
+        };
+        let rise = cross(0.9) - cross(0.1);
+        let expect = v3.heading.r_s * 9f64.ln();
+        assert!(
+            (rise - expect).abs() < 0.03 * expect,
+            "rise {rise} vs {expect}"
+        );
+    }
+}
