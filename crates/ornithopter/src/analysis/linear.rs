@@ -26,6 +26,7 @@ use crate::analysis::trim::TrimPoint;
 use crate::models::aero::Interpolation;
 use crate::models::sagittal::AeroForces;
 use crate::models::sagittal::SagittalState;
+use crate::models::vehicle::VehicleModel;
 use crate::models::Vehicle;
 
 /// Names of the six states in the order of the matrices, with units.
@@ -237,6 +238,16 @@ impl LinearModel {
         }
     }
 
+    /// The same model as a [`LinearSystem`] (states [`STATE_NAMES`], input the duty).
+    pub fn system(&self) -> LinearSystem {
+        LinearSystem {
+            a: DMatrix::from_fn(6, 6, |r, c| self.a[(r, c)]),
+            b: DMatrix::from_fn(6, 1, |r, _| self.b[r]),
+            state_names: STATE_NAMES.to_vec(),
+            input_names: vec!["duty_pct"],
+        }
+    }
+
     /// Checks that `states` can be regulated about this trim: the altitude only about a
     /// level one (at a climb or descent z drifts at the trim itself, so holding it is not
     /// an equilibrium of the linear model).
@@ -289,6 +300,62 @@ pub fn discretize(a: &DMatrix<f64>, b: &DMatrix<f64>, dt_s: f64) -> (DMatrix<f64
         e.view((0, 0), (n, n)).into_owned(),
         e.view((0, n), (n, m)).into_owned(),
     )
+}
+
+/// A linear model of any body about one of its trims, `x' = A x + B u`, in the body's
+/// own coordinates (for the 3-D body: the tangent coordinates of its attitude), with the
+/// name and unit of every state and input. This is what controller design takes, for
+/// either body.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LinearSystem {
+    /// State matrix, n x n.
+    pub a: DMatrix<f64>,
+    /// Input matrix, n x m.
+    pub b: DMatrix<f64>,
+    /// Names of the n states, with units.
+    pub state_names: Vec<&'static str>,
+    /// Names of the m inputs, with units.
+    pub input_names: Vec<&'static str>,
+}
+
+impl LinearSystem {
+    /// `(A, B)` restricted to the given states (rows and columns) and inputs (columns).
+    pub fn select(&self, states: &[usize], inputs: &[usize]) -> (DMatrix<f64>, DMatrix<f64>) {
+        let a = DMatrix::from_fn(states.len(), states.len(), |r, c| {
+            self.a[(states[r], states[c])]
+        });
+        let b = DMatrix::from_fn(states.len(), inputs.len(), |r, c| {
+            self.b[(states[r], inputs[c])]
+        });
+        (a, b)
+    }
+
+    /// Eigenvalues `(re, im)` of `A` restricted to `states`, 1/s.
+    pub fn eigenvalues(&self, states: &[usize]) -> Vec<(f64, f64)> {
+        let (a, _) = self.select(states, &[]);
+        a.complex_eigenvalues()
+            .iter()
+            .map(|l| (l.re, l.im))
+            .collect()
+    }
+}
+
+/// A body that can be linearised about its trims: the one interface controller design
+/// uses, implemented by the sagittal [`Vehicle`] (exactly, from the table's gradient) and
+/// by the 3-D body ([`crate::analysis::trim3d`], by central differences in the tangent
+/// coordinates of its attitude).
+pub trait Linearize<const N: usize>: VehicleModel<N> {
+    /// The body's trim point.
+    type Trim;
+    /// The linear model about `trim`.
+    fn linear_system(&self, trim: &Self::Trim) -> LinearSystem;
+}
+
+impl Linearize<6> for Vehicle {
+    type Trim = TrimPoint;
+    fn linear_system(&self, trim: &TrimPoint) -> LinearSystem {
+        LinearModel::about(self, trim).system()
+    }
 }
 
 #[cfg(test)]

@@ -17,6 +17,7 @@ use crate::analysis::riccati::RiccatiError;
 use crate::analysis::linear::discretize;
 use crate::analysis::linear::ControlStates;
 use crate::analysis::linear::LinearModel;
+use crate::analysis::linear::LinearSystem;
 use crate::analysis::riccati::RiccatiSolution;
 use crate::control::ControlError;
 use crate::control::Controller;
@@ -104,6 +105,45 @@ pub enum LqrKind {
     },
 }
 
+/// The LQR of any body's linear model ([`LinearSystem`], from
+/// [`crate::analysis::linear::Linearize`]) over the states and inputs selected by index:
+/// the Riccati solution with gain `K` (`du = -K dx`) and the closed-loop eigenvalues.
+/// The sagittal [`LqrDesign`] is this on equation 1.1's linear model; the 3-D body's
+/// linear model designs the same way.
+pub fn design_lqr(
+    sys: &LinearSystem,
+    states: &[usize],
+    inputs: &[usize],
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    kind: LqrKind,
+) -> Result<RiccatiSolution, DesignError> {
+    let (n, m) = (sys.a.nrows(), sys.b.ncols());
+    if let Some(&i) = states.iter().find(|&&i| i >= n) {
+        return Err(DesignError::InvalidSetting(format!(
+            "state index {i} is outside the model's {n} states"
+        )));
+    }
+    if let Some(&i) = inputs.iter().find(|&&i| i >= m) {
+        return Err(DesignError::InvalidSetting(format!(
+            "input index {i} is outside the model's {m} inputs"
+        )));
+    }
+    let (a, b) = sys.select(states, inputs);
+    Ok(match kind {
+        LqrKind::Continuous => solve_care(&a, &b, q, r)?,
+        LqrKind::Discrete { period_s } => {
+            if !(period_s.is_finite() && period_s > 0.0) {
+                return Err(DesignError::InvalidSetting(format!(
+                    "the sample period must be positive, got {period_s}"
+                )));
+            }
+            let (ad, bd) = discretize(&a, &b, period_s);
+            solve_dare(&ad, &bd, q, r)?
+        }
+    })
+}
+
 /// A designed regulator.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LqrDesign {
@@ -130,20 +170,8 @@ impl LqrDesign {
         model
             .check_states(states)
             .map_err(DesignError::InvalidSetting)?;
-        let (a, b) = model.reduced(states);
         let (q, r) = weights.matrices(states.len())?;
-        let riccati = match kind {
-            LqrKind::Continuous => solve_care(&a, &b, &q, &r)?,
-            LqrKind::Discrete { period_s } => {
-                if !(period_s.is_finite() && period_s > 0.0) {
-                    return Err(DesignError::InvalidSetting(format!(
-                        "the sample period must be positive, got {period_s}"
-                    )));
-                }
-                let (ad, bd) = discretize(&a, &b, period_s);
-                solve_dare(&ad, &bd, &q, &r)?
-            }
-        };
+        let riccati = design_lqr(&model.system(), states.indices(), &[0], &q, &r, kind)?;
         Ok(Self {
             model: model.clone(),
             states,

@@ -61,6 +61,10 @@ use crate::models::sagittal::AeroForces;
 
 use crate::models::aero::AeroModel;
 use crate::models::sagittal::BodyParams;
+use crate::models::vehicle::EvalReport;
+use crate::models::vehicle::Rhs;
+use crate::models::vehicle::VehicleInput;
+use crate::models::vehicle::VehicleModel;
 use crate::models::yaw::HeadingModel;
 
 /// Number of state components: position (3), attitude quaternion (4), body velocity
@@ -569,5 +573,110 @@ mod tests {
             ..Body3dParams::default()
         };
         assert!(p.validate().unwrap_err().contains("max_tail_moment_nm"));
+    }
+}
+
+impl EvalReport for Aux3d {
+    fn forces(&self) -> AeroForces {
+        self.forces
+    }
+    fn outside(&self) -> u8 {
+        self.outside
+    }
+    fn actuator_saturated(&self) -> bool {
+        self.tail_saturated
+    }
+}
+
+impl VehicleInput for Input3d {
+    fn duty_pct(&self) -> f64 {
+        self.duty_pct
+    }
+    fn with_duty_pct(self, duty_pct: f64) -> Self {
+        Self { duty_pct, ..self }
+    }
+    fn is_finite(&self) -> bool {
+        self.duty_pct.is_finite()
+            && self.heading_command_rad.is_finite()
+            && self.elevator_rad.is_finite()
+    }
+}
+
+impl Rhs<STATE_LEN, Input3d, f64, Aux3d> for &Vehicle3d {
+    #[inline]
+    fn eval(
+        &self,
+        x: &[f64; STATE_LEN],
+        input: &Input3d,
+        wind_world_mps: [f64; 3],
+        heading_ref_rad: &f64,
+    ) -> ([f64; STATE_LEN], Aux3d) {
+        self.derivative(x, input, wind_world_mps, *heading_ref_rad)
+    }
+}
+
+impl VehicleModel<STATE_LEN> for Vehicle3d {
+    type State = State3d;
+    type Input = Input3d;
+    type Eval = Aux3d;
+    /// The unwrapped heading of the previous step, rad.
+    type Memory = f64;
+    const FLIES_IN_WIND: bool = true;
+    type Rhs<'a> = &'a Vehicle3d;
+
+    fn rhs(&self) -> &Vehicle3d {
+        self
+    }
+    fn aero(&self) -> &AeroModel {
+        &self.aero
+    }
+    fn validate(&self) -> Result<(), String> {
+        Vehicle3d::validate(self)
+    }
+    fn to_array(s: &State3d) -> [f64; STATE_LEN] {
+        s.to_array()
+    }
+    fn from_array(x: &[f64; STATE_LEN]) -> State3d {
+        State3d::from_array(x)
+    }
+    fn check_initial(&self, x: &[f64; STATE_LEN]) -> Result<(), String> {
+        if x.iter().any(|v| !v.is_finite()) {
+            return Err(format!(
+                "the initial state must be finite, got {:?}",
+                State3d::from_array(x)
+            ));
+        }
+        if (x[3] * x[3] + x[4] * x[4] + x[5] * x[5] + x[6] * x[6] - 1.0).abs() > 1e-9 {
+            return Err("the initial attitude must be a unit quaternion".into());
+        }
+        Ok(())
+    }
+    fn initial_memory(&self, x: &[f64; STATE_LEN]) -> f64 {
+        State3d::from_array(x).euler_rad().2
+    }
+    fn lookup_point(_: &[f64; STATE_LEN], input: &Input3d, eval: &Aux3d) -> [f64; 3] {
+        [input.duty_pct, eval.aoa_rad, eval.airspeed_mps]
+    }
+    fn after_step(
+        &self,
+        x: &mut [f64; STATE_LEN],
+        heading_ref_rad: &mut f64,
+        wind_world_mps: [f64; 3],
+    ) -> Option<(f64, f64)> {
+        // Renormalise the quaternion; keep the heading loop's angle continuous.
+        let n = (x[3] * x[3] + x[4] * x[4] + x[5] * x[5] + x[6] * x[6]).sqrt();
+        if !(n.is_finite() && n > 0.0) || x.iter().any(|v| !v.is_finite()) {
+            return None;
+        }
+        for v in &mut x[3..7] {
+            *v /= n;
+        }
+        let (heading, airspeed) = heading_and_airspeed(x, wind_world_mps, *heading_ref_rad);
+        *heading_ref_rad = heading;
+        let rate = x[10..13].iter().fold(0.0_f64, |m, w| m.max(w.abs()));
+        Some((airspeed, rate))
+    }
+    fn height_m(x: &[f64; STATE_LEN]) -> f64 {
+        x[2]
     }
 }

@@ -1,7 +1,10 @@
 //! The sagittal simulation loop (report Figure 1.2): controller, aerodynamics, body
 //! dynamics, integrator.
 
+pub mod flight;
 pub mod three_d;
+
+pub use flight::{fly, FlightConfig, FlightReport, FlightSample};
 
 use serde::Serialize;
 use thiserror::Error;
@@ -13,6 +16,7 @@ use crate::integrate::Integrator;
 use crate::models::aero::OutOfGridCounts;
 use crate::models::sagittal::AeroForces;
 use crate::models::sagittal::SagittalState;
+use crate::models::wind::WindField;
 use crate::models::Vehicle;
 
 /// Settings of one simulation.
@@ -262,9 +266,9 @@ pub fn simulate(
     Ok(out)
 }
 
-/// [`simulate`] that hands each recorded sample to `sink` as it is taken instead of
-/// keeping them: memory stays bounded however long the flight (a caller streams them to
-/// a file). The returned outcome's `samples` holds only the final sample.
+/// [`simulate`] with every recorded sample passed to `sink` instead of kept (a long
+/// flight streams to a file in constant memory); the outcome's `samples` holds only the
+/// last one.
 pub fn simulate_into(
     vehicle: &Vehicle,
     controller: &mut dyn Controller,
@@ -273,163 +277,39 @@ pub fn simulate_into(
     sink: &mut dyn FnMut(&Sample),
 ) -> Result<SimOutcome, SimError> {
     cfg.check(vehicle, &initial)?;
-    let h = cfg.integrator.sample_step_s();
-    let n_steps = (cfg.duration_s / h).round() as u64;
-    let control_every = ((cfg.control_period_s / h).round() as u64).max(1);
-    let record_every = ((cfg.record_every_s / h).round() as u64).max(1);
-    let duty_axis = &vehicle.aero.table().axes()[0];
-    let (grid_lo, grid_hi) = (duty_axis.min(), duty_axis.max());
-    let (lo, hi) = match cfg.duty_limits {
-        DutyLimits::ModelGrid
-            if duty_axis.policy() != crate::models::aero::OutOfGrid::Extrapolate =>
-        {
-            (grid_lo.max(0.0), grid_hi.min(100.0))
-        }
-        _ => (0.0, 100.0),
+    let flight = FlightConfig {
+        duration_s: cfg.duration_s,
+        integrator: cfg.integrator,
+        control_period_s: cfg.control_period_s,
+        record_every_s: cfg.record_every_s,
+        ground_z_m: cfg.ground_z_m,
+        max_airspeed_mps: cfg.max_airspeed_mps,
+        max_rate_radps: cfg.max_pitch_rate_radps,
+        duty_limits: cfg.duty_limits,
     };
-    let mut sat_counts = DutySaturation {
-        grid_min_pct: grid_lo,
-        grid_max_pct: grid_hi,
-        low_limit_pct: lo,
-        high_limit_pct: hi,
-        ..DutySaturation::default()
-    };
-
-    let mut y = initial.to_array();
-    let mut counts = OutOfGridCounts::default();
-    let mut saturated = 0u64;
-    let mut duty = 0.0;
     let mut last: Option<Sample> = None;
-    let mut termination = Termination::Completed;
-
-    let mut record = |t: f64, y: &[f64; 6], duty: f64| {
-        let (_, f, _) = vehicle.derivative(duty, y);
-        let s = Sample {
-            t_s: t,
-            state: SagittalState::from_array(y),
-            duty_pct: duty,
-            forces: f,
-        };
-        sink(&s);
-        last = Some(s);
-    };
-
-    let kernel = vehicle.kernel();
-    for step in 0..n_steps {
-        let t = step as f64 * h;
-        if step % control_every == 0 {
-            let cmd = controller.duty_pct(t, &SagittalState::from_array(&y))?;
-            if cmd.is_nan() {
-                return Err(ControlError::Failed {
-                    t_s: t,
-                    reason: "commanded duty is NaN".into(),
-                }
-                .into());
-            }
-            if cmd.clamp(0.0, 100.0) != cmd {
-                saturated += 1;
-            }
-            sat_counts.control_steps += 1;
-            let below = if cfg.duty_limits == DutyLimits::Physical {
-                grid_lo
-            } else {
-                lo
+    let report = fly(
+        vehicle,
+        &mut |t, s| controller.duty_pct(t, s),
+        initial,
+        &WindField::calm(),
+        &flight,
+        &mut |f| {
+            let s = Sample {
+                t_s: f.t_s,
+                state: f.state,
+                duty_pct: f.input,
+                forces: f.eval.forces,
             };
-            let above = if cfg.duty_limits == DutyLimits::Physical {
-                grid_hi
-            } else {
-                hi
-            };
-            if cmd < below {
-                sat_counts.below_steps += 1;
-            } else if cmd > above {
-                sat_counts.above_steps += 1;
-            }
-            duty = cmd.clamp(lo, hi);
-        }
-        if step % record_every == 0 {
-            record(t, &y, duty);
-        }
-        let mut err_flags = 0u8;
-        let mut err_x = [0.0; 3];
-        let mut on_outside = |flags: u8, x: [f64; 3]| {
-            counts.record(flags, x, &vehicle.aero);
-            let e = vehicle.aero.error_axes(flags);
-            if e != 0 && err_flags == 0 {
-                err_flags = e;
-                err_x = x;
-            }
-        };
-        let prev = y;
-        let mut f = |_t: f64, s: &[f64; 6]| {
-            let (d, _, flags) = kernel.derivative(duty, s);
-            if flags != 0 {
-                on_outside(
-                    flags,
-                    [duty, s[3].atan2(s[2]), (s[2] * s[2] + s[3] * s[3]).sqrt()],
-                );
-            }
-            d
-        };
-        y = cfg.integrator.advance(&mut f, t, &y, h)?;
-        if err_flags != 0 {
-            return Err(out_of_grid_error(vehicle, t, err_flags, err_x));
-        }
-        let t_next = t + h;
-        let airspeed = y[2].hypot(y[3]);
-        if airspeed > cfg.max_airspeed_mps {
-            return Err(SimError::Diverged {
-                t_s: t_next,
-                what: format!(
-                    "airspeed {airspeed:.2} m/s exceeds {} m/s",
-                    cfg.max_airspeed_mps
-                ),
-            });
-        }
-        if y[5].abs() > cfg.max_pitch_rate_radps {
-            return Err(SimError::Diverged {
-                t_s: t_next,
-                what: format!(
-                    "pitch rate {:.1} deg/s exceeds {:.1} deg/s",
-                    y[5].to_degrees(),
-                    cfg.max_pitch_rate_radps.to_degrees()
-                ),
-            });
-        }
-        if let Some(zg) = cfg.ground_z_m {
-            if y[1] < zg && prev[1] >= zg {
-                let frac = (prev[1] - zg) / (prev[1] - y[1]);
-                termination = Termination::GroundContact { t_s: t + frac * h };
-                record(t_next, &y, duty);
-                break;
-            }
-        }
-        if step + 1 == n_steps {
-            record(t_next, &y, duty);
-        }
-    }
+            sink(&s);
+            last = Some(s);
+        },
+    )?;
     Ok(SimOutcome {
         samples: last.into_iter().collect(),
-        out_of_grid: counts,
-        saturated_commands: saturated,
-        duty_saturation: sat_counts,
-        termination,
+        out_of_grid: report.out_of_grid,
+        saturated_commands: report.saturated_commands,
+        duty_saturation: report.duty_saturation,
+        termination: report.termination,
     })
-}
-
-fn out_of_grid_error(vehicle: &Vehicle, t_s: f64, flags: u8, x: [f64; 3]) -> SimError {
-    let axes = vehicle.aero.table().axes();
-    let k = (0..3).find(|k| flags & (1 << k) != 0).unwrap_or(0);
-    let (name, scale) = match k {
-        0 => ("duty_pct", 1.0),
-        1 => ("aoa_deg", 180.0 / std::f64::consts::PI),
-        _ => ("airspeed_mps", 1.0),
-    };
-    SimError::OutOfGrid {
-        t_s,
-        axis: name.into(),
-        value: x[k] * scale,
-        min: axes[k].min() * scale,
-        max: axes[k].max() * scale,
-    }
 }

@@ -5,15 +5,16 @@
 use serde::Serialize;
 
 use crate::control::ControlError;
-use crate::integrate::rk4_step;
+use crate::integrate::Integrator;
 use crate::models::aero::OutOfGridCounts;
-use crate::models::body3d::heading_and_airspeed;
 use crate::models::body3d::Aux3d;
 use crate::models::body3d::Input3d;
 use crate::models::body3d::State3d;
 use crate::models::body3d::Vehicle3d;
-use crate::models::body3d::STATE_LEN;
 use crate::models::wind::WindField;
+use crate::sim::fly;
+use crate::sim::DutyLimits;
+use crate::sim::FlightConfig;
 use crate::sim::SimError;
 
 /// Settings of one 3-D flight.
@@ -146,114 +147,31 @@ pub fn simulate3d_into(
     sink: &mut dyn FnMut(&Sample3d),
 ) -> Result<Sim3dOutcome, SimError> {
     cfg.check()?;
-    vehicle.validate().map_err(SimError::InvalidSetting)?;
-    wind.validate()
-        .map_err(|e| SimError::InvalidSetting(e.to_string()))?;
-    let x0 = initial.to_array();
-    if x0.iter().any(|v| !v.is_finite()) {
-        return Err(SimError::InvalidSetting(format!(
-            "the initial state must be finite, got {initial:?}"
-        )));
-    }
-    if (x0[3] * x0[3] + x0[4] * x0[4] + x0[5] * x0[5] + x0[6] * x0[6] - 1.0).abs() > 1e-9 {
-        return Err(SimError::InvalidSetting(
-            "the initial attitude must be a unit quaternion".into(),
-        ));
-    }
-    let h = cfg.step_s;
-    let n_steps = (cfg.duration_s / h).round() as u64;
-    let control_every = ((cfg.control_period_s / h).round() as u64).max(1);
-    let record_every = ((cfg.record_every_s / h).round() as u64).max(1);
-    let mut y = initial.to_array();
-    let mut heading_ref = initial.euler_rad().2;
-    let mut input = Input3d::default();
-    let mut counts = OutOfGridCounts::default();
-    let mut tail_saturated_steps = 0;
-    let mut last: Option<Sample3d> = None;
-    let record = |t: f64, y: &[f64; STATE_LEN], input: &Input3d, href: f64| {
-        let (_, aux) = vehicle.derivative(y, input, wind.velocity_mps(t), href);
-        Sample3d {
-            t_s: t,
-            state: State3d::from_array(y),
-            input: *input,
-            aux,
-        }
+    let flight = FlightConfig {
+        duration_s: cfg.duration_s,
+        integrator: Integrator::rk4_with_fixed_step_s(cfg.step_s),
+        control_period_s: cfg.control_period_s,
+        record_every_s: cfg.record_every_s,
+        ground_z_m: None,
+        max_airspeed_mps: cfg.max_airspeed_mps,
+        max_rate_radps: cfg.max_rate_radps,
+        duty_limits: DutyLimits::ModelGrid,
     };
-    for step in 0..n_steps {
-        let t = step as f64 * h;
-        if step.is_multiple_of(control_every) {
-            input = pilot(t, &State3d::from_array(&y))?;
-            if !(input.duty_pct.is_finite()
-                && input.heading_command_rad.is_finite()
-                && input.elevator_rad.is_finite())
-            {
-                return Err(ControlError::Failed {
-                    t_s: t,
-                    reason: format!("non-finite 3-D input {input:?}"),
-                }
-                .into());
-            }
-        }
-        if step.is_multiple_of(record_every) {
-            let r = record(t, &y, &input, heading_ref);
-            sink(&r);
-            last = Some(r);
-        }
-        let mut saturated = false;
-        let mut f = |ts: f64, s: &[f64; STATE_LEN]| {
-            let (d, aux) = vehicle.derivative(s, &input, wind.velocity_mps(ts), heading_ref);
-            if aux.outside != 0 {
-                counts.record(
-                    aux.outside,
-                    [input.duty_pct, aux.aoa_rad, aux.airspeed_mps],
-                    &vehicle.aero,
-                );
-            }
-            saturated |= aux.tail_saturated;
-            d
+    let mut last: Option<Sample3d> = None;
+    let report = fly(vehicle, pilot, initial, wind, &flight, &mut |f| {
+        let s = Sample3d {
+            t_s: f.t_s,
+            state: f.state,
+            input: f.input,
+            aux: f.eval,
         };
-        y = rk4_step(&mut f, t, &y, h);
-        if saturated {
-            tail_saturated_steps += 1;
-        }
-        // Renormalise the quaternion; keep the heading loop's angle continuous.
-        let n = (y[3] * y[3] + y[4] * y[4] + y[5] * y[5] + y[6] * y[6]).sqrt();
-        if !(n.is_finite() && n > 0.0) || y.iter().any(|v| !v.is_finite()) {
-            return Err(SimError::Diverged {
-                t_s: t + h,
-                what: "state became non-finite".into(),
-            });
-        }
-        for v in &mut y[3..7] {
-            *v /= n;
-        }
-        let (heading, airspeed) = heading_and_airspeed(&y, wind.velocity_mps(t + h), heading_ref);
-        heading_ref = heading;
-        if airspeed > cfg.max_airspeed_mps {
-            return Err(SimError::Diverged {
-                t_s: t + h,
-                what: format!(
-                    "airspeed {airspeed:.2} m/s exceeds {} m/s",
-                    cfg.max_airspeed_mps
-                ),
-            });
-        }
-        if y[10..13].iter().any(|w| w.abs() > cfg.max_rate_radps) {
-            return Err(SimError::Diverged {
-                t_s: t + h,
-                what: format!("a body rate exceeds {} rad/s", cfg.max_rate_radps),
-            });
-        }
-        if step + 1 == n_steps {
-            let r = record(t + h, &y, &input, heading_ref);
-            sink(&r);
-            last = Some(r);
-        }
-    }
+        sink(&s);
+        last = Some(s);
+    })?;
     Ok(Sim3dOutcome {
         samples: last.into_iter().collect(),
-        out_of_grid: counts,
-        tail_saturated_steps,
+        out_of_grid: report.out_of_grid,
+        tail_saturated_steps: report.actuator_saturated_steps,
     })
 }
 
