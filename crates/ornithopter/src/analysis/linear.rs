@@ -23,10 +23,10 @@ use crate::models::aero::ForceGradient;
 use crate::analysis::trim::modes_of;
 use crate::analysis::trim::Mode;
 use crate::analysis::trim::TrimPoint;
+use crate::analysis::trim::Trimmable;
 use crate::models::aero::Interpolation;
 use crate::models::sagittal::AeroForces;
 use crate::models::sagittal::SagittalState;
-use crate::models::vehicle::VehicleModel;
 use crate::models::Vehicle;
 
 /// Names of the six states in the order of the matrices, with units.
@@ -344,15 +344,12 @@ impl LinearSystem {
 /// uses, implemented by the sagittal [`Vehicle`] (exactly, from the table's gradient) and
 /// by the 3-D body ([`crate::analysis::trim3d`], by central differences in the tangent
 /// coordinates of its attitude).
-pub trait Linearize<const N: usize>: VehicleModel<N> {
-    /// The body's trim point.
-    type Trim;
+pub trait Linearize<const N: usize>: Trimmable<N> {
     /// The linear model about `trim`.
     fn linear_system(&self, trim: &Self::Trim) -> LinearSystem;
 }
 
 impl Linearize<6> for Vehicle {
-    type Trim = TrimPoint;
     fn linear_system(&self, trim: &TrimPoint) -> LinearSystem {
         LinearModel::about(self, trim).system()
     }

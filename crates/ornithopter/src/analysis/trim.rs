@@ -13,6 +13,7 @@ use thiserror::Error;
 use crate::models::sagittal::AeroForces;
 
 use crate::models::sagittal::SagittalState;
+use crate::models::vehicle::VehicleModel;
 use crate::models::Vehicle;
 
 /// A linear mode of the (u, w, theta, Q) subsystem. (x and z never feed back, so they
@@ -335,4 +336,37 @@ pub fn modes_of(a: &Matrix6<f64>) -> Vec<Mode> {
         .collect();
     modes.sort_by(|a, b| b.re_per_s.total_cmp(&a.re_per_s));
     modes
+}
+
+/// A body whose equilibria can be solved for: with [`crate::analysis::linear::Linearize`],
+/// what generic code needs to trim a body, linearise it there and design its controller,
+/// for either body.
+pub trait Trimmable<const N: usize>: VehicleModel<N> {
+    /// What fixes the trim (the sagittal body: the duty cycle, percent).
+    type Spec;
+    /// The trim point.
+    type Trim;
+    /// Why there is none.
+    type Error: std::error::Error;
+    /// Solves for the trim.
+    fn solve_trim(&self, spec: &Self::Spec) -> Result<Self::Trim, Self::Error>;
+    /// The trim's state.
+    fn trim_state(trim: &Self::Trim) -> Self::State;
+    /// The inputs that hold it.
+    fn trim_input(&self, trim: &Self::Trim) -> Self::Input;
+}
+
+impl Trimmable<6> for Vehicle {
+    type Spec = f64;
+    type Trim = TrimPoint;
+    type Error = TrimError;
+    fn solve_trim(&self, duty_pct: &f64) -> Result<TrimPoint, TrimError> {
+        solve_trim(self, *duty_pct)
+    }
+    fn trim_state(trim: &TrimPoint) -> SagittalState {
+        trim.state()
+    }
+    fn trim_input(&self, trim: &TrimPoint) -> f64 {
+        trim.duty_pct
+    }
 }

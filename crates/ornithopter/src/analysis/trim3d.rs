@@ -59,6 +59,7 @@ use crate::analysis::linear::Linearize;
 use crate::analysis::trim::solve_trim;
 use crate::analysis::trim::Mode;
 use crate::analysis::trim::TrimError;
+use crate::analysis::trim::Trimmable;
 use crate::models::body3d::STATE_LEN;
 use crate::models::Vehicle;
 
@@ -997,8 +998,22 @@ pub fn linearize3d_ab(v: &Vehicle3d, t: &Trim3d) -> (Matrix12, SMatrix<f64, 12, 
     (a, b)
 }
 
-impl Linearize<STATE_LEN> for Vehicle3d {
+impl Trimmable<STATE_LEN> for Vehicle3d {
+    type Spec = Trim3dSpec;
     type Trim = Trim3d;
+    type Error = Trim3dError;
+    fn solve_trim(&self, spec: &Trim3dSpec) -> Result<Trim3d, Trim3dError> {
+        solve_trim3d(self, spec)
+    }
+    fn trim_state(trim: &Trim3d) -> State3d {
+        trim.state()
+    }
+    fn trim_input(&self, trim: &Trim3d) -> Input3d {
+        trim.input(self)
+    }
+}
+
+impl Linearize<STATE_LEN> for Vehicle3d {
     fn linear_system(&self, trim: &Trim3d) -> LinearSystem {
         let (a, b) = linearize3d_ab(self, trim);
         LinearSystem {

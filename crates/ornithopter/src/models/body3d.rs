@@ -486,96 +486,6 @@ impl Vehicle3d {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::models::sagittal::SagittalState;
-
-    fn vehicle() -> Vehicle3d {
-        let path =
-            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/h2bird/model.toml");
-        let m = crate::pipeline::load_model(&path).unwrap();
-        Vehicle3d::with_default_lateral(m.body, m.aero)
-    }
-
-    #[test]
-    fn val_planar_state_gives_the_sagittal_derivative_term_for_term() {
-        let v = vehicle();
-        let sv = crate::models::Vehicle {
-            body: v.body,
-            aero: v.aero.clone(),
-        };
-        let s = SagittalState::from_world_velocity(0.3, -0.2, 1.1, 0.15, 0.8, 0.4);
-        let (d2, _, _) = sv.derivative(85.0, &s.to_array());
-        let x = State3d::from_sagittal(&s).to_array();
-        let input = Input3d {
-            duty_pct: 85.0,
-            heading_command_rad: 0.0,
-            elevator_rad: 0.0,
-        };
-        let (d3, aux) = v.derivative(&x, &input, [0.0; 3], 0.0);
-        let tol = 1e-12;
-        assert!((d3[0] - d2[0]).abs() < tol, "x' {} {}", d3[0], d2[0]);
-        assert!((d3[2] - d2[1]).abs() < tol, "z' {} {}", d3[2], d2[1]);
-        assert!((d3[7] - d2[2]).abs() < tol, "u' {} {}", d3[7], d2[2]);
-        assert!((d3[9] - d2[3]).abs() < tol, "w' {} {}", d3[9], d2[3]);
-        assert!((d3[11] - d2[5]).abs() < tol, "q' {} {}", d3[11], d2[5]);
-        // Quaternion of a pure pitch: theta' = 2 (q_w q_y' - q_y q_w') = q.
-        let theta_dot = 2.0 * (x[3] * d3[5] - x[5] * d3[3]);
-        assert!((theta_dot - d2[4]).abs() < tol);
-        // Lateral derivatives vanish.
-        for k in [1, 4, 6, 8, 10, 12] {
-            assert!(d3[k].abs() < tol, "component {k}: {}", d3[k]);
-        }
-        assert!(aux.sideslip_rad.abs() < tol);
-    }
-
-    #[test]
-    fn val_heading_loop_turns_right_for_a_positive_command() {
-        let v = vehicle();
-        let x = State3d::from_euler([0.0; 3], 0.0, 0.5, 0.0, [1.2, 0.0, 0.6], [0.0; 3]).to_array();
-        let input = Input3d {
-            duty_pct: 85.0,
-            heading_command_rad: 0.5,
-            elevator_rad: 0.0,
-        };
-        let (d, aux) = v.derivative(&x, &input, [0.0; 3], 0.0);
-        // Positive heading is to the right: the body yaw rate accelerates positive.
-        assert!(d[12] > 0.0 && aux.tail_moment_nm > 0.0);
-    }
-
-    #[test]
-    fn val_wind_enters_as_relative_air() {
-        let v = vehicle();
-        // Hovering in a 1.3 m/s headwind (wind towards -x) is flying at 1.3 m/s.
-        let still = State3d::from_euler([0.0; 3], 0.0, 0.0, 0.0, [0.0; 3], [0.0; 3]).to_array();
-        let input = Input3d {
-            duty_pct: 85.0,
-            ..Input3d::default()
-        };
-        let (_, aux) = v.derivative(&still, &input, [-1.3, 0.0, 0.0], 0.0);
-        assert!((aux.airspeed_mps - 1.3).abs() < 1e-12 && aux.aoa_rad.abs() < 1e-12);
-        // A wind blowing to the right (world -y) comes from the left: the body moves left
-        // through the air, a negative sideslip.
-        let (_, aux) = v.derivative(&still, &input, [0.0, -0.5, 0.0], 0.0);
-        assert!(aux.sideslip_rad < 0.0, "{}", aux.sideslip_rad);
-    }
-
-    #[test]
-    fn regress_invalid_lateral_parameters_are_named() {
-        let p = Body3dParams {
-            izz_kgm2: f64::NAN,
-            ..Body3dParams::default()
-        };
-        assert!(p.validate().unwrap_err().contains("izz_kgm2"));
-        let p = Body3dParams {
-            max_tail_moment_nm: Some(0.0),
-            ..Body3dParams::default()
-        };
-        assert!(p.validate().unwrap_err().contains("max_tail_moment_nm"));
-    }
-}
-
 impl EvalReport for Aux3d {
     fn forces(&self) -> AeroForces {
         self.forces
@@ -678,5 +588,95 @@ impl VehicleModel<STATE_LEN> for Vehicle3d {
     }
     fn height_m(x: &[f64; STATE_LEN]) -> f64 {
         x[2]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::models::sagittal::SagittalState;
+
+    fn vehicle() -> Vehicle3d {
+        let path =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/h2bird/model.toml");
+        let m = crate::pipeline::load_model(&path).unwrap();
+        Vehicle3d::with_default_lateral(m.body, m.aero)
+    }
+
+    #[test]
+    fn val_planar_state_gives_the_sagittal_derivative_term_for_term() {
+        let v = vehicle();
+        let sv = crate::models::Vehicle {
+            body: v.body,
+            aero: v.aero.clone(),
+        };
+        let s = SagittalState::from_world_velocity(0.3, -0.2, 1.1, 0.15, 0.8, 0.4);
+        let (d2, _, _) = sv.derivative(85.0, &s.to_array());
+        let x = State3d::from_sagittal(&s).to_array();
+        let input = Input3d {
+            duty_pct: 85.0,
+            heading_command_rad: 0.0,
+            elevator_rad: 0.0,
+        };
+        let (d3, aux) = v.derivative(&x, &input, [0.0; 3], 0.0);
+        let tol = 1e-12;
+        assert!((d3[0] - d2[0]).abs() < tol, "x' {} {}", d3[0], d2[0]);
+        assert!((d3[2] - d2[1]).abs() < tol, "z' {} {}", d3[2], d2[1]);
+        assert!((d3[7] - d2[2]).abs() < tol, "u' {} {}", d3[7], d2[2]);
+        assert!((d3[9] - d2[3]).abs() < tol, "w' {} {}", d3[9], d2[3]);
+        assert!((d3[11] - d2[5]).abs() < tol, "q' {} {}", d3[11], d2[5]);
+        // Quaternion of a pure pitch: theta' = 2 (q_w q_y' - q_y q_w') = q.
+        let theta_dot = 2.0 * (x[3] * d3[5] - x[5] * d3[3]);
+        assert!((theta_dot - d2[4]).abs() < tol);
+        // Lateral derivatives vanish.
+        for k in [1, 4, 6, 8, 10, 12] {
+            assert!(d3[k].abs() < tol, "component {k}: {}", d3[k]);
+        }
+        assert!(aux.sideslip_rad.abs() < tol);
+    }
+
+    #[test]
+    fn val_heading_loop_turns_right_for_a_positive_command() {
+        let v = vehicle();
+        let x = State3d::from_euler([0.0; 3], 0.0, 0.5, 0.0, [1.2, 0.0, 0.6], [0.0; 3]).to_array();
+        let input = Input3d {
+            duty_pct: 85.0,
+            heading_command_rad: 0.5,
+            elevator_rad: 0.0,
+        };
+        let (d, aux) = v.derivative(&x, &input, [0.0; 3], 0.0);
+        // Positive heading is to the right: the body yaw rate accelerates positive.
+        assert!(d[12] > 0.0 && aux.tail_moment_nm > 0.0);
+    }
+
+    #[test]
+    fn val_wind_enters_as_relative_air() {
+        let v = vehicle();
+        // Hovering in a 1.3 m/s headwind (wind towards -x) is flying at 1.3 m/s.
+        let still = State3d::from_euler([0.0; 3], 0.0, 0.0, 0.0, [0.0; 3], [0.0; 3]).to_array();
+        let input = Input3d {
+            duty_pct: 85.0,
+            ..Input3d::default()
+        };
+        let (_, aux) = v.derivative(&still, &input, [-1.3, 0.0, 0.0], 0.0);
+        assert!((aux.airspeed_mps - 1.3).abs() < 1e-12 && aux.aoa_rad.abs() < 1e-12);
+        // A wind blowing to the right (world -y) comes from the left: the body moves left
+        // through the air, a negative sideslip.
+        let (_, aux) = v.derivative(&still, &input, [0.0, -0.5, 0.0], 0.0);
+        assert!(aux.sideslip_rad < 0.0, "{}", aux.sideslip_rad);
+    }
+
+    #[test]
+    fn regress_invalid_lateral_parameters_are_named() {
+        let p = Body3dParams {
+            izz_kgm2: f64::NAN,
+            ..Body3dParams::default()
+        };
+        assert!(p.validate().unwrap_err().contains("izz_kgm2"));
+        let p = Body3dParams {
+            max_tail_moment_nm: Some(0.0),
+            ..Body3dParams::default()
+        };
+        assert!(p.validate().unwrap_err().contains("max_tail_moment_nm"));
     }
 }

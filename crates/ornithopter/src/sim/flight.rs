@@ -181,18 +181,166 @@ pub struct FlightReport {
     pub termination: Termination,
 }
 
+/// A pilot: time and state in, the inputs to hold until the next call out.
+pub type Pilot<'a, S, I> = dyn FnMut(f64, &S) -> Result<I, ControlError> + 'a;
+
+/// One body's flight advanced step by step with held inputs: the integrator, the wind
+/// at every stage, out-of-grid accounting and the model's policies, the body's own
+/// normalisation and the divergence checks. [`fly`] drives it on a schedule; a study
+/// with its own schedule and end conditions (the window's camera loop) drives it
+/// directly, so neither has a second copy of the step.
+pub struct Stepper<'v, const N: usize, V: VehicleModel<N> + 'v> {
+    vehicle: &'v V,
+    rhs: V::Rhs<'v>,
+    wind: &'v WindField,
+    calm: bool,
+    integrator: Integrator,
+    max_airspeed_mps: f64,
+    max_rate_radps: f64,
+    /// The state's array.
+    pub x: [f64; N],
+    /// The loop's memory (the 3-D heading reference).
+    pub memory: V::Memory,
+    /// The inputs held over the next step.
+    pub input: V::Input,
+    /// Look-ups outside the table grid so far.
+    pub out_of_grid: OutOfGridCounts,
+    /// Steps so far in which an actuator was saturated in some stage.
+    pub actuator_saturated_steps: u64,
+}
+
+impl<'v, const N: usize, V: VehicleModel<N>> Stepper<'v, N, V> {
+    /// A stepper at `initial` (not checked here: [`FlightConfig::check`] does that).
+    pub fn new(
+        vehicle: &'v V,
+        initial: [f64; N],
+        wind: &'v WindField,
+        integrator: Integrator,
+        max_airspeed_mps: f64,
+        max_rate_radps: f64,
+    ) -> Self {
+        Self {
+            vehicle,
+            rhs: vehicle.rhs(),
+            wind,
+            calm: wind.is_calm(),
+            integrator,
+            max_airspeed_mps,
+            max_rate_radps,
+            x: initial,
+            memory: vehicle.initial_memory(&initial),
+            input: V::Input::default(),
+            out_of_grid: OutOfGridCounts::default(),
+            actuator_saturated_steps: 0,
+        }
+    }
+
+    /// The air's velocity at `t_s` (still air is not evaluated).
+    #[inline]
+    fn wind_at(&self, t_s: f64) -> [f64; 3] {
+        if self.calm {
+            [0.0; 3]
+        } else {
+            self.wind.velocity_mps(t_s)
+        }
+    }
+
+    /// The typed state.
+    pub fn state(&self) -> V::State {
+        V::from_array(&self.x)
+    }
+
+    /// The sample at time `t_s` (one evaluation of the right-hand side for its report).
+    pub fn sample(&self, t_s: f64) -> SampleOf<N, V> {
+        let (_, eval) = self
+            .rhs
+            .eval(&self.x, &self.input, self.wind_at(t_s), &self.memory);
+        FlightSample {
+            t_s,
+            state: V::from_array(&self.x),
+            input: self.input,
+            eval,
+        }
+    }
+
+    /// Advances from `t_s` by `h_s` with the held inputs.
+    pub fn step(&mut self, t_s: f64, h_s: f64) -> Result<(), SimError> {
+        let aero = self.vehicle.aero();
+        let calm = self.calm;
+        let wind = self.wind;
+        let wind_at = |t: f64| if calm { [0.0; 3] } else { wind.velocity_mps(t) };
+        let mut err_flags = 0u8;
+        let mut err_x = [0.0; 3];
+        let mut saturated = false;
+        let (rhs, input, memory) = (&self.rhs, &self.input, &self.memory);
+        let counts = &mut self.out_of_grid;
+        let mut f = |ts: f64, s: &[f64; N]| {
+            let (d, eval) = rhs.eval(s, input, wind_at(ts), memory);
+            let flags = eval.outside();
+            if flags != 0 {
+                let x = V::lookup_point(s, input, &eval);
+                counts.record(flags, x, aero);
+                let e = aero.error_axes(flags);
+                if e != 0 && err_flags == 0 {
+                    err_flags = e;
+                    err_x = x;
+                }
+            }
+            saturated |= eval.actuator_saturated();
+            d
+        };
+        self.x = self.integrator.advance(&mut f, t_s, &self.x, h_s)?;
+        if err_flags != 0 {
+            return Err(out_of_grid_error(aero, t_s, err_flags, err_x));
+        }
+        if saturated {
+            self.actuator_saturated_steps += 1;
+        }
+        let t_next = t_s + h_s;
+        let Some((airspeed, rate)) =
+            self.vehicle
+                .after_step(&mut self.x, &mut self.memory, wind_at(t_next))
+        else {
+            return Err(SimError::Diverged {
+                t_s: t_next,
+                what: "state became non-finite".into(),
+            });
+        };
+        if airspeed > self.max_airspeed_mps {
+            return Err(SimError::Diverged {
+                t_s: t_next,
+                what: format!(
+                    "airspeed {airspeed:.2} m/s exceeds {} m/s",
+                    self.max_airspeed_mps
+                ),
+            });
+        }
+        if rate > self.max_rate_radps {
+            return Err(SimError::Diverged {
+                t_s: t_next,
+                what: format!(
+                    "body rate {:.1} deg/s exceeds {:.1} deg/s",
+                    rate.to_degrees(),
+                    self.max_rate_radps.to_degrees()
+                ),
+            });
+        }
+        Ok(())
+    }
+}
+
 /// Flies `vehicle` from `initial` under `pilot` in `wind`, streaming every recorded
 /// sample to `sink` (the first at t = 0, the last at the end or at ground contact).
 pub fn fly<const N: usize, V: VehicleModel<N>>(
     vehicle: &V,
-    pilot: &mut dyn FnMut(f64, &V::State) -> Result<V::Input, ControlError>,
+    pilot: &mut Pilot<'_, V::State, V::Input>,
     initial: V::State,
     wind: &WindField,
     cfg: &FlightConfig,
     sink: &mut dyn FnMut(&SampleOf<N, V>),
 ) -> Result<FlightReport, SimError> {
-    let mut y = V::to_array(&initial);
-    cfg.check(vehicle, &y, wind)?;
+    let x0 = V::to_array(&initial);
+    cfg.check(vehicle, &x0, wind)?;
     let aero = vehicle.aero();
     let h = cfg.integrator.sample_step_s();
     let n_steps = (cfg.duration_s / h).round() as u64;
@@ -213,40 +361,27 @@ pub fn fly<const N: usize, V: VehicleModel<N>>(
     } else {
         (lo, hi)
     };
-    let mut report = FlightReport {
-        out_of_grid: OutOfGridCounts::default(),
-        saturated_commands: 0,
-        duty_saturation: DutySaturation {
-            grid_min_pct: grid_lo,
-            grid_max_pct: grid_hi,
-            low_limit_pct: lo,
-            high_limit_pct: hi,
-            ..DutySaturation::default()
-        },
-        actuator_saturated_steps: 0,
-        termination: Termination::Completed,
+    let mut saturated_commands = 0;
+    let mut duty_saturation = DutySaturation {
+        grid_min_pct: grid_lo,
+        grid_max_pct: grid_hi,
+        low_limit_pct: lo,
+        high_limit_pct: hi,
+        ..DutySaturation::default()
     };
-    // Still air costs nothing: the field is not evaluated at every stage.
-    let calm = wind.is_calm();
-    let wind_at = |t: f64| if calm { [0.0; 3] } else { wind.velocity_mps(t) };
-
-    let rhs = vehicle.rhs();
-    let mut memory = vehicle.initial_memory(&y);
-    let mut input = V::Input::default();
-    let record = |t: f64, y: &[f64; N], input: &V::Input, memory: &V::Memory| {
-        let (_, eval) = rhs.eval(y, input, wind_at(t), memory);
-        FlightSample {
-            t_s: t,
-            state: V::from_array(y),
-            input: *input,
-            eval,
-        }
-    };
-
+    let mut termination = Termination::Completed;
+    let mut st = Stepper::new(
+        vehicle,
+        x0,
+        wind,
+        cfg.integrator,
+        cfg.max_airspeed_mps,
+        cfg.max_rate_radps,
+    );
     for step in 0..n_steps {
         let t = step as f64 * h;
         if step.is_multiple_of(control_every) {
-            let cmd = pilot(t, &V::from_array(&y))?;
+            let cmd = pilot(t, &st.state())?;
             if !cmd.is_finite() {
                 return Err(ControlError::Failed {
                     t_s: t,
@@ -256,88 +391,42 @@ pub fn fly<const N: usize, V: VehicleModel<N>>(
             }
             let duty = cmd.duty_pct();
             if duty.clamp(0.0, 100.0) != duty {
-                report.saturated_commands += 1;
+                saturated_commands += 1;
             }
-            let sat = &mut report.duty_saturation;
-            sat.control_steps += 1;
+            duty_saturation.control_steps += 1;
             if duty < below {
-                sat.below_steps += 1;
+                duty_saturation.below_steps += 1;
             } else if duty > above {
-                sat.above_steps += 1;
+                duty_saturation.above_steps += 1;
             }
-            input = cmd.with_duty_pct(duty.clamp(lo, hi));
+            st.input = cmd.with_duty_pct(duty.clamp(lo, hi));
         }
         if step.is_multiple_of(record_every) {
-            sink(&record(t, &y, &input, &memory));
+            sink(&st.sample(t));
         }
-        let mut err_flags = 0u8;
-        let mut err_x = [0.0; 3];
-        let mut saturated = false;
-        let counts = &mut report.out_of_grid;
-        let mut f = |ts: f64, s: &[f64; N]| {
-            let (d, eval) = rhs.eval(s, &input, wind_at(ts), &memory);
-            let flags = eval.outside();
-            if flags != 0 {
-                let x = V::lookup_point(s, &input, &eval);
-                counts.record(flags, x, aero);
-                let e = aero.error_axes(flags);
-                if e != 0 && err_flags == 0 {
-                    err_flags = e;
-                    err_x = x;
-                }
-            }
-            saturated |= eval.actuator_saturated();
-            d
-        };
-        let prev = y;
-        y = cfg.integrator.advance(&mut f, t, &y, h)?;
-        if err_flags != 0 {
-            return Err(out_of_grid_error(aero, t, err_flags, err_x));
-        }
-        if saturated {
-            report.actuator_saturated_steps += 1;
-        }
+        let prev = st.x;
+        st.step(t, h)?;
         let t_next = t + h;
-        let Some((airspeed, rate)) = vehicle.after_step(&mut y, &mut memory, wind_at(t_next))
-        else {
-            return Err(SimError::Diverged {
-                t_s: t_next,
-                what: "state became non-finite".into(),
-            });
-        };
-        if airspeed > cfg.max_airspeed_mps {
-            return Err(SimError::Diverged {
-                t_s: t_next,
-                what: format!(
-                    "airspeed {airspeed:.2} m/s exceeds {} m/s",
-                    cfg.max_airspeed_mps
-                ),
-            });
-        }
-        if rate > cfg.max_rate_radps {
-            return Err(SimError::Diverged {
-                t_s: t_next,
-                what: format!(
-                    "body rate {:.1} deg/s exceeds {:.1} deg/s",
-                    rate.to_degrees(),
-                    cfg.max_rate_radps.to_degrees()
-                ),
-            });
-        }
         if let Some(zg) = cfg.ground_z_m {
-            let (z0, z1) = (V::height_m(&prev), V::height_m(&y));
+            let (z0, z1) = (V::height_m(&prev), V::height_m(&st.x));
             if z1 < zg && z0 >= zg {
                 let frac = (z0 - zg) / (z0 - z1);
-                report.termination = Termination::GroundContact { t_s: t + frac * h };
-                sink(&record(t_next, &y, &input, &memory));
+                termination = Termination::GroundContact { t_s: t + frac * h };
+                sink(&st.sample(t_next));
                 break;
             }
         }
         if step + 1 == n_steps {
-            sink(&record(t_next, &y, &input, &memory));
+            sink(&st.sample(t_next));
         }
     }
-    Ok(report)
+    Ok(FlightReport {
+        out_of_grid: st.out_of_grid,
+        saturated_commands,
+        duty_saturation,
+        actuator_saturated_steps: st.actuator_saturated_steps,
+        termination,
+    })
 }
 
 fn out_of_grid_error(

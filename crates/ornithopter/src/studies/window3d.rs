@@ -40,19 +40,27 @@ use crate::control::guidance::Camera;
 use crate::control::guidance::PdGuidance;
 
 use crate::control::guidance::PoseEstimate;
-use crate::integrate::rk4_step;
+use crate::integrate::Integrator;
 use crate::models::body3d::Input3d;
 use crate::models::body3d::State3d;
 use crate::models::body3d::Vehicle3d;
 use crate::models::body3d::STATE_LEN;
 use crate::models::sagittal::SagittalState;
+use crate::models::wind::WindField;
 use crate::random::gaussian;
+use crate::sim::flight::Stepper;
+use crate::sim::SimError;
 use crate::studies::reachability::geometric_feasible;
 use crate::studies::window::view_edge_starts;
 use crate::studies::window::Launch;
 use crate::studies::window::ScenarioParamError;
 use crate::studies::window::WindowScenario;
 use crate::studies::window::WindowSim;
+
+/// A flight faster than this counts as diverged, m/s (the simulators' default).
+const MAX_AIRSPEED_MPS: f64 = 50.0;
+/// A body rate above this counts as diverged, rad/s (the simulators' default).
+const MAX_RATE_RADPS: f64 = 200.0;
 
 /// The parameters the third dimension adds to a [`WindowScenario`]. Every field has a
 /// default; the ones the report does not give are marked ASSUMED.
@@ -732,8 +740,17 @@ impl Window3dSim {
         let mut altitude_law = self.altitude;
         altitude_law.reset();
 
-        let mut y = self.initial_state(launch).to_array();
+        let calm = WindField::calm();
+        let mut st = Stepper::new(
+            &self.vehicle,
+            self.initial_state(launch).to_array(),
+            &calm,
+            Integrator::rk4_with_fixed_step_s(h),
+            MAX_AIRSPEED_MPS,
+            MAX_RATE_RADPS,
+        );
         let mut heading_ref = launch.heading_rad;
+        st.memory = heading_ref;
         let mut input = Input3d {
             duty_pct: p.trim_duty_pct,
             heading_command_rad: launch.heading_rad / self.vehicle.heading.k,
@@ -749,7 +766,7 @@ impl Window3dSim {
         let pos = |y: &[f64; STATE_LEN]| [-y[1], y[0], y[2]];
         for k in 0..self.max_steps {
             let t = k as f64 * dt;
-            let [x, yy, z] = pos(&y);
+            let [x, yy, z] = pos(&st.x);
             if k % self.frame_every == 0 {
                 match self.project_px(x, yy, z) {
                     Some((u, v)) if self.on_sensor(u, v) => {
@@ -807,7 +824,7 @@ impl Window3dSim {
                 }
             }
             if let Some(rec) = record.as_deref_mut() {
-                let s = State3d::from_array(&y);
+                let s = State3d::from_array(&st.x);
                 let (roll, pitch, _) = s.euler_rad();
                 let v = s.velocity_body_mps;
                 rec.push(TrajectoryPoint3d {
@@ -823,28 +840,19 @@ impl Window3dSim {
                     duty_pct: input.duty_pct,
                 });
             }
-            let y0 = y;
+            let y0 = st.x;
+            st.input = input;
             for j in 0..sub {
-                let mut f = |_t: f64, s: &[f64; STATE_LEN]| {
-                    self.vehicle.derivative(s, &input, [0.0; 3], heading_ref).0
-                };
-                y = rk4_step(&mut f, t + j as f64 * h, &y, h);
-                let n = (y[3] * y[3] + y[4] * y[4] + y[5] * y[5] + y[6] * y[6]).sqrt();
-                if !(n.is_finite() && n > 0.0)
-                    || y.iter().any(|v| !v.is_finite())
-                    || y[10..13].iter().any(|w| w.abs() > 200.0)
-                {
-                    return Outcome3d::Diverged { time_s: t + h };
+                if let Err(e) = st.step(t + j as f64 * h, h) {
+                    let time_s = match e {
+                        SimError::Diverged { t_s, .. } | SimError::OutOfGrid { t_s, .. } => t_s,
+                        _ => t + (j + 1) as f64 * h,
+                    };
+                    return Outcome3d::Diverged { time_s };
                 }
-                for v in &mut y[3..7] {
-                    *v /= n;
-                }
-                // Keep the heading loop's angle continuous (unwrapped near the last).
-                let psi = State3d::from_array(&y).euler_rad().2;
-                heading_ref += (psi - heading_ref + std::f64::consts::PI)
-                    .rem_euclid(std::f64::consts::TAU)
-                    - std::f64::consts::PI;
             }
+            let y = st.x;
+            heading_ref = st.memory;
             let [x0, y0w, z0] = pos(&y0);
             let [x1, y1, z1] = pos(&y);
             let t1 = t + dt;
