@@ -98,81 +98,22 @@ impl SimConfig {
     /// flight's steps and recorded rows against [`crate::limits::MAX_SIM_STEPS`] and
     /// [`crate::limits::MAX_RECORDED_ROWS`]; also the body and the initial state.
     pub fn check(&self, vehicle: &Vehicle, initial: &SagittalState) -> Result<(), SimError> {
-        use crate::limits::human_bytes;
-        use crate::limits::human_count;
-        use crate::limits::SimBudget;
-        use crate::limits::MAX_RECORDED_ROWS;
-        use crate::limits::MAX_SIM_STEPS;
-        let bad = |m: String| Err(SimError::InvalidSetting(m));
-        self.integrator.validate()?;
-        vehicle
-            .body
-            .validate()
-            .map_err(|e| SimError::InvalidSetting(e.into()))?;
-        let h = self.integrator.sample_step_s();
-        for (name, v) in [
-            ("duration_s", self.duration_s),
-            ("control_period_s", self.control_period_s),
-            ("record_every_s", self.record_every_s),
-            ("max_airspeed_mps", self.max_airspeed_mps),
-            ("max_pitch_rate_radps", self.max_pitch_rate_radps),
-        ] {
-            if !(v.is_finite() && v > 0.0) {
-                return bad(format!("{name} must be a positive number, got {v}"));
-            }
+        self.flight()
+            .check(vehicle, &initial.to_array(), &WindField::calm())
+    }
+
+    /// The same settings for the loop of any body ([`fly`]).
+    pub fn flight(&self) -> FlightConfig {
+        FlightConfig {
+            duration_s: self.duration_s,
+            integrator: self.integrator,
+            control_period_s: self.control_period_s,
+            record_every_s: self.record_every_s,
+            ground_z_m: self.ground_z_m,
+            max_airspeed_mps: self.max_airspeed_mps,
+            max_rate_radps: self.max_pitch_rate_radps,
+            duty_limits: self.duty_limits,
         }
-        if self.duration_s < h {
-            return bad(format!(
-                "duration_s {} is shorter than one step ({h} s)",
-                self.duration_s
-            ));
-        }
-        for (name, v) in [
-            ("control_period_s", self.control_period_s),
-            ("record_every_s", self.record_every_s),
-        ] {
-            if v < h * (1.0 - 1e-9) {
-                return bad(format!(
-                    "{name} {v} is shorter than the step ({h} s); it cannot be obeyed"
-                ));
-            }
-        }
-        if let Some(zg) = self.ground_z_m {
-            if !zg.is_finite() {
-                return bad(format!("ground_z_m must be a finite height, got {zg}"));
-            }
-            if zg > initial.z_m {
-                return bad(format!(
-                    "ground_z_m {zg} is above the initial height z_m {}: the run starts under the ground",
-                    initial.z_m
-                ));
-            }
-        }
-        for (name, v) in [
-            ("x_m", initial.x_m),
-            ("z_m", initial.z_m),
-            ("u_mps", initial.u_mps),
-            ("w_mps", initial.w_mps),
-            ("theta_rad", initial.theta_rad),
-            ("q_radps", initial.q_radps),
-        ] {
-            if !v.is_finite() {
-                return bad(format!("initial state {name} must be finite, got {v}"));
-            }
-        }
-        let b = SimBudget::of(self.duration_s, h, self.record_every_s);
-        if !b.within_limits() {
-            return bad(format!(
-                "duration_s {} at a step of {h} s is {} steps and {} recorded rows (about {}); the limits are {} steps and {} rows: raise record_every_s or shorten the flight",
-                self.duration_s,
-                human_count(b.steps),
-                human_count(b.rows),
-                human_bytes(b.bytes()),
-                human_count(MAX_SIM_STEPS as f64),
-                human_count(MAX_RECORDED_ROWS as f64),
-            ));
-        }
-        Ok(())
     }
 }
 
@@ -276,17 +217,7 @@ pub fn simulate_into(
     cfg: &SimConfig,
     sink: &mut dyn FnMut(&Sample),
 ) -> Result<SimOutcome, SimError> {
-    cfg.check(vehicle, &initial)?;
-    let flight = FlightConfig {
-        duration_s: cfg.duration_s,
-        integrator: cfg.integrator,
-        control_period_s: cfg.control_period_s,
-        record_every_s: cfg.record_every_s,
-        ground_z_m: cfg.ground_z_m,
-        max_airspeed_mps: cfg.max_airspeed_mps,
-        max_rate_radps: cfg.max_pitch_rate_radps,
-        duty_limits: cfg.duty_limits,
-    };
+    let flight = cfg.flight();
     let mut last: Option<Sample> = None;
     let report = fly(
         vehicle,

@@ -72,50 +72,30 @@ pub struct Sim3dOutcome {
 }
 
 impl Sim3dConfig {
-    /// Checks every setting and what it implies (steps, rows) against
-    /// [`crate::limits`], before any work; the error names the field.
-    pub fn check(&self) -> Result<(), SimError> {
-        use crate::limits::SimBudget;
-        use crate::limits::MAX_RECORDED_ROWS;
-        use crate::limits::MAX_SIM_STEPS;
-        let bad = |m: String| Err(SimError::InvalidSetting(m));
-        for (name, v) in [
-            ("duration_s", self.duration_s),
-            ("step_s", self.step_s),
-            ("control_period_s", self.control_period_s),
-            ("record_every_s", self.record_every_s),
-            ("max_airspeed_mps", self.max_airspeed_mps),
-            ("max_rate_radps", self.max_rate_radps),
-        ] {
-            if !(v.is_finite() && v > 0.0) {
-                return bad(format!("{name} must be a positive number, got {v}"));
-            }
+    /// Checks the settings against the vehicle, its initial state and the wind before
+    /// any work (the checks of [`FlightConfig::check`]).
+    pub fn check(
+        &self,
+        vehicle: &Vehicle3d,
+        initial: &State3d,
+        wind: &WindField,
+    ) -> Result<(), SimError> {
+        self.flight().check(vehicle, &initial.to_array(), wind)
+    }
+
+    /// The same settings for the loop of any body ([`fly`]): RK4 at `step_s`, no ground
+    /// plane, the duty saturated to the model's grid.
+    pub fn flight(&self) -> FlightConfig {
+        FlightConfig {
+            duration_s: self.duration_s,
+            integrator: Integrator::rk4_with_fixed_step_s(self.step_s),
+            control_period_s: self.control_period_s,
+            record_every_s: self.record_every_s,
+            ground_z_m: None,
+            max_airspeed_mps: self.max_airspeed_mps,
+            max_rate_radps: self.max_rate_radps,
+            duty_limits: DutyLimits::ModelGrid,
         }
-        let h = self.step_s;
-        if self.duration_s < h {
-            return bad(format!(
-                "duration_s {} is shorter than one step ({h} s)",
-                self.duration_s
-            ));
-        }
-        for (name, v) in [
-            ("control_period_s", self.control_period_s),
-            ("record_every_s", self.record_every_s),
-        ] {
-            if v < h * (1.0 - 1e-9) {
-                return bad(format!(
-                    "{name} {v} is shorter than the step ({h} s); it cannot be obeyed"
-                ));
-            }
-        }
-        let b = SimBudget::of(self.duration_s, h, self.record_every_s);
-        if !b.within_limits() {
-            return bad(format!(
-                "duration_s {} at step_s {h} is {:.3e} steps and {:.3e} recorded rows; the limits are {MAX_SIM_STEPS} steps and {MAX_RECORDED_ROWS} rows",
-                self.duration_s, b.steps, b.rows
-            ));
-        }
-        Ok(())
     }
 }
 
@@ -146,17 +126,7 @@ pub fn simulate3d_into(
     cfg: &Sim3dConfig,
     sink: &mut dyn FnMut(&Sample3d),
 ) -> Result<Sim3dOutcome, SimError> {
-    cfg.check()?;
-    let flight = FlightConfig {
-        duration_s: cfg.duration_s,
-        integrator: Integrator::rk4_with_fixed_step_s(cfg.step_s),
-        control_period_s: cfg.control_period_s,
-        record_every_s: cfg.record_every_s,
-        ground_z_m: None,
-        max_airspeed_mps: cfg.max_airspeed_mps,
-        max_rate_radps: cfg.max_rate_radps,
-        duty_limits: DutyLimits::ModelGrid,
-    };
+    let flight = cfg.flight();
     let mut last: Option<Sample3d> = None;
     let report = fly(vehicle, pilot, initial, wind, &flight, &mut |f| {
         let s = Sample3d {
