@@ -17,7 +17,7 @@
 //! Every random stream is seeded from the lab's seed and the trial or flight index, so
 //! the logs do not depend on the thread count.
 
-use nalgebra::{Rotation3, UnitQuaternion, Vector3};
+use nalgebra::Vector3;
 use rand::SeedableRng;
 use rand_pcg::Pcg64;
 use rayon::prelude::*;
@@ -26,6 +26,7 @@ use crate::pipeline::mocap::FlightLog;
 
 use crate::integrate::rk4_step;
 use crate::lab::reconstruct::H2BirdReconstruction;
+use crate::lab::virtual_lab::capture;
 use crate::lab::virtual_lab::LabOutput;
 use crate::lab::virtual_lab::MocapRig;
 use crate::lab::virtual_lab::SyntheticFlight;
@@ -276,39 +277,11 @@ fn fly(lab: &TruthLab, duty: f64, secs: f64, rng: &mut Pcg64) -> FlightLog {
     let heading = std::f64::consts::TAU * rand::Rng::random::<f64>(rng);
     // The wing beat starts at a random phase, as it would on a hand launch.
     let phase_s = rand::Rng::random::<f64>(rng) / lab.truth.stroke.frequency_hz(duty);
-    let mut y = launch_state(0.0, rig.launch_height_m, speed, 0.0, pitch, q0);
+    let y = launch_state(0.0, rig.launch_height_m, speed, 0.0, pitch, q0);
     let sub = lab.steps_per_frame.max(1);
     let frame = 1.0 / rig.rate_hz;
-    let h = frame / sub as f64;
     let frames = (secs * rig.rate_hz).round() as usize;
     let drive = WingDrive::Flapping(duty);
     let mut f = |t: f64, s: &[f64; FREE_STATES]| lab.truth.free_derivative(drive, t + phase_s, s);
-    let (sh, ch) = heading.sin_cos();
-    let mut log = FlightLog {
-        time_s: Vec::with_capacity(frames),
-        position_m: Vec::with_capacity(frames),
-        attitude: Vec::with_capacity(frames),
-    };
-    for k in 0..frames {
-        let t = k as f64 * frame;
-        let pn = [0, 1, 2].map(|_| rig.position_noise_m * gaussian(rng));
-        log.time_s.push(t);
-        log.position_m
-            .push([y[0] * ch + pn[0], y[0] * sh + pn[1], y[1] + pn[2]]);
-        let r = Rotation3::from_axis_angle(&Vector3::z_axis(), heading)
-            * Rotation3::from_axis_angle(&Vector3::y_axis(), -y[4])
-            * Rotation3::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI);
-        let noise = Rotation3::new(Vector3::new(
-            rig.attitude_noise_rad * gaussian(rng),
-            rig.attitude_noise_rad * gaussian(rng),
-            rig.attitude_noise_rad * gaussian(rng),
-        ));
-        let q = UnitQuaternion::from_rotation_matrix(&(r * noise));
-        let s = if q.w < 0.0 { -1.0 } else { 1.0 };
-        log.attitude.push([s * q.w, s * q.i, s * q.j, s * q.k]);
-        for j in 0..sub {
-            y = rk4_step(&mut f, t + j as f64 * h, &y, h);
-        }
-    }
-    log
+    capture(rig, heading, frames, frame, sub, y, &mut f, rng)
 }

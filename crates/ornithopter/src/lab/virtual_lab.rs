@@ -557,7 +557,6 @@ pub fn mocap_campaign(lab: &VirtualLab) -> Vec<SyntheticFlight> {
 }
 
 fn fly(lab: &VirtualLab, model: &AeroModel, duty: f64, secs: f64, rng: &mut Pcg64) -> FlightLog {
-    use nalgebra::{Rotation3, UnitQuaternion, Vector3};
     let rig = &lab.mocap;
     let v = &lab.vehicle;
     let body = v.body;
@@ -565,11 +564,10 @@ fn fly(lab: &VirtualLab, model: &AeroModel, duty: f64, secs: f64, rng: &mut Pcg6
     let pitch = rig.launch_pitch_rad.0 + rig.launch_pitch_rad.1 * gaussian(rng);
     let q0 = rig.launch_rate_std_radps * gaussian(rng);
     let heading = std::f64::consts::TAU * rand::Rng::random::<f64>(rng);
-    let mut y = SagittalState::from_world_velocity(0.0, rig.launch_height_m, speed, 0.0, pitch, q0)
+    let y = SagittalState::from_world_velocity(0.0, rig.launch_height_m, speed, 0.0, pitch, q0)
         .to_array();
     let sub = 8;
     let frame = 1.0 / rig.rate_hz;
-    let h = frame / sub as f64;
     let frames = (secs * rig.rate_hz).round() as usize;
     let mut f = |t: f64, s: &[f64; 6]| {
         let (a, _) = model.forces(duty, s[3].atan2(s[2]), (s[2] * s[2] + s[3] * s[3]).sqrt());
@@ -581,6 +579,26 @@ fn fly(lab: &VirtualLab, model: &AeroModel, duty: f64, secs: f64, rng: &mut Pcg6
         };
         state_derivative(&body, s, &forces)
     };
+    capture(rig, heading, frames, frame, sub, y, &mut f, rng)
+}
+
+/// The motion-capture record of a sagittal flight in a launch heading: the body's
+/// position and attitude at every frame with the rig's noise, the state advanced by
+/// `sub` RK4 steps of `f` between frames. The state's first six entries are the sagittal
+/// state `(x, z, u, w, theta, q)`; a body with more (the truth's wake) carries them along.
+#[allow(clippy::too_many_arguments)] // the rig, the flight's schedule and its dynamics
+pub(crate) fn capture<const N: usize>(
+    rig: &MocapRig,
+    heading: f64,
+    frames: usize,
+    frame: f64,
+    sub: usize,
+    mut y: [f64; N],
+    f: &mut impl FnMut(f64, &[f64; N]) -> [f64; N],
+    rng: &mut Pcg64,
+) -> FlightLog {
+    use nalgebra::{Rotation3, UnitQuaternion, Vector3};
+    let h = frame / sub as f64;
     let (sh, ch) = heading.sin_cos();
     let mut log = FlightLog {
         time_s: Vec::with_capacity(frames),
@@ -605,7 +623,7 @@ fn fly(lab: &VirtualLab, model: &AeroModel, duty: f64, secs: f64, rng: &mut Pcg6
         let s = if q.w < 0.0 { -1.0 } else { 1.0 };
         log.attitude.push([s * q.w, s * q.i, s * q.j, s * q.k]);
         for j in 0..sub {
-            y = rk4_step(&mut f, t + j as f64 * h, &y, h);
+            y = rk4_step(f, t + j as f64 * h, &y, h);
         }
     }
     log
