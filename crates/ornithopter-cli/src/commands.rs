@@ -2,7 +2,6 @@
 
 use crate::shared::{load, print_modes, trim_json};
 use std::fmt::Write as _;
-use std::io::Write as _;
 use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
@@ -308,28 +307,12 @@ pub fn simulate(a: SimulateArgs) -> Result<()> {
     );
     // Rows stream into the staged file as they are recorded: memory stays bounded
     // however long the flight; the file appears only if the whole run succeeds.
-    let mut file = crate::output::stream(&a.out)?;
-    let mut rows = 0u64;
-    let mut write_err: Option<std::io::Error> = None;
-    let mut row = String::with_capacity(256);
-    if let Err(e) = file.write_all(FLIGHT_CSV_HEADER.as_bytes()) {
-        write_err = Some(e);
-    }
+    let mut csv = crate::output::CsvStream::new(&a.out, FLIGHT_CSV_HEADER)?;
     let out = simulate_into(&vehicle, controller.as_mut(), init, &cfg, &mut |p| {
-        if write_err.is_none() {
-            row.clear();
-            flight_csv_row(&mut row, p);
-            match file.write_all(row.as_bytes()) {
-                Ok(()) => rows += 1,
-                Err(e) => write_err = Some(e),
-            }
-        }
+        csv.row(|r| flight_csv_row(r, p))
     })
     .context("simulation failed; nothing written")?;
-    if let Some(e) = write_err {
-        return Err(e).with_context(|| format!("cannot write {}", a.out.display()));
-    }
-    file.finish()?;
+    let rows = csv.finish()?;
     crate::output::commit()?;
     let Some(last) = out.samples.last() else {
         bail!("the flight recorded no sample; nothing written");

@@ -285,6 +285,51 @@ impl Write for StagedFile {
     }
 }
 
+/// CSV rows streamed into a staged file: the header first, then one row per
+/// [`CsvStream::row`]. A write error stops the writing and is reported by
+/// [`CsvStream::finish`], so a sink callback (which cannot return an error) can feed it.
+pub struct CsvStream {
+    file: StagedFile,
+    row: String,
+    rows: u64,
+    error: Option<std::io::Error>,
+}
+
+impl CsvStream {
+    /// Stages `path` and writes `header` (with its newline).
+    pub fn new(path: &Path, header: &str) -> Result<Self> {
+        let mut file = stream(path)?;
+        let error = file.write_all(header.as_bytes()).err();
+        Ok(Self {
+            file,
+            row: String::with_capacity(256),
+            rows: 0,
+            error,
+        })
+    }
+
+    /// Writes one row, formatted by `fill` into a reused buffer (with its newline).
+    pub fn row(&mut self, fill: impl FnOnce(&mut String)) {
+        if self.error.is_none() {
+            self.row.clear();
+            fill(&mut self.row);
+            match self.file.write_all(self.row.as_bytes()) {
+                Ok(()) => self.rows += 1,
+                Err(e) => self.error = Some(e),
+            }
+        }
+    }
+
+    /// Flushes the file and returns the number of rows written, or the first write error.
+    pub fn finish(self) -> Result<u64> {
+        if let Some(e) = self.error {
+            return Err(e).with_context(|| format!("cannot write {}", self.file.shown.display()));
+        }
+        self.file.finish()?;
+        Ok(self.rows)
+    }
+}
+
 /// Stages `path` for streaming. A target that is not a regular file (FIFO, `/dev/null`)
 /// is opened directly.
 pub fn stream(path: &Path) -> Result<StagedFile> {

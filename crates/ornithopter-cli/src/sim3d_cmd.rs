@@ -1,7 +1,6 @@
 //! `ornithopter simulate3d`: one flight of the 3-D body, with the tail's two controls
 //! and wind, written as CSV.
 
-use std::io::Write as _;
 use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
@@ -405,28 +404,12 @@ pub fn simulate3d(a: Simulate3dArgs) -> Result<()> {
         ..Sim3dConfig::default()
     };
 
-    let mut file = crate::output::stream(&a.out)?;
-    let mut rows = 0u64;
-    let mut write_err: Option<std::io::Error> = None;
-    let mut row = String::with_capacity(256);
-    if let Err(e) = file.write_all(FLIGHT3D_CSV_HEADER.as_bytes()) {
-        write_err = Some(e);
-    }
+    let mut csv = crate::output::CsvStream::new(&a.out, FLIGHT3D_CSV_HEADER)?;
     let out = simulate3d_into(&vehicle, &mut pilot, initial, &wind, &cfg, &mut |s| {
-        if write_err.is_none() {
-            row.clear();
-            flight3d_csv_row(&mut row, s);
-            match file.write_all(row.as_bytes()) {
-                Ok(()) => rows += 1,
-                Err(e) => write_err = Some(e),
-            }
-        }
+        csv.row(|r| flight3d_csv_row(r, s))
     })
     .context("simulation failed; nothing written")?;
-    if let Some(e) = write_err {
-        return Err(e).with_context(|| format!("cannot write {}", a.out.display()));
-    }
-    file.finish()?;
+    let rows = csv.finish()?;
     crate::output::commit()?;
     let Some(last) = out.samples.last() else {
         bail!("the flight recorded no sample; nothing written");
