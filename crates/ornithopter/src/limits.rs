@@ -93,6 +93,18 @@ pub const MAX_MOMENT_NM: f64 = 100.0;
 /// Largest magnitude of a sensor mounting offset or a motion-capture coordinate, m.
 pub const MAX_OFFSET_M: f64 = 10.0;
 
+/// Most perturbed models of one uncertainty study (`ornithopter uncertainty
+/// --samples`). Every model is held in memory while the flights run (about 20 kB each
+/// for the H2Bird's 6 x 17 x 7 grid), so 10 000 are about 200 MB; 1 000 is the issue's
+/// study.
+pub const MAX_UNCERTAINTY_SAMPLES: u64 = 10_000;
+
+/// Most integration steps of one uncertainty study: samples (plus the nominal model)
+/// times duties times steps per flight, a bound on its running time (about 4 minutes on
+/// 2 cores of the scalar loop at 2e9). The default study of 1 000 samples, 7 duties and
+/// 15 s at 1 ms is 1.05e8.
+pub const MAX_UNCERTAINTY_STEPS: u64 = 2_000_000_000;
+
 /// What a sagittal flight implies: steps and recorded rows.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SimBudget {

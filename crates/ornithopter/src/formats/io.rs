@@ -18,7 +18,7 @@ pub const BUNDLED_PREFIX: &str = "bundled:";
 pub const BUNDLED_MODEL: &str = "bundled:data/h2bird/model.toml";
 
 /// The bundled files, by the path they have in the source tree.
-const BUNDLED_FILES: [(&str, &str); 6] = [
+const BUNDLED_FILES: [(&str, &str); 7] = [
     (
         "data/h2bird/model.toml",
         include_str!("../../../../data/h2bird/model.toml"),
@@ -42,6 +42,10 @@ const BUNDLED_FILES: [(&str, &str); 6] = [
     (
         "data/h2bird/flapping_std.csv",
         include_str!("../../../../data/h2bird/flapping_std.csv"),
+    ),
+    (
+        "data/h2bird/free_flight_flights.csv",
+        include_str!("../../../../data/h2bird/free_flight_flights.csv"),
     ),
 ];
 

@@ -5,6 +5,7 @@
 pub mod mocap;
 pub mod model_build;
 pub mod model_file;
+pub mod uncertainty_files;
 pub mod wind_tunnel;
 
 pub use model_file::{load_model, LoadedModel};

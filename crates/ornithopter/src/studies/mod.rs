@@ -10,6 +10,7 @@ pub mod sweep;
 pub mod truth_bundle;
 pub mod truth_compare;
 pub mod turn_radius;
+pub mod uncertainty;
 pub mod validate;
 pub mod window;
 pub mod window3d;

@@ -1,0 +1,830 @@
+//! Uncertainty propagation (issue 12, item 6): from the wind-tunnel tables' per-cell
+//! standard deviations to a band on the open-loop steady states of the report's
+//! Figures 3.5 to 3.7. Method and assumptions: `docs/uncertainty.md`.
+//!
+//! 1. **Draw** `samples` perturbed raw table pairs from one `rand_pcg::Pcg64` seeded
+//!    with the seed, in sample order (all of sample 0's numbers, then sample 1's, ...),
+//!    before anything runs in parallel. Each cell value `v` of each channel becomes
+//!    `v + sigma * z` with `z` standard normal and `sigma` the cell's standard error of
+//!    the mean ([`Spread::Sem`], default) or its sample standard deviation
+//!    ([`Spread::Std`]); `z` is drawn per cell and channel ([`Method::Independent`]) or
+//!    once per table and channel ([`Method::Correlated`]: the whole surface moves
+//!    together, in units of its own cells' sigma).
+//! 2. **Rebuild** each effective model exactly as the nominal one is built:
+//!    [`AeroModel::from_raw`] with the model's correction steps, body, interpolation and
+//!    policies. Corrections computed from the table (the equilibrium shift) are computed
+//!    again on the perturbed table, as a rebuild of the model from those measurements
+//!    would. A perturbed pair the model refuses (implausible) is counted, not flown.
+//! 3. **Fly** the nominal model and every perturbed one open loop at every duty from the
+//!    report's initial condition for 15 s through [`fly_all`], the only function that
+//!    flies, and take the steady state as the mean of the last 3 s
+//!    ([`crate::studies::sweep::steady_state`], as `reproduce` does).
+//! 4. **Trim** every model at every duty ([`solve_trim`]) and count the passively stable
+//!    trims.
+//! 5. **Summarise** per duty: mean and 5 and 95 % quantiles of the steady airspeed,
+//!    angle of attack and pitch over the flights that finished, with the flights that
+//!    failed, did not settle or looked up outside the grid counted.
+//!
+//! Every result is a pure function of (model, duty); they are computed in parallel and
+//! put back in job order, so the study gives the same bits on any number of threads
+//! and for any order of execution.
+
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use rand::SeedableRng;
+use rayon::prelude::*;
+use serde::Serialize;
+use thiserror::Error;
+
+use crate::analysis::trim::solve_trim;
+use crate::control::ConstantDuty;
+use crate::limits::human_count;
+use crate::limits::MAX_UNCERTAINTY_SAMPLES;
+use crate::limits::MAX_UNCERTAINTY_STEPS;
+use crate::models::aero::AeroModel;
+use crate::models::aero::RawAero;
+use crate::models::sagittal::SagittalState;
+use crate::models::Vehicle;
+use crate::pipeline::uncertainty_files::TableUncertainty;
+use crate::pipeline::LoadedModel;
+use crate::random::gaussian;
+use crate::sim::simulate;
+use crate::sim::SimConfig;
+use crate::studies::sweep::report_duties_pct;
+use crate::studies::sweep::steady_state;
+use crate::studies::sweep::SteadyState;
+
+/// How the cells' errors are related.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Method {
+    /// Every cell and channel has its own error (random measurement noise of each
+    /// trial). Default.
+    #[default]
+    Independent,
+    /// One standard normal per table and channel, scaled by each cell's sigma: the whole
+    /// surface is too high or too low together (a calibration or mounting error shared
+    /// by every trial of a campaign).
+    Correlated,
+}
+
+impl Method {
+    /// The name used on the command line and in summaries.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Method::Independent => "independent",
+            Method::Correlated => "correlated",
+        }
+    }
+}
+
+/// Which column of the uncertainty tables is the sigma of a cell.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Spread {
+    /// The standard error of the mean (`*_sem_*` columns): how uncertain the tabulated
+    /// mean is. Default: the tables hold means, and this is their uncertainty.
+    #[default]
+    Sem,
+    /// The sample standard deviation of the loads within a trial's window (`*_std_*`
+    /// columns): the spread of the instantaneous load, mostly the wing beat, far wider
+    /// than the mean's uncertainty. A pessimistic bound.
+    Std,
+}
+
+impl Spread {
+    /// The name used on the command line and in summaries.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Spread::Sem => "sem",
+            Spread::Std => "std",
+        }
+    }
+}
+
+/// Settings of a study.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct UncertaintyOptions {
+    /// Perturbed models, 1 to [`MAX_UNCERTAINTY_SAMPLES`]. Default 200.
+    pub samples: u64,
+    /// Seed of the one generator all perturbations come from. Default 2013.
+    pub seed: u64,
+    /// Independent cells or correlated surfaces. Default independent.
+    pub method: Method,
+    /// Standard error of the mean or sample standard deviation. Default the former.
+    pub spread: Spread,
+    /// Duty cycles flown, percent, each inside the model's duty grid. Default the
+    /// report's seven, 70 to 100 % in 5 % steps (those of Figures 3.5 to 3.7 and of
+    /// the free-flight table).
+    pub duties_pct: Vec<f64>,
+    /// Initial state of every flight. Default the report's (0.85 m/s level, 40 degrees
+    /// pitch).
+    pub initial: SagittalState,
+    /// Flight settings. Default [`SimConfig::default`] (15 s, RK4 at 1 ms).
+    pub sim: SimConfig,
+    /// The steady state is the mean over this last part of each flight, s. Default 3.
+    pub steady_window_s: f64,
+}
+
+impl Default for UncertaintyOptions {
+    fn default() -> Self {
+        Self {
+            samples: 200,
+            seed: 2013,
+            method: Method::default(),
+            spread: Spread::default(),
+            duties_pct: report_duties_pct(),
+            initial: SagittalState::report_initial(),
+            sim: SimConfig::default(),
+            steady_window_s: 3.0,
+        }
+    }
+}
+
+/// What makes a study impossible before it starts.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum UncertaintyError {
+    /// A setting is out of range or implies too much work.
+    #[error("{0}")]
+    InvalidSetting(String),
+    /// The uncertainty tables do not fit the model.
+    #[error("{0}")]
+    Mismatch(String),
+}
+
+impl UncertaintyOptions {
+    /// Integration steps the study implies: (samples + the nominal) x duties x steps
+    /// per flight.
+    pub fn total_steps(&self) -> f64 {
+        let per_flight = (self.sim.duration_s / self.sim.integrator.sample_step_s()).round();
+        (self.samples as f64 + 1.0) * self.duties_pct.len() as f64 * per_flight
+    }
+
+    /// Checks every setting against `model` and the limits before any work.
+    pub fn check(&self, model: &Vehicle) -> Result<(), UncertaintyError> {
+        let bad = |m: String| Err(UncertaintyError::InvalidSetting(m));
+        if self.samples == 0 || self.samples > MAX_UNCERTAINTY_SAMPLES {
+            return bad(format!(
+                "samples must be 1 to {MAX_UNCERTAINTY_SAMPLES} (docs/limits.md), got {}",
+                self.samples
+            ));
+        }
+        self.sim
+            .check(model, &self.initial)
+            .map_err(|e| UncertaintyError::InvalidSetting(e.to_string()))?;
+        if self.duties_pct.is_empty() {
+            return bad("at least one duty cycle is needed".into());
+        }
+        let axis = &model.aero.table().axes()[0];
+        for &d in &self.duties_pct {
+            if !(d.is_finite() && d >= axis.min() && d <= axis.max()) {
+                return bad(format!(
+                    "duty {d} % is outside the model's duty grid, {} to {} %",
+                    axis.min(),
+                    axis.max()
+                ));
+            }
+        }
+        if !(self.steady_window_s.is_finite()
+            && self.steady_window_s > 0.0
+            && self.steady_window_s <= self.sim.duration_s)
+        {
+            return bad(format!(
+                "steady_window_s must be positive and at most the flight's {} s, got {}",
+                self.sim.duration_s, self.steady_window_s
+            ));
+        }
+        let steps = self.total_steps();
+        if steps > MAX_UNCERTAINTY_STEPS as f64 {
+            return bad(format!(
+                "{} samples (plus the nominal model) x {} duties x {} steps a flight = {} steps, above the limit of {} (docs/limits.md): lower the samples",
+                self.samples,
+                self.duties_pct.len(),
+                human_count(steps / (self.samples as f64 + 1.0) / self.duties_pct.len() as f64),
+                human_count(steps),
+                human_count(MAX_UNCERTAINTY_STEPS as f64)
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// The sigma of every cell, SI units, in table order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CellSigmas {
+    /// Closed-wing cells `[thrust N, lift N, moment N m]`.
+    pub closed: Vec<[f64; 3]>,
+    /// Flapping cells, same units.
+    pub flapping: Vec<[f64; 3]>,
+}
+
+impl CellSigmas {
+    /// The sigmas of `u` chosen by `spread`, checked against the sizes of `raw`.
+    pub fn of(
+        u: &TableUncertainty,
+        spread: Spread,
+        raw: &RawAero,
+    ) -> Result<Self, UncertaintyError> {
+        let pick = |c: &crate::pipeline::wind_tunnel::CellUncertainty| match spread {
+            Spread::Sem => c.sem.clone(),
+            Spread::Std => c.std.clone(),
+        };
+        let s = Self {
+            closed: pick(&u.closed),
+            flapping: pick(&u.flapping),
+        };
+        if s.closed.len() != raw.closed.values.len()
+            || s.flapping.len() != raw.flapping.values.len()
+        {
+            return Err(UncertaintyError::Mismatch(format!(
+                "the uncertainty tables have {} closed-wing and {} flapping cells; the model's tables have {} and {}",
+                s.closed.len(),
+                s.flapping.len(),
+                raw.closed.values.len(),
+                raw.flapping.values.len()
+            )));
+        }
+        if s.closed
+            .iter()
+            .chain(&s.flapping)
+            .flatten()
+            .any(|v| !(v.is_finite() && *v >= 0.0))
+        {
+            return Err(UncertaintyError::Mismatch(
+                "every sigma must be finite and non-negative".into(),
+            ));
+        }
+        Ok(s)
+    }
+}
+
+/// One perturbed pair of raw tables, drawn from `rng` (see the module documentation for
+/// the order of the draws). With every sigma zero the result equals `raw` bit for bit.
+pub fn perturb(
+    raw: &RawAero,
+    sig: &CellSigmas,
+    method: Method,
+    rng: &mut rand_pcg::Pcg64,
+) -> RawAero {
+    let mut out = raw.clone();
+    match method {
+        Method::Independent => {
+            for (v, s) in out.closed.values.iter_mut().zip(&sig.closed) {
+                for c in 0..3 {
+                    v[c] += s[c] * gaussian(rng);
+                }
+            }
+            for (v, s) in out.flapping.values.iter_mut().zip(&sig.flapping) {
+                for c in 0..3 {
+                    v[c] += s[c] * gaussian(rng);
+                }
+            }
+        }
+        Method::Correlated => {
+            let zc: [f64; 3] = std::array::from_fn(|_| gaussian(rng));
+            let zf: [f64; 3] = std::array::from_fn(|_| gaussian(rng));
+            for (v, s) in out.closed.values.iter_mut().zip(&sig.closed) {
+                for c in 0..3 {
+                    v[c] += s[c] * zc[c];
+                }
+            }
+            for (v, s) in out.flapping.values.iter_mut().zip(&sig.flapping) {
+                for c in 0..3 {
+                    v[c] += s[c] * zf[c];
+                }
+            }
+        }
+    }
+    out
+}
+
+/// How one open-loop flight ended.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FlightEnd {
+    /// Mean state over the last `steady_window_s`; `None` when the flight failed.
+    pub steady: Option<SteadyState>,
+    /// The final state; `None` when the flight failed.
+    pub final_state: Option<SagittalState>,
+    /// Look-ups outside the model's grid over the flight (every RK4 stage counts).
+    pub out_of_grid_lookups: u64,
+    /// Why the flight failed (diverged, integrator error), if it did.
+    pub failure: Option<String>,
+}
+
+/// Flies every job `(model index into models, duty_pct)` open loop from `initial` under
+/// `cfg` and returns how each ended, in job order. The one place this study flies: it
+/// runs the scalar [`simulate`] in parallel with rayon today (each flight a pure function
+/// of its job, so the results do not depend on the threads or the order); a batch engine
+/// can replace its body without touching the callers. `progress` receives the number
+/// of finished flights, from worker threads, about 200 times, and the total at the end.
+pub fn fly_all(
+    models: &[Vehicle],
+    jobs: &[(usize, f64)],
+    initial: SagittalState,
+    cfg: &SimConfig,
+    steady_window_s: f64,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Vec<FlightEnd> {
+    let n = jobs.len() as u64;
+    let every = (n / 200).max(1);
+    let done = AtomicU64::new(0);
+    let ends = jobs
+        .par_iter()
+        .map(|&(m, duty_pct)| {
+            let end = match simulate(&models[m], &mut ConstantDuty { duty_pct }, initial, cfg) {
+                Ok(o) => match steady_state(&o.samples, steady_window_s) {
+                    Some(s) => FlightEnd {
+                        steady: Some(s),
+                        final_state: o.samples.last().map(|s| s.state),
+                        out_of_grid_lookups: o.out_of_grid.total(),
+                        failure: None,
+                    },
+                    None => FlightEnd {
+                        steady: None,
+                        final_state: o.samples.last().map(|s| s.state),
+                        out_of_grid_lookups: o.out_of_grid.total(),
+                        failure: Some("the flight is shorter than the steady-state window".into()),
+                    },
+                },
+                Err(e) => FlightEnd {
+                    steady: None,
+                    final_state: None,
+                    out_of_grid_lookups: 0,
+                    failure: Some(e.to_string()),
+                },
+            };
+            let d = done.fetch_add(1, Ordering::Relaxed) + 1;
+            if d.is_multiple_of(every) && d != n {
+                progress(d);
+            }
+            end
+        })
+        .collect();
+    progress(n);
+    ends
+}
+
+/// Mean and 5 to 95 % band of one quantity at one duty, SI units (m/s or rad).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Band {
+    /// Mean over the finished flights (NaN when none finished).
+    pub mean: f64,
+    /// 5 % quantile (linear interpolation between order statistics, as numpy's default).
+    pub p05: f64,
+    /// 95 % quantile.
+    pub p95: f64,
+    /// The nominal model's value (NaN when its flight failed).
+    pub nominal: f64,
+}
+
+/// The `q` quantile of sorted `v` (numpy's default, "linear"); NaN for an empty slice.
+pub fn quantile(sorted: &[f64], q: f64) -> f64 {
+    match sorted.len() {
+        0 => f64::NAN,
+        1 => sorted[0],
+        n => {
+            let h = (n - 1) as f64 * q;
+            let (lo, frac) = (h.floor() as usize, h - h.floor());
+            if lo + 1 >= n {
+                sorted[n - 1]
+            } else {
+                sorted[lo] + frac * (sorted[lo + 1] - sorted[lo])
+            }
+        }
+    }
+}
+
+fn band(values: &[f64], nominal: f64) -> Band {
+    let mut v = values.to_vec();
+    v.sort_by(f64::total_cmp);
+    let mean = if v.is_empty() {
+        f64::NAN
+    } else {
+        values.iter().sum::<f64>() / values.len() as f64
+    };
+    Band {
+        mean,
+        p05: quantile(&v, 0.05),
+        p95: quantile(&v, 0.95),
+        nominal,
+    }
+}
+
+/// The study's result at one duty.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct DutyUncertainty {
+    /// Duty cycle, percent.
+    pub duty_pct: f64,
+    /// Steady airspeed, m/s.
+    pub airspeed_mps: Band,
+    /// Steady angle of attack, rad.
+    pub aoa_rad: Band,
+    /// Steady pitch, rad.
+    pub pitch_rad: Band,
+    /// Perturbed models drawn (the study's samples).
+    pub samples: u64,
+    /// Samples whose perturbed tables the model refused, so nothing was flown.
+    pub models_rejected: u64,
+    /// Flights that finished (the band's population).
+    pub finished: u64,
+    /// Flights that failed (diverged, integrator error): not in the band.
+    pub failed: u64,
+    /// Finished flights whose last 3 s were not steady (airspeed spread 0.02 m/s or
+    /// pitch spread 0.5 degrees or more): in the band, counted here.
+    pub unsettled: u64,
+    /// Finished flights with at least one look-up outside the grid: in the band,
+    /// counted here.
+    pub out_of_grid: u64,
+    /// Perturbed models with a trim at this duty.
+    pub trims_found: u64,
+    /// Perturbed models whose trim is passively stable.
+    pub stable: u64,
+    /// `stable / samples`: the probability that the trim exists and is passively
+    /// stable (a sample without a trim, or refused, counts as not stable).
+    pub stable_probability: f64,
+    /// Whether the nominal model's trim is passively stable (`None`: no trim).
+    pub nominal_stable: Option<bool>,
+}
+
+/// One perturbed flight, for the per-flight table.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SampleFlight {
+    /// Sample index, 0-based in draw order.
+    pub sample: u64,
+    /// Duty cycle, percent.
+    pub duty_pct: f64,
+    /// How the flight ended (`None`: the perturbed model was refused, nothing flown).
+    pub end: Option<FlightEnd>,
+    /// The trim's passive stability (`None`: no trim or no model).
+    pub trim_stable: Option<bool>,
+}
+
+/// A finished study.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct UncertaintyResult {
+    /// Per duty, in the order of the options' duties.
+    pub duties: Vec<DutyUncertainty>,
+    /// Every flight, sample-major.
+    pub flights: Vec<SampleFlight>,
+    /// The nominal model's flight at each duty.
+    pub nominal: Vec<FlightEnd>,
+    /// Samples whose perturbed tables the model refused, with the reason.
+    pub rejected: Vec<(u64, String)>,
+}
+
+/// Runs the study on `model` with its tables' uncertainty `u`. `progress` receives the
+/// finished flights (of `(samples + 1) x duties`) as [`fly_all`] reports them.
+pub fn run_uncertainty(
+    model: &LoadedModel,
+    u: &TableUncertainty,
+    opts: &UncertaintyOptions,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<UncertaintyResult, UncertaintyError> {
+    let nominal = Vehicle {
+        body: model.body,
+        aero: model.aero.clone(),
+    };
+    opts.check(&nominal)?;
+    let raw = model.raw.as_ref().ok_or_else(|| {
+        UncertaintyError::Mismatch(
+            "the model has no raw tables (it is an effective table): nothing to perturb".into(),
+        )
+    })?;
+    let sig = CellSigmas::of(u, opts.spread, raw)?;
+
+    // Every random number is drawn here, in sample order, before any parallel work.
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(opts.seed);
+    let raws: Vec<RawAero> = (0..opts.samples)
+        .map(|_| perturb(raw, &sig, opts.method, &mut rng))
+        .collect();
+    let built: Vec<Result<AeroModel, String>> = raws
+        .par_iter()
+        .map(|r| {
+            AeroModel::from_raw(
+                r,
+                &model.corrections,
+                &model.body,
+                model.interpolation,
+                model.policies,
+            )
+            .map_err(|e| e.to_string())
+        })
+        .collect();
+    drop(raws);
+    let mut vehicles = vec![nominal];
+    let mut index_of: Vec<Option<usize>> = Vec::with_capacity(built.len());
+    let mut rejected = Vec::new();
+    for (i, b) in built.into_iter().enumerate() {
+        match b {
+            Ok(aero) => {
+                index_of.push(Some(vehicles.len()));
+                vehicles.push(Vehicle {
+                    body: model.body,
+                    aero,
+                });
+            }
+            Err(e) => {
+                index_of.push(None);
+                rejected.push((i as u64, e));
+            }
+        }
+    }
+    let duties = &opts.duties_pct;
+    let jobs: Vec<(usize, f64)> = (0..vehicles.len())
+        .flat_map(|m| duties.iter().map(move |&d| (m, d)))
+        .collect();
+    let ends = fly_all(
+        &vehicles,
+        &jobs,
+        opts.initial,
+        &opts.sim,
+        opts.steady_window_s,
+        progress,
+    );
+    let stable: Vec<Option<bool>> = jobs
+        .par_iter()
+        .map(|&(m, d)| solve_trim(&vehicles[m], d).ok().map(|t| t.passively_stable))
+        .collect();
+    let nd = duties.len();
+    let nominal_ends: Vec<FlightEnd> = ends[..nd].to_vec();
+
+    let mut flights = Vec::with_capacity(index_of.len() * nd);
+    for (s, idx) in index_of.iter().enumerate() {
+        for (k, &d) in duties.iter().enumerate() {
+            flights.push(SampleFlight {
+                sample: s as u64,
+                duty_pct: d,
+                end: idx.map(|m| ends[m * nd + k].clone()),
+                trim_stable: idx.and_then(|m| stable[m * nd + k]),
+            });
+        }
+    }
+    let per_duty = duties
+        .iter()
+        .enumerate()
+        .map(|(k, &d)| {
+            let at: Vec<&SampleFlight> = flights.iter().skip(k).step_by(nd).collect();
+            let fin: Vec<(&FlightEnd, &SteadyState)> = at
+                .iter()
+                .filter_map(|f| f.end.as_ref())
+                .filter_map(|e| e.steady.as_ref().map(|s| (e, s)))
+                .collect();
+            let col =
+                |f: fn(&SteadyState) -> f64| fin.iter().map(|(_, s)| f(s)).collect::<Vec<_>>();
+            let nom = nominal_ends[k].steady;
+            let nomv = |f: fn(&SteadyState) -> f64| nom.as_ref().map_or(f64::NAN, f);
+            let flown = at.iter().filter(|f| f.end.is_some()).count() as u64;
+            let stable_n = at.iter().filter(|f| f.trim_stable == Some(true)).count() as u64;
+            DutyUncertainty {
+                duty_pct: d,
+                airspeed_mps: band(&col(|s| s.airspeed_mps), nomv(|s| s.airspeed_mps)),
+                aoa_rad: band(&col(|s| s.aoa_rad), nomv(|s| s.aoa_rad)),
+                pitch_rad: band(&col(|s| s.pitch_rad), nomv(|s| s.pitch_rad)),
+                samples: opts.samples,
+                models_rejected: opts.samples - flown,
+                finished: fin.len() as u64,
+                failed: flown - fin.len() as u64,
+                unsettled: fin.iter().filter(|(_, s)| !s.settled).count() as u64,
+                out_of_grid: fin
+                    .iter()
+                    .filter(|(e, _)| e.out_of_grid_lookups > 0)
+                    .count() as u64,
+                trims_found: at.iter().filter(|f| f.trim_stable.is_some()).count() as u64,
+                stable: stable_n,
+                stable_probability: stable_n as f64 / opts.samples as f64,
+                nominal_stable: stable[k],
+            }
+        })
+        .collect();
+    Ok(UncertaintyResult {
+        duties: per_duty,
+        flights,
+        nominal: nominal_ends,
+        rejected,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::formats::io::BUNDLED_MODEL;
+    use crate::pipeline::load_model;
+    use crate::pipeline::uncertainty_files::load_table_uncertainty;
+    use crate::studies::sweep::open_loop_sweep;
+    use std::path::Path;
+
+    fn bundled() -> (LoadedModel, TableUncertainty) {
+        let m = load_model(Path::new(BUNDLED_MODEL)).unwrap();
+        let u = load_table_uncertainty(&m).unwrap();
+        (m, u)
+    }
+
+    fn small(samples: u64, duties: Vec<f64>) -> UncertaintyOptions {
+        UncertaintyOptions {
+            samples,
+            seed: 7,
+            duties_pct: duties,
+            ..UncertaintyOptions::default()
+        }
+    }
+
+    #[test]
+    fn val_results_identical_on_one_and_two_threads() {
+        let (m, u) = bundled();
+        let opts = UncertaintyOptions {
+            sim: SimConfig {
+                duration_s: 4.0,
+                ..SimConfig::default()
+            },
+            ..small(6, vec![70.0, 100.0])
+        };
+        let run = |n: usize| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(n)
+                .build()
+                .unwrap()
+                .install(|| run_uncertainty(&m, &u, &opts, &|_| {}).unwrap())
+        };
+        let (a, b) = (run(1), run(2));
+        assert_eq!(a, b);
+        // Bits, not just `==` (which NaN would break and -0 would hide).
+        let bits = |r: &UncertaintyResult| {
+            r.flights
+                .iter()
+                .filter_map(|f| f.end.as_ref()?.steady)
+                .map(|s| s.airspeed_mps.to_bits())
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(bits(&a), bits(&b));
+        assert_eq!(bits(&a).len(), 12);
+    }
+
+    #[test]
+    fn val_zero_std_gives_exactly_the_nominal_steady_state() {
+        let (m, mut u) = bundled();
+        for c in [&mut u.closed, &mut u.flapping] {
+            for v in c.sem.iter_mut().chain(c.std.iter_mut()) {
+                *v = [0.0; 3];
+            }
+        }
+        let duties = vec![75.0, 90.0];
+        let opts = small(3, duties.clone());
+        let r = run_uncertainty(&m, &u, &opts, &|_| {}).unwrap();
+        let nominal = Vehicle {
+            body: m.body,
+            aero: m.aero.clone(),
+        };
+        let sweep = open_loop_sweep(&nominal, &duties, opts.initial, &opts.sim).unwrap();
+        for (k, d) in r.duties.iter().enumerate() {
+            let s = sweep[k].steady;
+            for (b, want) in [
+                (d.airspeed_mps, s.airspeed_mps),
+                (d.aoa_rad, s.aoa_rad),
+                (d.pitch_rad, s.pitch_rad),
+            ] {
+                assert_eq!(b.nominal.to_bits(), want.to_bits());
+                assert_eq!(b.p05.to_bits(), want.to_bits());
+                assert_eq!(b.p95.to_bits(), want.to_bits());
+            }
+            assert_eq!(d.finished, 3);
+        }
+    }
+
+    #[test]
+    fn val_perturbation_has_the_tables_sigma_per_cell() {
+        let (m, u) = bundled();
+        let raw = m.raw.as_ref().unwrap();
+        let sig = CellSigmas::of(&u, Spread::Std, raw).unwrap();
+        let n = 4000;
+        for method in [Method::Independent, Method::Correlated] {
+            let mut rng = rand_pcg::Pcg64::seed_from_u64(11);
+            let mut sum = vec![[0.0f64; 3]; raw.flapping.values.len()];
+            let mut sq = sum.clone();
+            let mut csum = vec![[0.0f64; 3]; raw.closed.values.len()];
+            let mut csq = csum.clone();
+            for _ in 0..n {
+                let p = perturb(raw, &sig, method, &mut rng);
+                for (i, (a, b)) in p
+                    .flapping
+                    .values
+                    .iter()
+                    .zip(&raw.flapping.values)
+                    .enumerate()
+                {
+                    for c in 0..3 {
+                        sum[i][c] += a[c] - b[c];
+                        sq[i][c] += (a[c] - b[c]).powi(2);
+                    }
+                }
+                for (i, (a, b)) in p.closed.values.iter().zip(&raw.closed.values).enumerate() {
+                    for c in 0..3 {
+                        csum[i][c] += a[c] - b[c];
+                        csq[i][c] += (a[c] - b[c]).powi(2);
+                    }
+                }
+            }
+            // The sample std of n normal draws has a relative standard error of
+            // 1/sqrt(2(n-1)) = 1.1 %; 5 of those is 5.6 %. The mean's standard error is
+            // sigma/sqrt(n) = 1.6 % of sigma; 5 of those is 8 %.
+            let check = |s: &[[f64; 3]], q: &[[f64; 3]], want: &[[f64; 3]]| {
+                for i in 0..want.len() {
+                    for c in 0..3 {
+                        let mean = s[i][c] / n as f64;
+                        let sd = ((q[i][c] - n as f64 * mean * mean) / (n as f64 - 1.0)).sqrt();
+                        let w = want[i][c];
+                        assert!(
+                            (sd / w - 1.0).abs() < 5.0 / (2.0 * (n as f64 - 1.0)).sqrt(),
+                            "{method:?} cell {i} channel {c}: sample std {sd}, table {w}"
+                        );
+                        assert!(
+                            mean.abs() < 5.0 * w / (n as f64).sqrt(),
+                            "{method:?} cell {i} channel {c}: mean {mean}"
+                        );
+                    }
+                }
+            };
+            check(&sum, &sq, &sig.flapping);
+            check(&csum, &csq, &sig.closed);
+        }
+    }
+
+    #[test]
+    fn val_correlated_surfaces_move_every_cell_with_one_draw() {
+        let (m, u) = bundled();
+        let raw = m.raw.as_ref().unwrap();
+        let sig = CellSigmas::of(&u, Spread::Std, raw).unwrap();
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(3);
+        let p = perturb(raw, &sig, Method::Correlated, &mut rng);
+        let z: Vec<f64> = p
+            .closed
+            .values
+            .iter()
+            .zip(&raw.closed.values)
+            .zip(&sig.closed)
+            .map(|((a, b), s)| (a[0] - b[0]) / s[0])
+            .collect();
+        assert!(z
+            .iter()
+            .all(|v| (v - z[0]).abs() < 1e-9 * z[0].abs().max(1.0)));
+    }
+
+    #[test]
+    fn val_band_contains_the_nominal_and_counts_add_up() {
+        let (m, u) = bundled();
+        let opts = small(40, report_duties_pct());
+        let r = run_uncertainty(&m, &u, &opts, &|_| {}).unwrap();
+        assert_eq!(r.flights.len(), 40 * 7);
+        for d in &r.duties {
+            assert_eq!(d.finished + d.failed + d.models_rejected, d.samples);
+            for (name, b) in [
+                ("airspeed", d.airspeed_mps),
+                ("aoa", d.aoa_rad),
+                ("pitch", d.pitch_rad),
+            ] {
+                assert!(
+                    b.p05 <= b.nominal && b.nominal <= b.p95,
+                    "{} %: {name} nominal {} outside [{}, {}]",
+                    d.duty_pct,
+                    b.nominal,
+                    b.p05,
+                    b.p95
+                );
+                assert!(b.p05 < b.p95, "{} %: {name} band has no width", d.duty_pct);
+            }
+            assert!((0.0..=1.0).contains(&d.stable_probability));
+        }
+    }
+
+    #[test]
+    fn regress_hostile_settings_are_refused_before_work() {
+        let (m, u) = bundled();
+        for opts in [
+            small(0, vec![80.0]),
+            small(MAX_UNCERTAINTY_SAMPLES + 1, vec![80.0]),
+            small(2, vec![]),
+            small(2, vec![f64::NAN]),
+            small(2, vec![120.0]),
+            UncertaintyOptions {
+                steady_window_s: 100.0,
+                ..small(2, vec![80.0])
+            },
+            UncertaintyOptions {
+                sim: SimConfig {
+                    duration_s: 300.0,
+                    ..SimConfig::default()
+                },
+                ..small(MAX_UNCERTAINTY_SAMPLES, vec![80.0])
+            },
+        ] {
+            let called = AtomicU64::new(0);
+            let e = run_uncertainty(&m, &u, &opts, &|_| {
+                called.fetch_add(1, Ordering::Relaxed);
+            });
+            assert!(
+                matches!(e, Err(UncertaintyError::InvalidSetting(_))),
+                "{e:?}"
+            );
+            assert_eq!(called.load(Ordering::Relaxed), 0);
+        }
+    }
+}
