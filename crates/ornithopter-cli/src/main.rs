@@ -30,6 +30,7 @@ mod sim3d_cmd;
 mod study3d_cmd;
 mod trim3d_cmd;
 mod truth_cmd;
+mod uncertainty_cmd;
 mod viewer3d;
 mod window3d_cmd;
 mod yaw_cmd;
@@ -103,6 +104,10 @@ enum Command {
         #[command(subcommand)]
         command: control_cmd::ControlCommand,
     },
+    /// Carry the wind-tunnel tables' per-cell uncertainty to the open-loop steady states:
+    /// bands of airspeed, angle of attack and pitch per duty, and the trim's stability
+    /// probability (docs/uncertainty.md).
+    Uncertainty(uncertainty_cmd::UncertaintyArgs),
 }
 
 /// `--model` flag shared by the commands.
@@ -188,5 +193,6 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Validate(a) => lab_cmd::validate(a),
         Command::Linearize(a) => control_cmd::linearize(a),
         Command::Control { command } => control_cmd::run(command),
+        Command::Uncertainty(a) => uncertainty_cmd::run(a),
     }
 }

@@ -52,6 +52,13 @@ pub enum Style {
     /// one band from `x0` to `x1` (e.g. duty cycles without an equilibrium). Bands are
     /// drawn behind the data and do not count towards the axis ranges.
     Band,
+    /// A filled area between two curves (e.g. a 5 to 95 % band): the points run along
+    /// the lower curve and back along the upper one, a closed polygon. Drawn behind the
+    /// curves (after [`Style::Band`]s), counted in the axis ranges. See [`Series::area`].
+    Area,
+    /// Vertical error bars: the points come in pairs `(x, low), (x, high)`, one capped
+    /// bar per pair, counted in the axis ranges. See [`Series::error_bars`].
+    ErrorBars,
 }
 
 /// Line pattern of a [`Look`].
@@ -120,7 +127,9 @@ impl Look {
     /// The look of a series without one: its [`Style`] in palette colour `color`.
     fn of_style(style: Style, color: RGBColor) -> Self {
         let (line, marker) = match style {
-            Style::Line | Style::Band => (Line::Solid, Marker::None),
+            Style::Line | Style::Band | Style::Area | Style::ErrorBars => {
+                (Line::Solid, Marker::None)
+            }
             Style::Dashed => (Line::Dashed, Marker::None),
             Style::Markers => (Line::None, Marker::Circle),
             Style::LineMarkers => (Line::Solid, Marker::Circle),
@@ -280,6 +289,47 @@ impl Series {
             label: label.into(),
             points: intervals,
             style: Style::Band,
+            look: Some(look),
+        }
+    }
+
+    /// The area between `lower` and `upper`, matched point by point (see
+    /// [`Style::Area`]); points where either is not finite are left out.
+    pub fn area(
+        label: impl Into<String>,
+        lower: &[(f64, f64)],
+        upper: &[(f64, f64)],
+        look: Look,
+    ) -> Self {
+        let keep: Vec<((f64, f64), (f64, f64))> = lower
+            .iter()
+            .zip(upper)
+            .filter(|(a, b)| {
+                a.0.is_finite() && a.1.is_finite() && b.0.is_finite() && b.1.is_finite()
+            })
+            .map(|(a, b)| (*a, *b))
+            .collect();
+        let mut points: Vec<(f64, f64)> = keep.iter().map(|p| p.0).collect();
+        points.extend(keep.iter().rev().map(|p| p.1));
+        Series {
+            label: label.into(),
+            points,
+            style: Style::Area,
+            look: Some(look),
+        }
+    }
+
+    /// Vertical error bars `(x, low, high)` (see [`Style::ErrorBars`]); bars with a
+    /// non-finite end are left out.
+    pub fn error_bars(label: impl Into<String>, bars: &[(f64, f64, f64)], look: Look) -> Self {
+        Series {
+            label: label.into(),
+            points: bars
+                .iter()
+                .filter(|b| b.0.is_finite() && b.1.is_finite() && b.2.is_finite())
+                .flat_map(|&(x, lo, hi)| [(x, lo), (x, hi)])
+                .collect(),
+            style: Style::ErrorBars,
             look: Some(look),
         }
     }
@@ -825,7 +875,7 @@ fn legend_entries(series: &[Series]) -> Vec<LegendEntry> {
         let e = LegendEntry {
             label: s.label.clone(),
             look,
-            band: s.style == Style::Band,
+            band: matches!(s.style, Style::Band | Style::Area),
         };
         if !out.contains(&e) {
             out.push(e);
@@ -1109,8 +1159,37 @@ fn draw_series<'a, DB: DrawingBackend + 'a>(
                 .map(|&(a, b)| Rectangle::new([(a, yr.0), (b, yr.1)], fill)),
         )?;
     }
+    for (s, look) in series.iter().zip(&looks) {
+        if s.style == Style::Area && s.points.len() >= 3 {
+            let fill = look.color.mix(BAND_ALPHA).filled();
+            chart.draw_series(std::iter::once(Polygon::new(s.points.clone(), fill)))?;
+        }
+    }
     for (s, &look) in series.iter().zip(&looks) {
-        if s.style == Style::Band {
+        if matches!(s.style, Style::Band | Style::Area) {
+            continue;
+        }
+        if s.style == Style::ErrorBars {
+            // Caps a hundredth of the x range wide on each side.
+            let (xr0, xr1) = {
+                let r = chart.x_range();
+                (r.start, r.end)
+            };
+            let cap = 0.01 * (xr1 - xr0);
+            let line = look.color.stroke_width(look.width);
+            for pair in s.points.chunks_exact(2) {
+                let ((x, lo), (_, hi)) = (pair[0], pair[1]);
+                chart.draw_series(std::iter::once(PathElement::new(
+                    vec![(x, lo), (x, hi)],
+                    line,
+                )))?;
+                for y in [lo, hi] {
+                    chart.draw_series(std::iter::once(PathElement::new(
+                        vec![(x - cap, y), (x + cap, y)],
+                        line,
+                    )))?;
+                }
+            }
             continue;
         }
         let line = look.color.stroke_width(look.width);
@@ -2304,6 +2383,42 @@ mod tests {
         assert_eq!(looks::MPC.line, Line::Dashed);
         assert_ne!(looks::MPC.marker, Marker::None);
         assert_ne!(looks::LQR.color, looks::MPC.color);
+    }
+
+    #[test]
+    fn areas_and_error_bars_count_in_the_axes_and_skip_non_finite_points() {
+        let band = Series::area(
+            "5-95 % band",
+            &[(70.0, 1.0), (85.0, f64::NAN), (100.0, 1.5)],
+            &[(70.0, 1.2), (85.0, 1.4), (100.0, 1.9)],
+            looks::REPORT_CORRECTED,
+        );
+        // Lower curve out, upper curve back, the NaN duty left out of both.
+        assert_eq!(
+            band.points,
+            vec![(70.0, 1.0), (100.0, 1.5), (100.0, 1.9), (70.0, 1.2)]
+        );
+        let bars = Series::error_bars(
+            "",
+            &[(70.0, 0.8, 2.5), (80.0, f64::INFINITY, 1.0)],
+            looks::FREE_FLIGHT,
+        );
+        assert_eq!(bars.points, vec![(70.0, 0.8), (70.0, 2.5)]);
+        let p = LinePlot {
+            series: vec![
+                band,
+                bars,
+                Series::with_look("mean", vec![(70.0, 1.1), (100.0, 1.7)], looks::FREE_FLIGHT),
+            ],
+            ..Default::default()
+        };
+        let (_, yr) = p.ranges().unwrap();
+        assert!(yr.0 < 0.8 && yr.1 > 2.5, "{yr:?}");
+        let entries = legend_entries(&p.series);
+        assert_eq!(entries.len(), 2);
+        assert!(entries[0].band && !entries[1].band);
+        let dir = sample_dir("area");
+        check_outputs(&write_line_plot(&p, &dir.join("area")).unwrap());
     }
 
     #[test]

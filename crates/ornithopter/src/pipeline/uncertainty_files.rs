@@ -276,6 +276,61 @@ pub fn read_flight_equilibria(path: &Path) -> Result<Vec<FlightEquilibriumRow>, 
     Ok(out)
 }
 
+/// The spread of the free flights at one duty: mean and pooled standard deviation of
+/// each quantity over every settled flight's steady part.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FlightSpread {
+    /// Duty cycle, percent.
+    pub duty_pct: f64,
+    /// Settled flights at this duty.
+    pub flights: usize,
+    /// `[airspeed m/s, aoa rad, pitch rad]`: the mean of the flights' equilibria (the
+    /// free-flight table's value).
+    pub mean: [f64; 3],
+    /// Same units: the pooled standard deviation, `sqrt(mean within-flight variance +
+    /// variance of the flights' means)` (the law of total variance with every flight
+    /// weighted equally): how far a sample of steady free flight at this duty strays.
+    pub std: [f64; 3],
+}
+
+/// [`FlightSpread`] per duty, duties increasing.
+pub fn flight_spread(rows: &[FlightEquilibriumRow]) -> Vec<FlightSpread> {
+    let mut duties: Vec<f64> = rows.iter().map(|r| r.duty_pct).collect();
+    duties.sort_by(f64::total_cmp);
+    duties.dedup();
+    duties
+        .into_iter()
+        .map(|d| {
+            let at: Vec<&FlightEquilibriumRow> = rows.iter().filter(|r| r.duty_pct == d).collect();
+            let n = at.len() as f64;
+            let q = |r: &FlightEquilibriumRow| {
+                [
+                    (r.airspeed_mps, r.airspeed_std_mps),
+                    (r.aoa_rad, r.aoa_std_rad),
+                    (r.pitch_rad, r.pitch_std_rad),
+                ]
+            };
+            let mean: [f64; 3] =
+                std::array::from_fn(|k| at.iter().map(|r| q(r)[k].0).sum::<f64>() / n);
+            let std: [f64; 3] = std::array::from_fn(|k| {
+                let within = at.iter().map(|r| q(r)[k].1.powi(2)).sum::<f64>() / n;
+                let between = at
+                    .iter()
+                    .map(|r| (q(r)[k].0 - mean[k]).powi(2))
+                    .sum::<f64>()
+                    / n;
+                (within + between).sqrt()
+            });
+            FlightSpread {
+                duty_pct: d,
+                flights: at.len(),
+                mean,
+                std,
+            }
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -294,6 +349,29 @@ mod tests {
         assert!((u.flapping.std[0][0] - 0.012416449525746734).abs() < 1e-15);
         assert!((u.flapping.std[0][2] - 0.2423185172963034e-3).abs() < 1e-15);
         assert!(u.flapping.sem[0][0] > 0.0 && u.flapping.sem[0][0] < u.flapping.std[0][0]);
+    }
+
+    #[test]
+    fn val_flight_spread_pools_within_and_between_flights() {
+        let (_, _, e) = side_file_paths(Path::new(BUNDLED_MODEL)).unwrap();
+        let rows = read_flight_equilibria(&e).unwrap();
+        // 15 flights in data/h2bird/free_flight_flights.csv, one of them unsettled.
+        assert_eq!(rows.len(), 14);
+        let s = flight_spread(&rows);
+        assert_eq!(s.len(), 7);
+        // 70 %: airspeeds 0.999400 and 0.998485 m/s, stds 0.007495 and 0.005227.
+        let within = (0.007495f64.powi(2) + 0.005227f64.powi(2)) / 2.0;
+        let between = (0.000915f64 / 2.0).powi(2);
+        assert_eq!(s[0].flights, 2);
+        assert!((s[0].mean[0] - 0.9989425).abs() < 1e-9);
+        assert!((s[0].std[0] - (within + between).sqrt()).abs() < 1e-9);
+        // The table's mean is the free-flight table's point.
+        let m = load_model(Path::new(BUNDLED_MODEL)).unwrap();
+        let ff = m.free_flight.unwrap();
+        for (a, b) in s.iter().zip(&ff) {
+            assert_eq!(a.duty_pct, b.duty_pct);
+            assert!((a.mean[0] - b.airspeed_mps).abs() < 1e-5);
+        }
     }
 
     #[test]

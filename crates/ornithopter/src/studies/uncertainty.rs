@@ -22,8 +22,9 @@
 //! 4. **Trim** every model at every duty ([`solve_trim`]) and count the passively stable
 //!    trims.
 //! 5. **Summarise** per duty: mean and 5 and 95 % quantiles of the steady airspeed,
-//!    angle of attack and pitch over the flights that finished, with the flights that
-//!    failed, did not settle or looked up outside the grid counted.
+//!    angle of attack and pitch over the flights that finished, settled and stayed in
+//!    the grid; the flights that failed, did not settle or looked up outside the grid
+//!    are counted, each in its own column, and left out of the band.
 //!
 //! Every result is a pure function of (model, duty); they are computed in parallel and
 //! put back in job order, so the study gives the same bits on any number of threads
@@ -367,7 +368,8 @@ pub fn fly_all(
 /// Mean and 5 to 95 % band of one quantity at one duty, SI units (m/s or rad).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Band {
-    /// Mean over the finished flights (NaN when none finished).
+    /// Mean over the flights in the band's population (NaN when there are none): see
+    /// [`DutyUncertainty::in_band`].
     pub mean: f64,
     /// 5 % quantile (linear interpolation between order statistics, as numpy's default).
     pub p05: f64,
@@ -425,15 +427,19 @@ pub struct DutyUncertainty {
     pub samples: u64,
     /// Samples whose perturbed tables the model refused, so nothing was flown.
     pub models_rejected: u64,
-    /// Flights that finished (the band's population).
+    /// Flights that finished the 15 s.
     pub finished: u64,
+    /// Finished flights that settled without a look-up outside the grid: the band's
+    /// population.
+    pub in_band: u64,
     /// Flights that failed (diverged, integrator error): not in the band.
     pub failed: u64,
     /// Finished flights whose last 3 s were not steady (airspeed spread 0.02 m/s or
-    /// pitch spread 0.5 degrees or more): in the band, counted here.
+    /// pitch spread 0.5 degrees or more, e.g. a vehicle looping): no steady state, so
+    /// not in the band.
     pub unsettled: u64,
-    /// Finished flights with at least one look-up outside the grid: in the band,
-    /// counted here.
+    /// Finished flights with at least one look-up outside the grid, where the tables
+    /// only repeat their edge values: not in the band.
     pub out_of_grid: u64,
     /// Perturbed models with a trim at this duty.
     pub trims_found: u64,
@@ -569,8 +575,12 @@ pub fn run_uncertainty(
                 .filter_map(|f| f.end.as_ref())
                 .filter_map(|e| e.steady.as_ref().map(|s| (e, s)))
                 .collect();
-            let col =
-                |f: fn(&SteadyState) -> f64| fin.iter().map(|(_, s)| f(s)).collect::<Vec<_>>();
+            let kept: Vec<&SteadyState> = fin
+                .iter()
+                .filter(|(e, s)| s.settled && e.out_of_grid_lookups == 0)
+                .map(|(_, s)| *s)
+                .collect();
+            let col = |f: fn(&SteadyState) -> f64| kept.iter().map(|s| f(s)).collect::<Vec<_>>();
             let nom = nominal_ends[k].steady;
             let nomv = |f: fn(&SteadyState) -> f64| nom.as_ref().map_or(f64::NAN, f);
             let flown = at.iter().filter(|f| f.end.is_some()).count() as u64;
@@ -583,6 +593,7 @@ pub fn run_uncertainty(
                 samples: opts.samples,
                 models_rejected: opts.samples - flown,
                 finished: fin.len() as u64,
+                in_band: kept.len() as u64,
                 failed: flown - fin.len() as u64,
                 unsettled: fin.iter().filter(|(_, s)| !s.settled).count() as u64,
                 out_of_grid: fin
@@ -686,7 +697,7 @@ mod tests {
                 assert_eq!(b.p05.to_bits(), want.to_bits());
                 assert_eq!(b.p95.to_bits(), want.to_bits());
             }
-            assert_eq!(d.finished, 3);
+            assert_eq!((d.finished, d.in_band), (3, 3));
         }
     }
 
@@ -776,6 +787,8 @@ mod tests {
         assert_eq!(r.flights.len(), 40 * 7);
         for d in &r.duties {
             assert_eq!(d.finished + d.failed + d.models_rejected, d.samples);
+            assert!(d.in_band + d.unsettled + d.out_of_grid >= d.finished);
+            assert!(d.in_band <= d.finished);
             for (name, b) in [
                 ("airspeed", d.airspeed_mps),
                 ("aoa", d.aoa_rad),
