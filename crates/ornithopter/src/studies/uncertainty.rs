@@ -642,13 +642,7 @@ mod tests {
     #[test]
     fn val_results_identical_on_one_and_two_threads() {
         let (m, u) = bundled();
-        let opts = UncertaintyOptions {
-            sim: SimConfig {
-                duration_s: 4.0,
-                ..SimConfig::default()
-            },
-            ..small(6, vec![70.0, 100.0])
-        };
+        let opts = small(5, vec![70.0, 100.0]);
         let run = |n: usize| {
             rayon::ThreadPoolBuilder::new()
                 .num_threads(n)
@@ -657,17 +651,33 @@ mod tests {
                 .install(|| run_uncertainty(&m, &u, &opts, &|_| {}).unwrap())
         };
         let (a, b) = (run(1), run(2));
-        assert_eq!(a, b);
-        // Bits, not just `==` (which NaN would break and -0 would hide).
-        let bits = |r: &UncertaintyResult| {
-            r.flights
-                .iter()
-                .filter_map(|f| f.end.as_ref()?.steady)
-                .map(|s| s.airspeed_mps.to_bits())
-                .collect::<Vec<_>>()
+        // Debug prints every float exactly (and tells -0 from 0, NaN from NaN).
+        assert_eq!(format!("{a:?}"), format!("{b:?}"));
+        assert!(a.duties.iter().all(|d| d.in_band == 5), "{:?}", a.duties);
+        assert_eq!(a.flights.len(), 10);
+    }
+
+    #[test]
+    fn val_fly_all_results_do_not_depend_on_the_order_of_the_jobs() {
+        let (m, _) = bundled();
+        let v = Vehicle {
+            body: m.body,
+            aero: m.aero.clone(),
         };
-        assert_eq!(bits(&a), bits(&b));
-        assert_eq!(bits(&a).len(), 12);
+        let models = vec![v.clone(), v];
+        let jobs = vec![(0, 70.0), (1, 85.0), (0, 100.0), (1, 70.0)];
+        let cfg = SimConfig {
+            duration_s: 5.0,
+            ..SimConfig::default()
+        };
+        let ini = SagittalState::report_initial();
+        let a = fly_all(&models, &jobs, ini, &cfg, 3.0, &|_| {});
+        let rev: Vec<(usize, f64)> = jobs.iter().rev().copied().collect();
+        let mut b = fly_all(&models, &rev, ini, &cfg, 3.0, &|_| {});
+        b.reverse();
+        assert_eq!(format!("{a:?}"), format!("{b:?}"));
+        // The same model twice gives the same bits.
+        assert_eq!(format!("{:?}", a[0]), format!("{:?}", a[3]));
     }
 
     #[test]
