@@ -315,7 +315,16 @@ fn sagittal(m: &LoadedModel, ff: &[FreeFlightPoint], r: &mut Report) -> Result<s
         .iter()
         .map(|&d| solve_trim(&vehicle, d).ok())
         .collect();
-    chapter3_steady(&vehicle, &flights, ff, simulation_look(m), r)?;
+    r.pb.set_message("uncertainty bands (Figures 3.5 to 3.7)");
+    let bands = crate::uncertainty_cmd::reproduce_bands(m, &duties, r.out)?;
+    chapter3_steady(
+        &vehicle,
+        &flights,
+        ff,
+        simulation_look(m),
+        bands.as_ref(),
+        r,
+    )?;
 
     let ff_at = |d: f64| ff.iter().find(|p| (p.duty_pct - d).abs() < 1e-9);
     let rows: Vec<serde_json::Value> = flights
@@ -356,7 +365,9 @@ fn sagittal(m: &LoadedModel, ff: &[FreeFlightPoint], r: &mut Report) -> Result<s
             })
             .fold(0.0_f64, f64::max)
     };
+    let uncertainty = bands.as_ref().map(|(b, _)| b.json.clone());
     Ok(json!({
+        "uncertainty": uncertainty,
         "model": { "name": m.name, "path": m.path, "reconstructed": m.reconstructed, "source": m.source },
         "note": if m.reconstructed { RECONSTRUCTED_NOTE } else { "" },
         "initial_condition": { "vx_mps": 0.85, "vz_mps": 0.0, "pitch_deg": 40.0, "duration_s": 15.0, "step_s": 0.001 },
@@ -653,6 +664,7 @@ fn chapter3_steady(
     flights: &[SweepFlight],
     ff: &[FreeFlightPoint],
     (sim_label, sim_look): (&str, Look),
+    bands: Option<&(crate::uncertainty_cmd::ReproduceBands, String)>,
     r: &mut Report,
 ) -> Result<()> {
     let rows: Vec<Vec<f64>> = flights
@@ -689,16 +701,40 @@ fn chapter3_steady(
             ],
         )
     };
-    r.line("3.5", "Angle of attack: free flight and simulation", "Steady-state angle of attack, free flight against simulation (mean of the last 3 s of each 15 s flight) (report Figure 3.5).",
-        cmp("Angle of attack [deg]", ffp(|p| p.aoa_rad.to_degrees()), sim(2)), vec![c.clone()])?;
-    r.line("3.6", "Velocity: free flight and simulation", "Steady-state velocity magnitude, free flight against simulation: within 0.3 m/s up to 85 % duty, diverging above, where the simulated speed falls and the real one rises (report Figure 3.6).",
-        cmp("Velocity [m/s]", ffp(|p| p.airspeed_mps), sim(1)), vec![c.clone()])?;
+    // The tables' uncertainty behind the curves (docs/uncertainty.md): the 5-95 % band
+    // of the perturbed models and the free flights' spread as error bars.
+    use crate::uncertainty_cmd::Quantity;
+    let with_band = |q: Quantity, mut p: LinePlot| {
+        if let Some((b, _)) = bands {
+            let mut s = b.series(q, sim_look);
+            s.append(&mut p.series);
+            p.series = s;
+        }
+        p
+    };
+    let band_csv = |c: &String| {
+        let mut v = vec![c.clone()];
+        v.extend(bands.map(|(_, n)| n.clone()));
+        v
+    };
+    let band_note = bands.map_or(String::new(), |(b, _)| {
+        format!(
+            " Shaded: the 5-95 % band of {} models perturbed by the wind-tunnel tables' per-cell standard error ({} cells, seed {}); error bars: +/- 1 standard deviation of the free flights' steady parts (docs/uncertainty.md).",
+            b.opts.samples,
+            b.opts.method.as_str(),
+            b.opts.seed
+        )
+    });
+    r.line("3.5", "Angle of attack: free flight and simulation", &format!("Steady-state angle of attack, free flight against simulation (mean of the last 3 s of each 15 s flight) (report Figure 3.5).{band_note}"),
+        with_band(Quantity::Aoa, cmp("Angle of attack [deg]", ffp(|p| p.aoa_rad.to_degrees()), sim(2))), band_csv(&c))?;
+    r.line("3.6", "Velocity: free flight and simulation", &format!("Steady-state velocity magnitude, free flight against simulation: within 0.3 m/s up to 85 % duty, diverging above, where the simulated speed falls and the real one rises (report Figure 3.6).{band_note}"),
+        with_band(Quantity::Airspeed, cmp("Velocity [m/s]", ffp(|p| p.airspeed_mps), sim(1))), band_csv(&c))?;
     r.line(
         "3.7",
         "Pitch: free flight and simulation",
-        "Steady-state pitch angle, free flight against simulation (report Figure 3.7).",
-        cmp("Pitch [deg]", ffp(|p| p.pitch_rad.to_degrees()), sim(3)),
-        vec![c],
+        &format!("Steady-state pitch angle, free flight against simulation (report Figure 3.7).{band_note}"),
+        with_band(Quantity::Pitch, cmp("Pitch [deg]", ffp(|p| p.pitch_rad.to_degrees()), sim(3))),
+        band_csv(&c),
     )?;
 
     let at_ff = net_loads_at_free_flight(v, ff);

@@ -551,3 +551,76 @@ pub fn run(a: UncertaintyArgs) -> Result<()> {
     );
     Ok(())
 }
+
+/// Perturbed models `reproduce` draws for the bands of Figures 3.5 to 3.7: 100 samples
+/// (707 flights and as many trims) add about 1.6 s on 2 cores with the scalar loop
+/// (docs/uncertainty.md).
+pub const REPRODUCE_SAMPLES: u64 = 100;
+
+/// Seed of `reproduce`'s bands.
+pub const REPRODUCE_SEED: u64 = 2013;
+
+/// What `reproduce` adds to Figures 3.5 to 3.7.
+pub struct ReproduceBands {
+    /// The study's settings.
+    pub opts: UncertaintyOptions,
+    /// Its result.
+    pub result: UncertaintyResult,
+    /// The free flights' spread per duty, if the model has a per-flight table.
+    pub spread: Option<Vec<FlightSpread>>,
+    /// For `summary.json`.
+    pub json: serde_json::Value,
+}
+
+/// The bands of `reproduce`, at `duties_pct`, written as `uncertainty_bands.csv` into
+/// `out`; `None` (with a note on standard error) for a model without std tables.
+pub fn reproduce_bands(
+    m: &LoadedModel,
+    duties_pct: &[f64],
+    out: &Path,
+) -> Result<Option<(ReproduceBands, String)>> {
+    let u = match load_table_uncertainty(m) {
+        Ok(u) => u,
+        Err(e) => {
+            eprintln!("note: Figures 3.5 to 3.7 get no uncertainty bands: {e}");
+            return Ok(None);
+        }
+    };
+    let opts = UncertaintyOptions {
+        samples: REPRODUCE_SAMPLES,
+        seed: REPRODUCE_SEED,
+        duties_pct: duties_pct.to_vec(),
+        ..UncertaintyOptions::default()
+    };
+    let result = run_uncertainty(m, &u, &opts, &|_| {})?;
+    let spread = free_flight_spread(m)?;
+    let name = "uncertainty_bands.csv";
+    crate::output::write(&out.join(name), uncertainty_csv(&result).as_bytes())?;
+    let json = json!({
+        "provenance": provenance_json(m, &u, &opts),
+        "free_flight_spread": spread.as_ref().map(|(p, _)| path_label(p)),
+        "free_flight_error_bars": "+/- 1 pooled standard deviation of the settled flights' steady parts (law of total variance, flights weighted equally)",
+        "duties": duties_json(&result),
+        "file": name,
+    });
+    Ok(Some((
+        ReproduceBands {
+            opts,
+            result,
+            spread: spread.map(|(_, s)| s),
+            json,
+        },
+        name.to_string(),
+    )))
+}
+
+impl ReproduceBands {
+    /// The band and the free-flight error bars of `q`, to put behind a figure's curves.
+    pub fn series(&self, q: Quantity, sim: Look) -> Vec<Series> {
+        let mut s = vec![band_series(&self.result, &self.opts, q, sim)];
+        if let Some(sp) = &self.spread {
+            s.push(free_flight_bars(sp, q));
+        }
+        s
+    }
+}
