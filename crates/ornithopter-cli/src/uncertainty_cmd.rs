@@ -60,7 +60,7 @@ pub struct UncertaintyArgs {
     #[arg(long, value_name = "K")]
     pub threads: Option<usize>,
     /// Output folder: uncertainty.csv, flights.csv, summary.json and three figures (SVG
-    /// + PNG). Written as a whole at the end; an existing folder must be empty or an
+    /// and PNG). Written as a whole at the end; an existing folder must be empty or an
     /// earlier output of this command.
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
@@ -199,7 +199,8 @@ pub fn band_series(
     q: Quantity,
     sim: Look,
 ) -> Series {
-    let (lo, hi): (Vec<(f64, f64)>, Vec<(f64, f64)>) = r
+    type Curve = Vec<(f64, f64)>;
+    let (lo, hi): (Curve, Curve) = r
         .duties
         .iter()
         .map(|d| {
