@@ -580,13 +580,27 @@ pub fn reproduce_bands(
     duties_pct: &[f64],
     out: &Path,
 ) -> Result<Option<(ReproduceBands, String)>> {
-    let u = match load_table_uncertainty(m) {
-        Ok(u) => u,
-        Err(e) => {
-            eprintln!("note: Figures 3.5 to 3.7 get no uncertainty bands: {e}");
-            return Ok(None);
-        }
+    // A model without std tables (hand-written, or an effective table) gets no bands;
+    // std tables that exist but are malformed are an error, as for any input.
+    let is_csv = m
+        .path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("csv"));
+    let present = |p: &Path| ornithopter::formats::io::bundled_file(p).is_some() || p.is_file();
+    let missing = if m.raw.is_none() || is_csv {
+        Some("the model is an effective table, with no raw cells to perturb".to_string())
+    } else {
+        let (c, f, _) = side_file_paths(&m.path)?;
+        [c, f]
+            .iter()
+            .find(|p| !present(p))
+            .map(|p| format!("{} does not exist", p.display()))
     };
+    if let Some(why) = missing {
+        eprintln!("note: Figures 3.5 to 3.7 get no uncertainty bands: {why}");
+        return Ok(None);
+    }
+    let u = table_uncertainty(m)?;
     let opts = UncertaintyOptions {
         samples: REPRODUCE_SAMPLES,
         seed: REPRODUCE_SEED,

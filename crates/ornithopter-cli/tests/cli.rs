@@ -193,6 +193,18 @@ fn val_reproduce_writes_figures_data_summary_and_index() {
         assert!(r["free_flight"]["airspeed_mps"].is_f64());
         assert_eq!(r["simulated"]["settled"], true);
     }
+    // Figures 3.5 to 3.7 carry the uncertainty bands (docs/uncertainty.md).
+    let u = &s["uncertainty"];
+    assert_eq!(u["provenance"]["samples"], 100);
+    assert_eq!(u["duties"].as_array().unwrap().len(), 7);
+    assert!(d.join("uncertainty_bands.csv").exists());
+    for stem in ["fig3_5", "fig3_6", "fig3_7"] {
+        let svg = std::fs::read_to_string(d.join(format!("{stem}.svg"))).unwrap();
+        assert!(
+            svg_texts(&svg).iter().any(|t| t.starts_with("5-95 % band")),
+            "{stem} has no band"
+        );
+    }
     let yaw = &s["yaw"];
     assert!((yaw["sysid"]["k"].as_f64().unwrap() - 0.95).abs() < 0.019);
     assert!(yaw["montecarlo"]["p_success_0p8m_front"].is_f64());

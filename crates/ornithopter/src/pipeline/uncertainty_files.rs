@@ -89,13 +89,6 @@ pub fn load_table_uncertainty(m: &LoadedModel) -> Result<TableUncertainty, DataE
             "the model is an effective table, not a raw closed-wing + flapping pair: it has no per-cell standard deviations to draw from (use a model.toml written by `model build`)",
         ));
     };
-    let is_csv = m
-        .path
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("csv"));
-    if is_csv {
-        return Err(DataError::file(&m.path, "expected a model.toml"));
-    }
     let (cp, fp, _) = side_file_paths(&m.path)?;
     for p in [&cp, &fp] {
         if !exists(p) {
