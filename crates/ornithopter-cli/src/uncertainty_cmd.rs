@@ -4,11 +4,8 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
-use ornithopter::limits::human_count;
-use ornithopter::limits::MAX_UNCERTAINTY_SAMPLES;
-use ornithopter::limits::MAX_UNCERTAINTY_STEPS;
 use ornithopter::models::Vehicle;
 use ornithopter::pipeline::uncertainty_files::flight_spread;
 use ornithopter::pipeline::uncertainty_files::load_table_uncertainty;
@@ -82,23 +79,6 @@ pub enum SpreadArg {
     Sem,
     /// Sample standard deviation.
     Std,
-}
-
-/// `--samples` against the limits, with what it implies.
-fn check_samples(samples: u64, opts: &UncertaintyOptions) -> Result<()> {
-    if samples == 0 || samples > MAX_UNCERTAINTY_SAMPLES {
-        bail!("--samples must be 1 to {MAX_UNCERTAINTY_SAMPLES} (docs/limits.md), got {samples}");
-    }
-    let steps = opts.total_steps();
-    if steps > MAX_UNCERTAINTY_STEPS as f64 {
-        bail!(
-            "--samples {samples} (plus the nominal model) x {} duties x 15 s flights is {} steps, above the limit of {} (docs/limits.md)",
-            opts.duties_pct.len(),
-            human_count(steps),
-            human_count(MAX_UNCERTAINTY_STEPS as f64)
-        );
-    }
-    Ok(())
 }
 
 /// The std tables of `m`, refused with the missing file named.
@@ -420,7 +400,7 @@ pub fn run(a: UncertaintyArgs) -> Result<()> {
         },
         ..UncertaintyOptions::default()
     };
-    check_samples(a.samples, &opts)?;
+    crate::checks::uncertainty_samples(a.samples, opts.duties_pct.len(), opts.total_steps())?;
     let m = load(&a.model)?;
     let u = table_uncertainty(&m)?;
     let nominal = Vehicle {
