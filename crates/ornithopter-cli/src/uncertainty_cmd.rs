@@ -298,7 +298,7 @@ pub fn uncertainty_csv(r: &UncertaintyResult) -> String {
 /// `flights.csv`: every perturbed flight, sample-major.
 fn flights_csv(r: &UncertaintyResult) -> String {
     let mut s = String::from(
-        "sample,duty_pct,status,airspeed_mps,aoa_deg,pitch_deg,settled,out_of_grid_lookups,trim_passively_stable\n",
+        "sample,duty_pct,status,airspeed_mps,aoa_deg,pitch_deg,settled,out_of_grid_lookups,trim_passively_stable,failure\n",
     );
     for f in &r.flights {
         let (status, st, oog) = match &f.end {
@@ -311,8 +311,13 @@ fn flights_csv(r: &UncertaintyResult) -> String {
         let v = |g: fn(&ornithopter::studies::sweep::SteadyState) -> f64| {
             st.as_ref().map_or(String::new(), |s| fmt(g(s)))
         };
+        let why = f
+            .end
+            .as_ref()
+            .and_then(|e| e.failure.as_ref())
+            .map_or(String::new(), |w| format!("\"{}\"", w.replace('"', "'")));
         s.push_str(&format!(
-            "{},{},{status},{},{},{},{},{oog},{}\n",
+            "{},{},{status},{},{},{},{},{oog},{},{why}\n",
             f.sample,
             fmt(f.duty_pct),
             v(|s| s.airspeed_mps),
