@@ -1,0 +1,392 @@
+"""Gymnasium environments over the Rust batch engine.
+
+``ornithopter/AltitudeHold-v0`` (:class:`AltitudeHoldEnv`): the sagittal H2Bird starts near
+its trim at ``trim_duty_pct`` with a seeded perturbation and must hold the altitude it
+started from (``target_z_m``, 0 m) and the trim airspeed, with the wing-drive duty cycle as
+its only control. One environment step is one control period of 0.01 s (10 RK4 steps at
+1 kHz, the report's rate).
+
+- observation (float32, shape (6,)): ``[dz_m, climb_rate_mps, airspeed_error_mps, aoa_rad,
+  theta_rad, q_radps]``: height above the set-point (m), world vertical speed (m/s, up
+  positive), airspeed minus its set-point (m/s), angle of attack (rad), pitch (rad,
+  nose-up positive), pitch rate (rad/s).
+- action (float32, shape (1,)): duty cycle, percent, inside the model's duty grid
+  (``Model.duty_range_pct``, 0 to 100 % for the bundled model). Out-of-space or NaN actions
+  raise ``ValueError`` (they are not clipped).
+- reward: ``1 - (dz_m / max_dz_m)**2 - speed_weight * min(1, (airspeed_error_mps /
+  speed_scale_mps)**2)`` per step (defaults 1 m, 0.25, 0.5 m/s): at most 1, positive while
+  near the set-points; 0 on a step that diverged.
+- terminated: ``|dz_m| > max_dz_m``, or the vehicle diverged (airspeed > 50 m/s, pitch
+  rate > 200 rad/s), left a grid axis whose policy is ``error``, or became non-finite
+  (``info["status"]`` says which: 1, 2, 3).
+- truncated: after ``max_episode_steps`` steps (default 1000, 10 s).
+- reset(seed=..., options=...): options may hold ``target_z_m`` (m) and
+  ``target_airspeed_mps`` (m/s); any other key raises ``ValueError``.
+- domain randomisation: ``domain_randomization={"mass_kg": 0.1, "iyy_kgm2": 0.2,
+  "pitch_damping_per_s": 0.2}`` draws each named body parameter per episode uniformly
+  within +-that fraction of the model's value (seeded by the reset's seed).
+
+:class:`AltitudeHoldVectorEnv` is the native vector version (one Rust batch, not N
+environments), autoreset mode ``SAME_STEP``; :class:`SB3VecEnv` adapts it to
+stable-baselines3's ``VecEnv``.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Dict, Optional, Tuple
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from . import _ornithopter as _core
+
+_DR_KEYS = ("mass_kg", "iyy_kgm2", "pitch_damping_per_s")
+_RESET_OPTIONS = ("target_z_m", "target_airspeed_mps")
+_INIT_NOISE_KEYS = ("dz_m", "airspeed_mps", "pitch_deg", "q_dps")
+_DEFAULT_INIT_NOISE = {"dz_m": 0.3, "airspeed_mps": 0.2, "pitch_deg": 5.0, "q_dps": 10.0}
+
+
+def _check_keys(name: str, d: Dict[str, Any], allowed) -> None:
+    if not isinstance(d, dict):
+        raise TypeError(f"{name}: expected a dict, got {type(d).__name__}")
+    for k in d:
+        if k not in allowed:
+            raise ValueError(f"{name}: unknown key {k!r}; expected one of {', '.join(allowed)}")
+
+
+def _finite(name: str, v: Any, lo: float = -np.inf, hi: float = np.inf) -> float:
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        raise TypeError(f"{name}: expected a number, got {type(v).__name__}") from None
+    if not (np.isfinite(f) and lo <= f <= hi):
+        raise ValueError(f"{name}: expected a finite number between {lo} and {hi}, got {v}")
+    return f
+
+
+class _AltitudeHoldCore:
+    """What the single and the vector environment share: the batch, the spaces, resets."""
+
+    def _setup(
+        self,
+        num_envs: int,
+        model,
+        trim_duty_pct: float,
+        target_airspeed_mps: Optional[float],
+        max_dz_m: float,
+        max_episode_steps: int,
+        step_s: float,
+        substeps: int,
+        init_noise: Optional[Dict[str, float]],
+        domain_randomization: Optional[Dict[str, float]],
+    ) -> None:
+        from . import _model, trim
+
+        self.model = _model(model)
+        lo, hi = self.model.duty_range_pct
+        self.trim_duty_pct = _finite("trim_duty_pct", trim_duty_pct, lo, hi)
+        self._trim = trim(self.trim_duty_pct, self.model)
+        self.target_airspeed_mps = (
+            self._trim["airspeed_mps"]
+            if target_airspeed_mps is None
+            else _finite("target_airspeed_mps", target_airspeed_mps, 0.0, 50.0)
+        )
+        if not isinstance(max_episode_steps, (int, np.integer)) or max_episode_steps < 1:
+            raise ValueError(f"max_episode_steps: expected an integer >= 1, got {max_episode_steps!r}")
+        noise = dict(_DEFAULT_INIT_NOISE)
+        if init_noise is not None:
+            _check_keys("init_noise", init_noise, _INIT_NOISE_KEYS)
+            for k, v in init_noise.items():
+                noise[k] = _finite(f"init_noise[{k!r}]", v, 0.0)
+        self._noise = noise
+        self._dr = {}
+        if domain_randomization is not None:
+            _check_keys("domain_randomization", domain_randomization, _DR_KEYS)
+            for k, v in domain_randomization.items():
+                self._dr[k] = _finite(f"domain_randomization[{k!r}]", v, 0.0, 0.9)
+        self._batch = _core.Batch(
+            self.model,
+            int(num_envs),
+            step_s=step_s,
+            substeps=substeps,
+            max_dz_m=max_dz_m,
+            max_steps=int(max_episode_steps),
+        )
+        self._batch.target_airspeed_mps[:] = self.target_airspeed_mps
+        self.dt = self._batch.control_period_s
+        self._duty_lo = np.float32(lo)
+        self._duty_hi = np.float32(hi)
+        self._single_action_space = spaces.Box(
+            low=np.array([lo], np.float32), high=np.array([hi], np.float32), dtype=np.float32
+        )
+        self._single_observation_space = spaces.Box(-np.inf, np.inf, shape=(6,), dtype=np.float32)
+
+    def _reset_envs(self, idx: np.ndarray, rng: np.random.Generator, options: Optional[dict]) -> None:
+        t = self._trim
+        k = len(idx)
+        nz = self._noise
+        dz = rng.uniform(-nz["dz_m"], nz["dz_m"], k)
+        v0 = t["airspeed_mps"]
+        scale = 1.0 + rng.uniform(-nz["airspeed_mps"], nz["airspeed_mps"], k) / v0
+        theta = np.deg2rad(t["pitch_deg"] + rng.uniform(-nz["pitch_deg"], nz["pitch_deg"], k))
+        q = np.deg2rad(rng.uniform(-nz["q_dps"], nz["q_dps"], k))
+        tz = np.zeros(k)
+        tv = np.full(k, self.target_airspeed_mps)
+        if options:
+            _check_keys("options", options, _RESET_OPTIONS)
+            if "target_z_m" in options:
+                tz[:] = _finite("options['target_z_m']", options["target_z_m"], -1e4, 1e4)
+            if "target_airspeed_mps" in options:
+                tv[:] = _finite("options['target_airspeed_mps']", options["target_airspeed_mps"], 0.0, 50.0)
+        states = np.empty((k, 6))
+        states[:, 0] = 0.0
+        states[:, 1] = tz + dz
+        states[:, 2] = t["u_mps"] * scale
+        states[:, 3] = t["w_mps"] * scale
+        states[:, 4] = theta
+        states[:, 5] = q
+        idx = np.ascontiguousarray(idx, dtype=np.int64)
+        b = self._batch
+        b.target_z_m[idx] = tz
+        b.target_airspeed_mps[idx] = tv
+        if self._dr:
+            m = self.model
+            def draw(key, base):
+                f = self._dr.get(key, 0.0)
+                return base * (1.0 + rng.uniform(-f, f, k)) if f > 0 else np.full(k, base)
+            b.set_bodies(
+                idx,
+                draw("mass_kg", m.mass_kg),
+                draw("iyy_kgm2", m.iyy_kgm2),
+                draw("pitch_damping_per_s", m.pitch_damping_per_s),
+            )
+        b.set_states(idx, states)
+
+
+class AltitudeHoldEnv(_AltitudeHoldCore, gym.Env):
+    """``ornithopter/AltitudeHold-v0``: hold altitude and airspeed with the duty cycle.
+    See the module docstring for the spaces, reward, termination and options."""
+
+    metadata = {"render_modes": [], "render_fps": 100}
+
+    def __init__(
+        self,
+        model=None,
+        *,
+        trim_duty_pct: float = 85.0,
+        target_airspeed_mps: Optional[float] = None,
+        max_dz_m: float = 1.0,
+        max_episode_steps: int = 1000,
+        step_s: float = 0.001,
+        substeps: int = 10,
+        init_noise: Optional[Dict[str, float]] = None,
+        domain_randomization: Optional[Dict[str, float]] = None,
+        render_mode: Optional[str] = None,
+    ):
+        if render_mode is not None:
+            raise ValueError(f"render_mode: this environment does not render, got {render_mode!r}")
+        self._setup(1, model, trim_duty_pct, target_airspeed_mps, max_dz_m, max_episode_steps,
+                    step_s, substeps, init_noise, domain_randomization)
+        self.action_space = self._single_action_space
+        self.observation_space = self._single_observation_space
+        self._duty = np.zeros(1)
+        self._idx = np.zeros(1, np.int64)
+
+    def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
+        super().reset(seed=seed)
+        self._reset_envs(self._idx, self.np_random, options)
+        return self._batch.obs[0].copy(), {"status": 0}
+
+    def step(self, action):
+        a = np.asarray(action)
+        if a.shape not in ((1,), ()):
+            raise ValueError(f"action: expected shape (1,) (duty_pct), got {a.shape}")
+        if not np.issubdtype(a.dtype, np.number):
+            raise TypeError(f"action: expected a number array, got dtype {a.dtype}")
+        d = float(a.reshape(-1)[0])
+        if not (np.isfinite(d) and self._duty_lo <= d <= self._duty_hi):
+            raise ValueError(
+                f"action: expected a finite duty_pct in the action space [{self._duty_lo}, {self._duty_hi}] %, got {d}"
+            )
+        self._duty[0] = d
+        b = self._batch
+        b.step(self._duty)
+        info = {"status": int(b.status[0])}
+        return (b.obs[0].copy(), float(b.reward[0]), bool(b.terminated[0]), bool(b.truncated[0]), info)
+
+
+class AltitudeHoldVectorEnv(_AltitudeHoldCore, gym.vector.VectorEnv):
+    """The native vector version of AltitudeHold-v0: ``num_envs`` vehicles in one Rust
+    batch, stepped in one call with the GIL released. Autoreset mode ``SAME_STEP``: a
+    finished sub-environment is reset inside the step that finished it; its last
+    observation is in ``info["final_obs"]`` (mask ``info["_final_obs"]``)."""
+
+    metadata = {"autoreset_mode": gym.vector.AutoresetMode.SAME_STEP, "render_modes": []}
+
+    def __init__(
+        self,
+        num_envs: int = 1024,
+        model=None,
+        *,
+        trim_duty_pct: float = 85.0,
+        target_airspeed_mps: Optional[float] = None,
+        max_dz_m: float = 1.0,
+        max_episode_steps: int = 1000,
+        step_s: float = 0.001,
+        substeps: int = 10,
+        init_noise: Optional[Dict[str, float]] = None,
+        domain_randomization: Optional[Dict[str, float]] = None,
+    ):
+        if not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
+            raise ValueError(f"num_envs: expected an integer >= 1, got {num_envs!r}")
+        self._setup(num_envs, model, trim_duty_pct, target_airspeed_mps, max_dz_m, max_episode_steps,
+                    step_s, substeps, init_noise, domain_randomization)
+        self.num_envs = int(num_envs)
+        self.single_action_space = self._single_action_space
+        self.single_observation_space = self._single_observation_space
+        self.action_space = gym.vector.utils.batch_space(self.single_action_space, self.num_envs)
+        self.observation_space = gym.vector.utils.batch_space(self.single_observation_space, self.num_envs)
+        self._all = np.arange(self.num_envs, dtype=np.int64)
+        self._np_random = None
+
+    def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
+        if seed is not None:
+            if not isinstance(seed, (int, np.integer)):
+                raise TypeError(f"seed: expected an int (one seed for the whole batch), got {type(seed).__name__}")
+            self._np_random, self._np_random_seed = gym.utils.seeding.np_random(int(seed))
+        elif self._np_random is None:
+            self._np_random, self._np_random_seed = gym.utils.seeding.np_random()
+        self._options = options
+        self._reset_envs(self._all, self._np_random, options)
+        return self._batch.obs.copy(), {}
+
+    def step(self, actions):
+        a = np.asarray(actions)
+        n = self.num_envs
+        if a.shape not in ((n, 1), (n,)):
+            raise ValueError(f"actions: expected shape ({n}, 1) (one duty_pct per sub-environment), got {a.shape}")
+        if not np.issubdtype(a.dtype, np.floating):
+            raise TypeError(f"actions: expected a float array, got dtype {a.dtype}")
+        duty = np.ascontiguousarray(a.reshape(n), dtype=np.float64)
+        if not (np.all(duty >= self._duty_lo) and np.all(duty <= self._duty_hi)):
+            bad = int(np.flatnonzero(~((duty >= self._duty_lo) & (duty <= self._duty_hi)))[0])
+            raise ValueError(
+                f"actions: element {bad} is {duty[bad]}; expected finite duties in the action space [{self._duty_lo}, {self._duty_hi}] %"
+            )
+        b = self._batch
+        b.step(duty)
+        obs = b.obs.copy()
+        reward = b.reward.astype(np.float64)
+        term = b.terminated.copy()
+        trunc = b.truncated.copy()
+        infos: Dict[str, Any] = {}
+        done = term | trunc
+        if done.any():
+            idx = np.flatnonzero(done)
+            final_obs = np.empty(n, dtype=object)
+            final_obs[idx] = list(obs[idx])
+            infos["final_obs"] = final_obs
+            infos["_final_obs"] = done
+            infos["status"] = b.status.copy()
+            infos["_status"] = done
+            opts = self._options if self._options else None
+            self._reset_envs(idx, self._np_random, opts)
+            obs[idx] = b.obs[idx]
+        return obs, reward, term, trunc, infos
+
+
+class SB3VecEnv:
+    """Adapts :class:`AltitudeHoldVectorEnv` to stable-baselines3's ``VecEnv`` protocol
+    (``reset() -> obs``, ``step_async``/``step_wait -> obs, rewards, dones, infos``, a list
+    of dicts with ``terminal_observation`` and ``TimeLimit.truncated``). stable-baselines3
+    rejects Gymnasium ``VectorEnv``s, hence this. Use :func:`make_sb3_vec_env` to get a
+    subclass of SB3's ``VecEnv`` when stable-baselines3 is installed."""
+
+    def __init__(self, venv: AltitudeHoldVectorEnv):
+        self.venv = venv
+        self.num_envs = venv.num_envs
+        self.observation_space = venv.single_observation_space
+        self.action_space = venv.single_action_space
+        self._actions = None
+        self._seed: Optional[int] = None
+        self.render_mode = None
+
+    def seed(self, seed: Optional[int] = None):
+        self._seed = seed
+        return [seed] * self.num_envs
+
+    def reset(self):
+        obs, _ = self.venv.reset(seed=self._seed)
+        self._seed = None
+        return obs
+
+    def step_async(self, actions):
+        self._actions = actions
+
+    def step_wait(self):
+        actions = np.asarray(self._actions, dtype=np.float32).reshape(self.num_envs, 1)
+        obs, rew, term, trunc, info = self.venv.step(actions)
+        dones = term | trunc
+        infos = [{} for _ in range(self.num_envs)]
+        if dones.any():
+            for i in np.flatnonzero(dones):
+                infos[i]["terminal_observation"] = info["final_obs"][i]
+                infos[i]["TimeLimit.truncated"] = bool(trunc[i] and not term[i])
+        return obs, rew.astype(np.float32), dones, infos
+
+    def step(self, actions):
+        self.step_async(actions)
+        return self.step_wait()
+
+    def close(self):
+        self.venv.close()
+
+    def get_attr(self, attr_name, indices=None):
+        return [getattr(self.venv, attr_name)] * len(self._indices(indices))
+
+    def set_attr(self, attr_name, value, indices=None):
+        setattr(self.venv, attr_name, value)
+
+    def env_method(self, method_name, *args, indices=None, **kwargs):
+        return [getattr(self.venv, method_name)(*args, **kwargs)] * len(self._indices(indices))
+
+    def env_is_wrapped(self, wrapper_class, indices=None):
+        return [False] * len(self._indices(indices))
+
+    def get_images(self):
+        return [None] * self.num_envs
+
+    def _indices(self, indices):
+        if indices is None:
+            return range(self.num_envs)
+        if isinstance(indices, int):
+            return [indices]
+        return indices
+
+
+def make_sb3_vec_env(venv: AltitudeHoldVectorEnv):
+    """An instance of a subclass of ``stable_baselines3.common.vec_env.VecEnv`` over
+    ``venv`` (needs stable-baselines3: ``pip install stable-baselines3``)."""
+    try:
+        from stable_baselines3.common.vec_env import VecEnv
+    except ImportError as e:
+        raise ImportError("make_sb3_vec_env needs stable-baselines3: pip install stable-baselines3") from e
+
+    class _Adapter(SB3VecEnv, VecEnv):
+        def __init__(self, v):
+            SB3VecEnv.__init__(self, v)
+            VecEnv.__init__(self, v.num_envs, v.single_observation_space, v.single_action_space)
+
+    return _Adapter(venv)
+
+
+def register_envs() -> None:
+    """Registers the environments (done on ``import ornithopter``)."""
+    if "ornithopter/AltitudeHold-v0" not in gym.registry:
+        gym.register(
+            id="ornithopter/AltitudeHold-v0",
+            entry_point="ornithopter.envs:AltitudeHoldEnv",
+            vector_entry_point="ornithopter.envs:AltitudeHoldVectorEnv",
+            max_episode_steps=None,
+        )

@@ -1,0 +1,505 @@
+//! `simulate`, `trim` and `linearize`.
+
+use numpy::{PyArray1, PyArray2};
+use ornithopter::analysis::linear::LinearModel;
+use ornithopter::analysis::trim::{solve_trim, TrimPoint};
+use ornithopter::control::{
+    ConstantDuty, ControlError, Controller, PidAltitudeHold, ScheduledDuty,
+};
+use ornithopter::integrate::Integrator;
+use ornithopter::models::sagittal::SagittalState;
+use ornithopter::sim::{simulate as lib_simulate, SimConfig, SimOutcome, Termination};
+use pyo3::exceptions::PyTypeError;
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyTuple};
+
+use crate::model::{bad_arg, check_positive, check_within, sim_err, Model};
+
+/// The columns of `ornithopter simulate`'s CSV, in its order.
+pub const FLIGHT_COLUMNS: [&str; 14] = [
+    "t_s",
+    "x_m",
+    "z_m",
+    "u_mps",
+    "w_mps",
+    "theta_deg",
+    "q_dps",
+    "airspeed_mps",
+    "aoa_deg",
+    "duty_pct",
+    "thrust_n",
+    "lift_n",
+    "moment_nmm",
+    "flight_path_deg",
+];
+
+/// A Python callable flying the vehicle: `controller(t_s, state) -> duty_pct`.
+struct PyController<'py> {
+    f: Bound<'py, PyAny>,
+    err: Option<PyErr>,
+    calls: u64,
+}
+
+impl Controller for PyController<'_> {
+    fn duty_pct(&mut self, t_s: f64, s: &SagittalState) -> Result<f64, ControlError> {
+        self.calls += 1;
+        let fail = |reason: String| ControlError::Failed { t_s, reason };
+        let args = (
+            t_s,
+            (s.x_m, s.z_m, s.u_mps, s.w_mps, s.theta_rad, s.q_radps),
+        );
+        match self.f.call1(args).and_then(|r| r.extract::<f64>()) {
+            Ok(v) => Ok(v),
+            Err(e) => {
+                let msg = e.to_string();
+                self.err = Some(e);
+                Err(fail(format!("the Python controller raised {msg}")))
+            }
+        }
+    }
+}
+
+fn row_columns(out: &SimOutcome) -> [Vec<f64>; 14] {
+    let n = out.samples.len();
+    let mut c: [Vec<f64>; 14] = std::array::from_fn(|_| Vec::with_capacity(n));
+    for p in &out.samples {
+        let st = p.state;
+        let v = [
+            p.t_s,
+            st.x_m,
+            st.z_m,
+            st.u_mps,
+            st.w_mps,
+            st.theta_rad.to_degrees(),
+            st.q_radps.to_degrees(),
+            st.airspeed_mps(),
+            st.aoa_rad().to_degrees(),
+            p.duty_pct,
+            p.forces.thrust_n,
+            p.forces.lift_n,
+            p.forces.moment_nm * 1e3,
+            st.flight_path_rad().to_degrees(),
+        ];
+        for (col, x) in c.iter_mut().zip(v) {
+            col.push(x);
+        }
+    }
+    c
+}
+
+/// Settings of `simulate` checked as the CLI checks its flags (Python names).
+pub struct SimRequest {
+    pub cfg: SimConfig,
+    pub init: SagittalState,
+}
+
+#[allow(clippy::too_many_arguments)]
+pub fn sim_request(
+    duration_s: f64,
+    x_m: f64,
+    z_m: f64,
+    vx_mps: f64,
+    vz_mps: f64,
+    pitch_deg: f64,
+    q_dps: f64,
+    integrator: &str,
+    step_s: Option<f64>,
+    control_period_s: f64,
+    record_every_s: f64,
+    ground_z_m: Option<f64>,
+) -> PyResult<SimRequest> {
+    let d = SimConfig::default();
+    let lim = ornithopter::limits::MAX_POSITION_M;
+    for (n, v) in [("x_m", x_m), ("z_m", z_m)] {
+        check_within(n, v, -lim, lim, "m")?;
+    }
+    for (n, v) in [("vx_mps", vx_mps), ("vz_mps", vz_mps)] {
+        check_within(
+            n,
+            v,
+            -d.max_airspeed_mps,
+            d.max_airspeed_mps,
+            "m/s (the divergence bound)",
+        )?;
+    }
+    check_within("pitch_deg", pitch_deg, -360.0, 360.0, "degrees")?;
+    let maxq = d.max_pitch_rate_radps.to_degrees();
+    check_within(
+        "q_dps",
+        q_dps,
+        -maxq,
+        maxq,
+        "degrees/s (the divergence bound)",
+    )?;
+    check_positive("duration_s", duration_s, "s")?;
+    check_positive("record_every_s", record_every_s, "s")?;
+    check_positive("control_period_s", control_period_s, "s")?;
+    let integ = match integrator {
+        "rk4" => {
+            let h = step_s.unwrap_or(0.001);
+            check_positive("step_s", h, "s")?;
+            Integrator::rk4_with_fixed_step_s(h)
+        }
+        "dopri" => {
+            if step_s.is_some() {
+                return Err(bad_arg("step_s", "is not used with integrator='dopri' (it chooses its own steps and samples every 1 ms)"));
+            }
+            Integrator::dormand_prince()
+        }
+        other => {
+            return Err(bad_arg(
+                "integrator",
+                format!("expected 'rk4' or 'dopri', got {other:?}"),
+            ))
+        }
+    };
+    if let Some(zg) = ground_z_m {
+        check_within("ground_z_m", zg, -lim, lim, "m")?;
+        if zg > z_m {
+            return Err(bad_arg("ground_z_m", format!("{zg} is above the starting height z_m {z_m}: the flight would start under the ground")));
+        }
+    }
+    let cfg = SimConfig {
+        duration_s,
+        integrator: integ,
+        control_period_s,
+        record_every_s,
+        ground_z_m,
+        ..SimConfig::default()
+    };
+    let init = SagittalState::from_world_velocity(
+        x_m,
+        z_m,
+        vx_mps,
+        vz_mps,
+        pitch_deg.to_radians(),
+        q_dps.to_radians(),
+    );
+    Ok(SimRequest { cfg, init })
+}
+
+/// Flies one sagittal flight; see `simulate` in `__init__.pyi`.
+#[pyfunction]
+#[pyo3(signature = (model, *, duty_pct=None, duration_s=15.0, x_m=0.0, z_m=0.0, vx_mps=0.85, vz_mps=0.0,
+    pitch_deg=40.0, q_dps=0.0, controller=None, schedule=None, target_z_m=None,
+    kp_pct_per_m=None, ki_pct_per_m_s=None, kd_pct_per_mps=None, control_period_s=None,
+    integrator="rk4", step_s=None, record_every_s=0.01, ground_z_m=None))]
+#[allow(clippy::too_many_arguments)]
+pub fn simulate<'py>(
+    py: Python<'py>,
+    model: &Model,
+    duty_pct: Option<f64>,
+    duration_s: f64,
+    x_m: f64,
+    z_m: f64,
+    vx_mps: f64,
+    vz_mps: f64,
+    pitch_deg: f64,
+    q_dps: f64,
+    controller: Option<Bound<'py, PyAny>>,
+    schedule: Option<Vec<(f64, f64)>>,
+    target_z_m: Option<f64>,
+    kp_pct_per_m: Option<f64>,
+    ki_pct_per_m_s: Option<f64>,
+    kd_pct_per_mps: Option<f64>,
+    control_period_s: Option<f64>,
+    integrator: &str,
+    step_s: Option<f64>,
+    record_every_s: f64,
+    ground_z_m: Option<f64>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let controller = match controller {
+        Some(c) => c,
+        None => pyo3::types::PyString::new(py, "constant").into_any(),
+    };
+    let kind: String = if controller.is_callable() {
+        "callable".into()
+    } else {
+        controller.extract::<String>().map_err(|_| {
+            PyTypeError::new_err(format!(
+                "controller: expected 'constant', 'schedule', 'pid' or a callable (t_s, state) -> duty_pct, got {}",
+                controller.get_type().name().map(|n| n.to_string()).unwrap_or_default()
+            ))
+        })?
+    };
+    if !["constant", "schedule", "pid", "callable"].contains(&kind.as_str()) {
+        return Err(bad_arg(
+            "controller",
+            format!("expected 'constant', 'schedule', 'pid' or a callable, got {kind:?}"),
+        ));
+    }
+    let unused = |name: &str, set: bool, why: &str| -> PyResult<()> {
+        if set {
+            Err(bad_arg(name, format!("is not used {why}")))
+        } else {
+            Ok(())
+        }
+    };
+    unused(
+        "schedule",
+        schedule.is_some() && kind != "schedule",
+        "without controller='schedule'",
+    )?;
+    unused(
+        "duty_pct",
+        duty_pct.is_some() && (kind == "schedule" || kind == "callable"),
+        "with a schedule or a callable controller (it gives the duty)",
+    )?;
+    for (n, v) in [
+        ("target_z_m", target_z_m),
+        ("kp_pct_per_m", kp_pct_per_m),
+        ("ki_pct_per_m_s", ki_pct_per_m_s),
+        ("kd_pct_per_mps", kd_pct_per_mps),
+    ] {
+        unused(n, v.is_some() && kind != "pid", "without controller='pid'")?;
+        if let Some(v) = v {
+            if n == "target_z_m" {
+                let lim = ornithopter::limits::MAX_POSITION_M;
+                check_within(n, v, -lim, lim, "m")?;
+            } else {
+                check_within(n, v, -1e6, 1e6, "(percent of duty per unit of error)")?;
+            }
+        }
+    }
+    unused(
+        "control_period_s",
+        control_period_s.is_some() && kind == "constant",
+        "with controller='constant' (the duty never changes)",
+    )?;
+    let req = sim_request(
+        duration_s,
+        x_m,
+        z_m,
+        vx_mps,
+        vz_mps,
+        pitch_deg,
+        q_dps,
+        integrator,
+        step_s,
+        control_period_s.unwrap_or(0.001),
+        record_every_s,
+        ground_z_m,
+    )?;
+    let duty = match (kind.as_str(), duty_pct) {
+        ("constant" | "pid", Some(d)) => {
+            model.check_duty("duty_pct", d)?;
+            d
+        }
+        ("constant" | "pid", None) => {
+            return Err(bad_arg(
+                "duty_pct",
+                format!("is required with controller='{kind}'"),
+            ))
+        }
+        _ => 0.0,
+    };
+    let vehicle = &model.vehicle;
+    let cfg = &req.cfg;
+    let init = req.init;
+    let (out, calls) = match kind.as_str() {
+        "callable" => {
+            let mut c = PyController {
+                f: controller,
+                err: None,
+                calls: 0,
+            };
+            let r = lib_simulate(vehicle, &mut c, init, cfg);
+            if let Some(e) = c.err.take() {
+                return Err(e);
+            }
+            (r.map_err(|e| sim_err("simulation failed", &e))?, c.calls)
+        }
+        "schedule" => {
+            let pairs = schedule
+                .ok_or_else(|| bad_arg("schedule", "is required with controller='schedule'"))?;
+            for &(t, d) in &pairs {
+                if !(t.is_finite() && t >= 0.0) {
+                    return Err(bad_arg(
+                        "schedule",
+                        format!("time {t} in ({t}, {d}) must be a finite, non-negative time in s"),
+                    ));
+                }
+                model.check_duty(&format!("schedule ({t}, {d}) duty"), d)?;
+            }
+            let mut c = ScheduledDuty::new(pairs).map_err(|e| bad_arg("schedule", e))?;
+            (
+                py.detach(|| lib_simulate(vehicle, &mut c, init, cfg))
+                    .map_err(|e| sim_err("simulation failed", &e))?,
+                0,
+            )
+        }
+        "pid" => {
+            let mut c = PidAltitudeHold::new(target_z_m.unwrap_or(0.0), duty).with_gains(
+                kp_pct_per_m.unwrap_or(40.0),
+                ki_pct_per_m_s.unwrap_or(0.3),
+                kd_pct_per_mps.unwrap_or(60.0),
+            );
+            (
+                py.detach(|| lib_simulate(vehicle, &mut c, init, cfg))
+                    .map_err(|e| sim_err("simulation failed", &e))?,
+                0,
+            )
+        }
+        _ => {
+            let mut c = ConstantDuty { duty_pct: duty };
+            (
+                py.detach(|| lib_simulate(vehicle, &mut c, init, cfg))
+                    .map_err(|e| sim_err("simulation failed", &e))?,
+                0,
+            )
+        }
+    };
+    flight_dict(py, &out, calls)
+}
+
+fn flight_dict<'py>(py: Python<'py>, out: &SimOutcome, calls: u64) -> PyResult<Bound<'py, PyDict>> {
+    let cols = row_columns(out);
+    let columns = PyDict::new(py);
+    for (name, c) in FLIGHT_COLUMNS.iter().zip(cols) {
+        columns.set_item(*name, PyArray1::from_vec(py, c))?;
+    }
+    let meta = PyDict::new(py);
+    match out.termination {
+        Termination::Completed => {
+            meta.set_item("termination", "completed")?;
+            meta.set_item("ground_contact_t_s", py.None())?;
+        }
+        Termination::GroundContact { t_s } => {
+            meta.set_item("termination", "ground_contact")?;
+            meta.set_item("ground_contact_t_s", t_s)?;
+        }
+    }
+    let g = out.out_of_grid;
+    meta.set_item("out_of_grid_lookups", g.total())?;
+    let d = out.duty_saturation;
+    meta.set_item("control_steps", d.control_steps)?;
+    meta.set_item("duty_below_limit_steps", d.below_steps)?;
+    meta.set_item("duty_above_limit_steps", d.above_steps)?;
+    meta.set_item("controller_calls", calls)?;
+    let r = PyDict::new(py);
+    r.set_item("columns", columns)?;
+    r.set_item("meta", meta)?;
+    Ok(r)
+}
+
+fn trim_dict<'py>(py: Python<'py>, t: &TrimPoint) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("duty_pct", t.duty_pct)?;
+    d.set_item("airspeed_mps", t.airspeed_mps)?;
+    d.set_item("aoa_deg", t.aoa_rad.to_degrees())?;
+    d.set_item("pitch_deg", t.pitch_rad.to_degrees())?;
+    d.set_item("flight_path_deg", t.flight_path_rad.to_degrees())?;
+    d.set_item("u_mps", t.u_mps)?;
+    d.set_item("w_mps", t.w_mps)?;
+    d.set_item("thrust_n", t.forces.thrust_n)?;
+    d.set_item("lift_n", t.forces.lift_n)?;
+    d.set_item("moment_nmm", t.forces.moment_nm * 1e3)?;
+    d.set_item("residual", t.residual)?;
+    d.set_item("passively_stable", t.passively_stable)?;
+    let modes: Vec<Bound<'py, PyDict>> = t
+        .modes
+        .iter()
+        .map(|m| {
+            let md = PyDict::new(py);
+            md.set_item("re_per_s", m.re_per_s)?;
+            md.set_item("im_radps", m.im_radps)?;
+            md.set_item("damping_ratio", m.damping_ratio)?;
+            md.set_item("period_s", m.period_s)?;
+            Ok(md)
+        })
+        .collect::<PyResult<_>>()?;
+    d.set_item("modes", modes)?;
+    Ok(d)
+}
+
+fn solve(py: Python<'_>, model: &Model, duty_pct: f64) -> PyResult<TrimPoint> {
+    model.check_duty("duty_pct", duty_pct)?;
+    let v = &model.vehicle;
+    py.detach(|| solve_trim(v, duty_pct))
+        .map_err(|e| sim_err("trim failed", &e))
+}
+
+/// Equilibrium at a duty cycle; see `trim` in `__init__.pyi`.
+#[pyfunction]
+pub fn trim<'py>(py: Python<'py>, model: &Model, duty_pct: f64) -> PyResult<Bound<'py, PyDict>> {
+    let t = solve(py, model, duty_pct)?;
+    trim_dict(py, &t)
+}
+
+/// Linearisation of equation 1.1 about the trim at `duty_pct`; see `__init__.pyi`.
+#[pyfunction]
+pub fn linearize<'py>(
+    py: Python<'py>,
+    model: &Model,
+    duty_pct: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let t = solve(py, model, duty_pct)?;
+    let lm = LinearModel::about(&model.vehicle, &t);
+    let a = PyArray2::from_vec2(
+        py,
+        &(0..6)
+            .map(|r| (0..6).map(|c| lm.a[(r, c)]).collect())
+            .collect::<Vec<Vec<f64>>>(),
+    )
+    .map_err(|e| sim_err("linearize", &e))?;
+    let b = PyArray2::from_vec2(
+        py,
+        &(0..6).map(|r| vec![lm.b[r]]).collect::<Vec<Vec<f64>>>(),
+    )
+    .map_err(|e| sim_err("linearize", &e))?;
+    let d = PyDict::new(py);
+    d.set_item("A", a)?;
+    d.set_item("B", b)?;
+    d.set_item(
+        "states",
+        PyTuple::new(py, ["x_m", "z_m", "u_mps", "w_mps", "theta_rad", "q_radps"])?,
+    )?;
+    d.set_item("inputs", PyTuple::new(py, ["duty_pct"])?)?;
+    d.set_item("trim", trim_dict(py, &t)?)?;
+    d.set_item("passively_stable", lm.passively_stable)?;
+    d.set_item("kinks", lm.kinks.clone())?;
+    d.set_item("out_of_grid", lm.out_of_grid)?;
+    Ok(d)
+}
+
+/// Times `simulate` inside Rust (no Python on the way), for the call-overhead
+/// benchmark: the median of `repeats` runs of a constant-duty flight, s.
+#[pyfunction]
+#[pyo3(signature = (model, duty_pct, duration_s, repeats=5))]
+pub fn _rust_simulate_time_s(
+    py: Python<'_>,
+    model: &Model,
+    duty_pct: f64,
+    duration_s: f64,
+    repeats: u32,
+) -> PyResult<f64> {
+    model.check_duty("duty_pct", duty_pct)?;
+    check_positive("duration_s", duration_s, "s")?;
+    if !(1..=1000).contains(&repeats) {
+        return Err(bad_arg(
+            "repeats",
+            format!("must be 1 to 1000, got {repeats}"),
+        ));
+    }
+    let cfg = SimConfig {
+        duration_s,
+        ..SimConfig::default()
+    };
+    let v = &model.vehicle;
+    py.detach(|| {
+        let mut times = Vec::new();
+        for _ in 0..repeats {
+            let t0 = std::time::Instant::now();
+            let r = lib_simulate(
+                v,
+                &mut ConstantDuty { duty_pct },
+                SagittalState::report_initial(),
+                &cfg,
+            );
+            times.push(t0.elapsed().as_secs_f64());
+            r.map_err(|e| sim_err("simulation failed", &e))?;
+        }
+        times.sort_by(|a, b| a.total_cmp(b));
+        Ok(times[times.len() / 2])
+    })
+}

@@ -1,0 +1,28 @@
+//! Python bindings of the ornithopter library (the `ornithopter._ornithopter` extension
+//! module): thin wrappers, no physics of their own. The Python package around it
+//! (`python/ornithopter`) adds the Gymnasium environments.
+
+mod batch;
+pub mod engine;
+mod flight;
+mod model;
+
+use pyo3::prelude::*;
+
+#[pymodule]
+fn _ornithopter(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add("OrnithopterError", py.get_type::<model::OrnithopterError>())?;
+    m.add("ModelError", py.get_type::<model::ModelError>())?;
+    m.add("SimulationError", py.get_type::<model::SimulationError>())?;
+    m.add("FLIGHT_COLUMNS", flight::FLIGHT_COLUMNS.to_vec())?;
+    m.add_class::<model::Model>()?;
+    m.add_class::<batch::Batch>()?;
+    m.add_function(wrap_pyfunction!(model::load_model, m)?)?;
+    m.add_function(wrap_pyfunction!(flight::simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(flight::trim, m)?)?;
+    m.add_function(wrap_pyfunction!(flight::linearize, m)?)?;
+    m.add_function(wrap_pyfunction!(flight::_rust_simulate_time_s, m)?)?;
+    Ok(())
+}
