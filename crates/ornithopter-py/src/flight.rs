@@ -294,6 +294,10 @@ pub fn simulate<'py>(
         _ => 0.0,
     };
     let vehicle = &model.vehicle;
+    // The budget (steps, rows) and the body, refused before any work as the CLI does.
+    req.cfg
+        .check(vehicle, &req.init)
+        .map_err(|e| pyo3::exceptions::PyValueError::new_err(crate::model::chain("", &e)))?;
     let cfg = &req.cfg;
     let init = req.init;
     let (out, calls) = match kind.as_str() {
