@@ -6,6 +6,7 @@ mod batch;
 pub mod engine;
 mod flight;
 mod model;
+mod studies;
 
 use pyo3::prelude::*;
 
@@ -24,5 +25,12 @@ fn _ornithopter(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(flight::trim, m)?)?;
     m.add_function(wrap_pyfunction!(flight::linearize, m)?)?;
     m.add_function(wrap_pyfunction!(flight::_rust_simulate_time_s, m)?)?;
+    m.add("FLIGHT3D_COLUMNS", studies::FLIGHT3D_COLUMNS.to_vec())?;
+    m.add_class::<studies::WindowScenario>()?;
+    m.add_function(wrap_pyfunction!(studies::sysid, m)?)?;
+    m.add_function(wrap_pyfunction!(studies::window_scenario, m)?)?;
+    m.add_function(wrap_pyfunction!(studies::window_success_map, m)?)?;
+    m.add_function(wrap_pyfunction!(studies::reachable_set, m)?)?;
+    m.add_function(wrap_pyfunction!(studies::simulate3d, m)?)?;
     Ok(())
 }

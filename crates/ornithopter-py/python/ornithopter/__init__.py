@@ -14,7 +14,12 @@ import numpy as np
 
 from . import _ornithopter as _core
 from ._ornithopter import (  # noqa: F401  (re-exported)
+    FLIGHT3D_COLUMNS,
     FLIGHT_COLUMNS,
+    WindowScenario,
+    reachable_set,
+    window_scenario,
+    window_success_map,
     Batch,
     Model,
     ModelError,
@@ -26,7 +31,14 @@ from ._ornithopter import (  # noqa: F401  (re-exported)
 
 __all__ = [
     "Batch",
+    "FLIGHT3D_COLUMNS",
     "FLIGHT_COLUMNS",
+    "WindowScenario",
+    "reachable_set",
+    "simulate3d",
+    "sysid",
+    "window_scenario",
+    "window_success_map",
     "Flight",
     "Model",
     "ModelError",
@@ -72,7 +84,7 @@ class Flight(dict):
             import pandas as pd
         except ImportError as e:  # pragma: no cover - depends on the environment
             raise ImportError("Flight.to_pandas() needs pandas: pip install pandas") from e
-        return pd.DataFrame({k: self[k] for k in FLIGHT_COLUMNS})
+        return pd.DataFrame(dict(self))
 
     def __repr__(self) -> str:
         n = len(self["t_s"]) if "t_s" in self else 0
@@ -141,6 +153,37 @@ def linearize(duty_pct: float, model: Optional[Model] = None) -> Dict[str, Any]:
     """Equation 1.1 linearised about the trim at ``duty_pct``: ``A`` (6, 6) and ``B`` (6, 1)
     float64 arrays (states x_m, z_m, u_mps, w_mps, theta_rad, q_radps; input duty_pct)."""
     return _core.linearize(_model(model), float(duty_pct))
+
+
+def _f64_array(name: str, x: Any) -> np.ndarray:
+    a = np.asarray(x)
+    if a.dtype == object or not (np.issubdtype(a.dtype, np.floating) or np.issubdtype(a.dtype, np.integer)):
+        raise TypeError(f"{name}: expected a 1-D array of numbers, got dtype {a.dtype}")
+    if a.ndim != 1:
+        raise ValueError(f"{name}: expected a 1-D array, got shape {a.shape}")
+    return np.ascontiguousarray(a, dtype=np.float64)
+
+
+def sysid(time_s, reference_rad, measured_rad, *, fit_delay: bool = False, speed_mps: float = 1.2) -> Dict[str, Any]:
+    """Fits the heading model (report eq. 1.2: K, R and optionally a delay) to a step
+    response given as three 1-D arrays of equal length: time (s, strictly increasing),
+    reference heading (rad), measured heading (rad). As ``ornithopter yaw sysid``."""
+    return _core.sysid(
+        _f64_array("time_s", time_s),
+        _f64_array("reference_rad", reference_rad),
+        _f64_array("measured_rad", measured_rad),
+        fit_delay=bool(fit_delay),
+        speed_mps=float(speed_mps),
+    )
+
+
+def simulate3d(model: Optional[Model] = None, **kwargs: Any) -> Flight:
+    """Flies the 3-D body, as ``ornithopter simulate3d`` (same flags with underscores);
+    the columns are that command's CSV columns (``FLIGHT3D_COLUMNS``). See ``__init__.pyi``."""
+    if "duty_pct" not in kwargs:
+        raise ValueError("duty_pct: is required")
+    r = _core.simulate3d(_model(model), **kwargs)
+    return Flight(r["columns"], r["meta"])
 
 
 from . import envs as envs  # noqa: E402  (registers the Gymnasium environments)

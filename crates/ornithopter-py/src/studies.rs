@@ -1,0 +1,547 @@
+//! `sysid`, the window scenario with its Monte Carlo success map and reachable set, and
+//! `simulate3d`.
+
+use std::path::PathBuf;
+
+use numpy::{PyArray1, PyReadonlyArray1};
+use ornithopter::analysis::sysid::{fit_step_response, StepLog, SysIdOptions};
+use ornithopter::analysis::trim::solve_trim;
+use ornithopter::models::body3d::{Input3d, State3d, Vehicle3d};
+use ornithopter::models::sagittal::SagittalState;
+use ornithopter::models::wind::{
+    DrydenParams, Gust, Severity, TurbulenceSeries, WindField, MAX_WIND_MPS,
+};
+use ornithopter::models::Vehicle;
+use ornithopter::sim::three_d::{simulate3d as lib_simulate3d, Sim3dConfig};
+use ornithopter::studies::reachability::reachable_set as lib_reachable_set;
+use ornithopter::studies::window::{
+    batch_size, success_map as lib_success_map, SuccessMapOptions, WindowSim, OUTCOME_REASONS,
+};
+use ornithopter::studies::window_scenario::load_scenario;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::model::{bad_arg, chain, check_positive, check_within, sim_err, Model, ModelError};
+
+fn f64_slice<'a>(name: &str, a: &'a PyReadonlyArray1<'_, f64>) -> PyResult<&'a [f64]> {
+    a.as_slice()
+        .map_err(|_| bad_arg(name, "must be a contiguous 1-D float64 array"))
+}
+
+/// Fits the heading model (eq. 1.2) to a step response; see `__init__.pyi`.
+#[pyfunction]
+#[pyo3(signature = (time_s, reference_rad, measured_rad, *, fit_delay=false, speed_mps=1.2))]
+pub fn sysid<'py>(
+    py: Python<'py>,
+    time_s: PyReadonlyArray1<'py, f64>,
+    reference_rad: PyReadonlyArray1<'py, f64>,
+    measured_rad: PyReadonlyArray1<'py, f64>,
+    fit_delay: bool,
+    speed_mps: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    check_within("speed_mps", speed_mps, 0.0, 100.0, "m/s")?;
+    check_positive("speed_mps", speed_mps, "m/s")?;
+    let t = f64_slice("time_s", &time_s)?;
+    let r = f64_slice("reference_rad", &reference_rad)?;
+    let m = f64_slice("measured_rad", &measured_rad)?;
+    for (name, v) in [("reference_rad", r), ("measured_rad", m)] {
+        if v.len() != t.len() {
+            return Err(bad_arg(
+                name,
+                format!(
+                    "expected length {} (that of time_s), got {}",
+                    t.len(),
+                    v.len()
+                ),
+            ));
+        }
+    }
+    for (name, v) in [("time_s", t), ("reference_rad", r), ("measured_rad", m)] {
+        if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+            return Err(bad_arg(
+                name,
+                format!("element {i} is {}; every value must be finite", v[i]),
+            ));
+        }
+    }
+    if let Some(i) = t.windows(2).position(|w| w[1] <= w[0]) {
+        return Err(bad_arg(
+            "time_s",
+            format!(
+                "must be strictly increasing; element {} ({}) is not after element {i} ({})",
+                i + 1,
+                t[i + 1],
+                t[i]
+            ),
+        ));
+    }
+    let log = StepLog {
+        time_s: t.to_vec(),
+        reference_rad: r.to_vec(),
+        measured_rad: m.to_vec(),
+    };
+    let opts = SysIdOptions {
+        fit_delay,
+        speed_mps,
+    };
+    let fit = py
+        .detach(|| fit_step_response(&log, &opts))
+        .map_err(|e| sim_err("cannot fit the step response", &e))?;
+    let d = PyDict::new(py);
+    d.set_item("k", fit.k)?;
+    d.set_item("k_std", fit.k_std)?;
+    d.set_item("r_s", fit.r_s)?;
+    d.set_item("r_s_std", fit.r_s_std)?;
+    d.set_item("delay_s", fit.delay_s)?;
+    d.set_item("delay_s_std", fit.delay_s_std)?;
+    d.set_item("delay_fitted", fit.delay_fitted)?;
+    d.set_item("rms_residual_rad", fit.rms_residual_rad)?;
+    d.set_item("samples", fit.samples)?;
+    d.set_item("step_time_s", fit.step_time_s)?;
+    d.set_item("step_amplitude_rad", fit.step_amplitude_rad)?;
+    d.set_item("rise_time_s", fit.rise_time_s)?;
+    d.set_item("measured_rise_time_s", fit.measured_rise_time_s)?;
+    d.set_item("min_turn_radius_m", fit.min_turn_radius_m)?;
+    d.set_item("speed_mps", fit.speed_mps)?;
+    Ok(d)
+}
+
+/// The window-traversal scenario (yaw plane); see `WindowScenario` in `__init__.pyi`.
+#[pyclass(module = "ornithopter._ornithopter", frozen)]
+pub struct WindowScenario {
+    pub sim: WindowSim,
+}
+
+#[pymethods]
+impl WindowScenario {
+    /// The scenario's default Monte Carlo grid spacing, m.
+    #[getter]
+    fn montecarlo_grid_m(&self) -> f64 {
+        self.sim.scenario.study.montecarlo_grid_m
+    }
+    /// The scenario's default reachable-set grid spacing, m.
+    #[getter]
+    fn reachable_grid_m(&self) -> f64 {
+        self.sim.scenario.study.reachable_grid_m
+    }
+    /// The scenario's default trials per cell.
+    #[getter]
+    fn trials(&self) -> u64 {
+        self.sim.scenario.study.trials
+    }
+    /// The scenario's default seed.
+    #[getter]
+    fn seed(&self) -> u64 {
+        self.sim.scenario.study.seed
+    }
+    /// The scenario as TOML text (every key, with its value).
+    fn to_toml(&self) -> PyResult<String> {
+        toml_text(&self.sim.scenario)
+    }
+}
+
+fn toml_text(s: &ornithopter::studies::window::WindowScenario) -> PyResult<String> {
+    toml::to_string(s).map_err(|e| bad_arg("scenario", e))
+}
+
+/// Loads a window scenario (the bundled defaults, the report's set-up, when `path` is
+/// None) with `overrides` such as `"camera.latency_s=0.1"` (the CLI's `--set`).
+#[pyfunction]
+#[pyo3(signature = (path=None, overrides=Vec::new()))]
+pub fn window_scenario(path: Option<PathBuf>, overrides: Vec<String>) -> PyResult<WindowScenario> {
+    let sc = load_scenario(path.as_deref(), &overrides)
+        .map_err(|e| ModelError::new_err(chain("cannot load the scenario", &e)))?;
+    let sim = WindowSim::new(&sc).map_err(|e| sim_err("invalid scenario", &e))?;
+    Ok(WindowScenario { sim })
+}
+
+fn scenario_or_default(s: Option<&WindowScenario>) -> PyResult<WindowSim> {
+    match s {
+        Some(s) => Ok(s.sim.clone()),
+        None => Ok(window_scenario(None, Vec::new())?.sim),
+    }
+}
+
+/// The Monte Carlo success map (Figure 4.5); see `__init__.pyi`.
+#[pyfunction]
+#[pyo3(signature = (scenario=None, *, grid_m=None, trials=None, seed=None))]
+pub fn window_success_map<'py>(
+    py: Python<'py>,
+    scenario: Option<&WindowScenario>,
+    grid_m: Option<f64>,
+    trials: Option<u64>,
+    seed: Option<u64>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let sim = scenario_or_default(scenario)?;
+    let st = &sim.scenario.study;
+    let opts = SuccessMapOptions {
+        grid_m: grid_m.unwrap_or(st.montecarlo_grid_m),
+        trials: trials.unwrap_or(st.trials),
+        seed: seed.unwrap_or(st.seed),
+    };
+    check_positive("grid_m", opts.grid_m, "m")?;
+    if opts.trials == 0 {
+        return Err(bad_arg("trials", "must be at least 1"));
+    }
+    if let Err(m) = batch_size(&sim.scenario, opts.grid_m, opts.trials) {
+        return Err(bad_arg(
+            "grid_m",
+            format!("{} with trials {}: expected {m}", opts.grid_m, opts.trials),
+        ));
+    }
+    let cells = py.detach(|| lib_success_map(&sim, &opts, &|_| {}));
+    let d = PyDict::new(py);
+    let col = |f: &dyn Fn(&ornithopter::studies::window::CellResult) -> f64| {
+        cells.iter().map(f).collect::<Vec<f64>>()
+    };
+    let colu = |f: &dyn Fn(&ornithopter::studies::window::CellResult) -> u64| {
+        cells.iter().map(f).collect::<Vec<u64>>()
+    };
+    d.set_item("x_m", PyArray1::from_vec(py, col(&|c| c.x_m)))?;
+    d.set_item("y_m", PyArray1::from_vec(py, col(&|c| c.y_m)))?;
+    d.set_item("trials", PyArray1::from_vec(py, colu(&|c| c.trials)))?;
+    d.set_item("successes", PyArray1::from_vec(py, colu(&|c| c.successes)))?;
+    d.set_item(
+        "probability",
+        PyArray1::from_vec(py, col(&|c| c.probability)),
+    )?;
+    for (k, name) in OUTCOME_REASONS.iter().enumerate().skip(1) {
+        d.set_item(
+            *name,
+            PyArray1::from_vec(py, colu(&|c| c.outcome_counts[k])),
+        )?;
+    }
+    Ok(d)
+}
+
+/// The geometric and closed-loop reachable sets (Figure 4.4); see `__init__.pyi`.
+#[pyfunction]
+#[pyo3(signature = (scenario=None, *, grid_m=None))]
+pub fn reachable_set<'py>(
+    py: Python<'py>,
+    scenario: Option<&WindowScenario>,
+    grid_m: Option<f64>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let sim = scenario_or_default(scenario)?;
+    let grid = grid_m.unwrap_or(sim.scenario.study.reachable_grid_m);
+    check_positive("grid_m", grid, "m")?;
+    if let Err(m) = batch_size(&sim.scenario, grid, 1) {
+        return Err(bad_arg("grid_m", format!("{grid}: expected {m}")));
+    }
+    let cells = py.detach(|| lib_reachable_set(&sim, grid, &|_| {}));
+    let d = PyDict::new(py);
+    d.set_item(
+        "x_m",
+        PyArray1::from_vec(py, cells.iter().map(|c| c.x_m).collect()),
+    )?;
+    d.set_item(
+        "y_m",
+        PyArray1::from_vec(py, cells.iter().map(|c| c.y_m).collect()),
+    )?;
+    d.set_item(
+        "geometric_feasible",
+        PyArray1::from_vec(py, cells.iter().map(|c| c.geometric_feasible).collect()),
+    )?;
+    d.set_item(
+        "closed_loop_success",
+        PyArray1::from_vec(py, cells.iter().map(|c| c.closed_loop_success).collect()),
+    )?;
+    d.set_item(
+        "outcome",
+        cells.iter().map(|c| c.outcome).collect::<Vec<_>>(),
+    )?;
+    Ok(d)
+}
+
+/// The columns of `ornithopter simulate3d`'s CSV, in its order.
+pub const FLIGHT3D_COLUMNS: [&str; 19] = [
+    "t_s",
+    "x_m",
+    "y_m",
+    "z_m",
+    "roll_deg",
+    "pitch_deg",
+    "heading_deg",
+    "u_mps",
+    "v_mps",
+    "w_mps",
+    "p_dps",
+    "q_dps",
+    "r_dps",
+    "airspeed_mps",
+    "aoa_deg",
+    "sideslip_deg",
+    "duty_pct",
+    "heading_command_deg",
+    "elevator_deg",
+];
+
+fn vec3(name: &str, v: (f64, f64, f64)) -> PyResult<[f64; 3]> {
+    let a = [v.0, v.1, v.2];
+    for x in a {
+        if !(x.is_finite() && x.abs() <= MAX_WIND_MPS) {
+            return Err(bad_arg(
+                name,
+                format!("component {x} must be a finite speed within +-{MAX_WIND_MPS} m/s"),
+            ));
+        }
+    }
+    Ok(a)
+}
+
+/// Flies the 3-D body; see `simulate3d` in `__init__.pyi`.
+#[pyfunction]
+#[pyo3(signature = (model, *, duty_pct, heading_command_deg=None, heading_step_deg=None,
+    heading_step_at_s=None, elevator_deg=0.0, wind_mps=None, gusts=Vec::new(), turbulence=None,
+    turbulence_altitude_m=None, seed=None, duration_s=15.0, x_m=0.0, y_m=0.0, z_m=0.0,
+    vx_mps=0.85, vz_mps=0.0, pitch_deg=40.0, q_dps=0.0, heading_deg=0.0, step_s=0.001,
+    record_every_s=0.01))]
+#[allow(clippy::too_many_arguments)]
+pub fn simulate3d<'py>(
+    py: Python<'py>,
+    model: &Model,
+    duty_pct: f64,
+    heading_command_deg: Option<f64>,
+    heading_step_deg: Option<f64>,
+    heading_step_at_s: Option<f64>,
+    elevator_deg: f64,
+    wind_mps: Option<(f64, f64, f64)>,
+    gusts: Vec<(f64, f64, (f64, f64, f64))>,
+    turbulence: Option<String>,
+    turbulence_altitude_m: Option<f64>,
+    seed: Option<u64>,
+    duration_s: f64,
+    x_m: f64,
+    y_m: f64,
+    z_m: f64,
+    vx_mps: f64,
+    vz_mps: f64,
+    pitch_deg: f64,
+    q_dps: f64,
+    heading_deg: f64,
+    step_s: f64,
+    record_every_s: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let lim = ornithopter::limits::MAX_POSITION_M;
+    for (n, v) in [("x_m", x_m), ("y_m", y_m), ("z_m", z_m)] {
+        check_within(n, v, -lim, lim, "m")?;
+    }
+    check_within("vx_mps", vx_mps, -50.0, 50.0, "m/s (the divergence bound)")?;
+    check_within("vz_mps", vz_mps, -50.0, 50.0, "m/s (the divergence bound)")?;
+    check_within("pitch_deg", pitch_deg, -360.0, 360.0, "degrees")?;
+    check_within("heading_deg", heading_deg, -360.0, 360.0, "degrees")?;
+    let maxq = 200f64.to_degrees();
+    check_within(
+        "q_dps",
+        q_dps,
+        -maxq,
+        maxq,
+        "degrees/s (the divergence bound)",
+    )?;
+    check_within("elevator_deg", elevator_deg, -45.0, 45.0, "degrees")?;
+    if let Some(h) = heading_command_deg {
+        check_within("heading_command_deg", h, -3600.0, 3600.0, "degrees")?;
+        if heading_step_deg.is_some() {
+            return Err(bad_arg(
+                "heading_step_deg",
+                "excludes heading_command_deg: give a constant command or a step",
+            ));
+        }
+    }
+    if let Some(h) = heading_step_deg {
+        check_within("heading_step_deg", h, -3600.0, 3600.0, "degrees")?;
+    }
+    if heading_step_at_s.is_some() && heading_step_deg.is_none() {
+        return Err(bad_arg(
+            "heading_step_at_s",
+            "is not used without heading_step_deg",
+        ));
+    }
+    if seed.is_some() && turbulence.is_none() {
+        return Err(bad_arg("seed", "is not used without turbulence"));
+    }
+    if turbulence_altitude_m.is_some() && turbulence.is_none() {
+        return Err(bad_arg(
+            "turbulence_altitude_m",
+            "is not used without turbulence",
+        ));
+    }
+    check_positive("duration_s", duration_s, "s")?;
+    check_positive("step_s", step_s, "s")?;
+    check_positive("record_every_s", record_every_s, "s")?;
+    let step_at_s = heading_step_at_s.unwrap_or(0.5);
+    check_within(
+        "heading_step_at_s",
+        step_at_s,
+        0.0,
+        duration_s,
+        "s (inside the flight)",
+    )?;
+    let cfg = Sim3dConfig {
+        duration_s,
+        step_s,
+        control_period_s: step_s,
+        record_every_s,
+        ..Sim3dConfig::default()
+    };
+    cfg.check()
+        .map_err(|e| pyo3::exceptions::PyValueError::new_err(chain("", &e)))?;
+    model.check_duty("duty_pct", duty_pct)?;
+    let steady = match wind_mps {
+        Some(w) => vec3("wind_mps", w)?,
+        None => [0.0; 3],
+    };
+    let v2 = Vehicle {
+        body: model.vehicle.body,
+        aero: model.vehicle.aero.clone(),
+    };
+    let vehicle = Vehicle3d::with_default_lateral(model.vehicle.body, model.vehicle.aero.clone());
+    let reference_speed = solve_trim(&v2, duty_pct)
+        .map(|t| t.airspeed_mps)
+        .unwrap_or(vx_mps.hypot(vz_mps))
+        .max(0.1);
+    let mut gs = Vec::new();
+    for (k, &(start_s, ramp_length_m, amp)) in gusts.iter().enumerate() {
+        let g = Gust {
+            start_s,
+            ramp_length_m,
+            amplitude_mps: vec3(&format!("gusts[{k}] amplitude"), amp)?,
+            penetration_speed_mps: reference_speed,
+        };
+        g.validate()
+            .map_err(|e| bad_arg(&format!("gusts[{k}]"), chain("", &e)))?;
+        if ramp_length_m > lim {
+            return Err(bad_arg(
+                &format!("gusts[{k}]"),
+                format!("ramp length {ramp_length_m} m is beyond {lim} m"),
+            ));
+        }
+        if start_s >= duration_s {
+            return Err(bad_arg(&format!("gusts[{k}]"), format!("starts at {start_s} s, at or after the end of the flight (duration_s {duration_s}): it would do nothing")));
+        }
+        gs.push(g);
+    }
+    let heading0 = heading_deg.to_radians();
+    let turb = match turbulence.as_deref() {
+        None => None,
+        Some(name) => {
+            let sev = match name {
+                "light" => Severity::Light,
+                "moderate" => Severity::Moderate,
+                "severe" => Severity::Severe,
+                other => {
+                    return Err(bad_arg(
+                        "turbulence",
+                        format!("expected 'light', 'moderate' or 'severe', got {other:?}"),
+                    ))
+                }
+            };
+            let alt = turbulence_altitude_m.unwrap_or(2.0);
+            check_within(
+                "turbulence_altitude_m",
+                alt,
+                0.0,
+                304.8,
+                "m (the low-altitude model's range, 1000 ft)",
+            )?;
+            let p = DrydenParams::low_altitude(sev, alt)
+                .map_err(|e| bad_arg("turbulence", chain("", &e)))?;
+            Some(
+                TurbulenceSeries::generate(
+                    &p,
+                    reference_speed,
+                    -heading0,
+                    duration_s,
+                    step_s.max(0.01),
+                    seed.unwrap_or(2013),
+                )
+                .map_err(|e| bad_arg("turbulence", chain("", &e)))?,
+            )
+        }
+    };
+    let wind = WindField {
+        steady_mps: steady,
+        gusts: gs,
+        turbulence: turb,
+    };
+    wind.validate()
+        .map_err(|e| bad_arg("wind", chain("", &e)))?;
+    let hold = heading0 / vehicle.heading.k;
+    let elevator = elevator_deg.to_radians();
+    let command_at = move |t: f64| match (heading_command_deg, heading_step_deg) {
+        (Some(h), _) => h.to_radians(),
+        (None, Some(step)) if t >= step_at_s => hold + step.to_radians(),
+        _ => hold,
+    };
+    let planar = SagittalState::from_world_velocity(
+        x_m,
+        z_m,
+        vx_mps,
+        vz_mps,
+        pitch_deg.to_radians(),
+        q_dps.to_radians(),
+    );
+    let initial = State3d::from_euler(
+        [x_m, y_m, z_m],
+        0.0,
+        planar.theta_rad,
+        heading0,
+        [planar.u_mps, 0.0, planar.w_mps],
+        [0.0, planar.q_radps, 0.0],
+    );
+    let out = py
+        .detach(|| {
+            let mut pilot = |t: f64, _s: &State3d| {
+                Ok(Input3d {
+                    duty_pct,
+                    heading_command_rad: command_at(t),
+                    elevator_rad: elevator,
+                })
+            };
+            lib_simulate3d(&vehicle, &mut pilot, initial, &wind, &cfg)
+        })
+        .map_err(|e| sim_err("simulation failed", &e))?;
+    let n = out.samples.len();
+    let mut cols: Vec<Vec<f64>> = (0..19).map(|_| Vec::with_capacity(n)).collect();
+    for s in &out.samples {
+        let (roll, pitch, _) = s.state.euler_rad();
+        let p = s.state.position_m;
+        let v = s.state.velocity_body_mps;
+        let w = s.state.rates_body_radps;
+        let row = [
+            s.t_s,
+            p[0],
+            p[1],
+            p[2],
+            roll.to_degrees(),
+            pitch.to_degrees(),
+            s.aux.heading_rad.to_degrees(),
+            v[0],
+            v[1],
+            v[2],
+            w[0].to_degrees(),
+            w[1].to_degrees(),
+            w[2].to_degrees(),
+            s.aux.airspeed_mps,
+            s.aux.aoa_rad.to_degrees(),
+            s.aux.sideslip_rad.to_degrees(),
+            s.input.duty_pct,
+            s.input.heading_command_rad.to_degrees(),
+            s.input.elevator_rad.to_degrees(),
+        ];
+        for (c, x) in cols.iter_mut().zip(row) {
+            c.push(x);
+        }
+    }
+    let columns = PyDict::new(py);
+    for (name, c) in FLIGHT3D_COLUMNS.iter().zip(cols) {
+        columns.set_item(*name, PyArray1::from_vec(py, c))?;
+    }
+    let meta = PyDict::new(py);
+    meta.set_item("out_of_grid_lookups", out.out_of_grid.total())?;
+    meta.set_item("tail_saturated_steps", out.tail_saturated_steps)?;
+    let r = PyDict::new(py);
+    r.set_item("columns", columns)?;
+    r.set_item("meta", meta)?;
+    Ok(r)
+}
