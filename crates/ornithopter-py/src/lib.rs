@@ -7,6 +7,7 @@ pub mod engine;
 mod flight;
 mod model;
 mod studies;
+mod window_env;
 
 use pyo3::prelude::*;
 
@@ -27,6 +28,7 @@ fn _ornithopter(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(flight::_rust_simulate_time_s, m)?)?;
     m.add("FLIGHT3D_COLUMNS", studies::FLIGHT3D_COLUMNS.to_vec())?;
     m.add_class::<studies::WindowScenario>()?;
+    m.add_class::<window_env::WindowTask>()?;
     m.add_function(wrap_pyfunction!(studies::sysid, m)?)?;
     m.add_function(wrap_pyfunction!(studies::window_scenario, m)?)?;
     m.add_function(wrap_pyfunction!(studies::window_success_map, m)?)?;

@@ -199,6 +199,18 @@ pub fn check_body(b: &BodyParams) -> PyResult<()> {
         .map_err(|e| PyValueError::new_err(format!("body parameters: {e}")))
 }
 
+/// The bundled model.
+pub fn load_model_inner() -> PyResult<Model> {
+    let p = PathBuf::from(ornithopter::formats::io::BUNDLED_MODEL);
+    let loaded =
+        lib_load_model(&p).map_err(|e| ModelError::new_err(chain("cannot load the model", &e)))?;
+    let vehicle = Vehicle {
+        body: loaded.body,
+        aero: loaded.aero.clone(),
+    };
+    Ok(Model { loaded, vehicle })
+}
+
 /// Loads a model: the bundled, reconstructed H2Bird when `path` is None, else a
 /// `model.toml` or a long-form effective CSV (as written by `ornithopter model export`).
 ///

@@ -9,7 +9,7 @@ from gymnasium.utils.env_checker import check_env
 import ornithopter as o
 from ornithopter.envs import AltitudeHoldEnv, AltitudeHoldVectorEnv, SB3VecEnv
 
-SINGLE_ENVS = ["ornithopter/AltitudeHold-v0"]
+SINGLE_ENVS = ["ornithopter/AltitudeHold-v0", "ornithopter/Window-v0", "ornithopter/Window3d-v0"]
 
 
 @pytest.mark.parametrize("env_id", SINGLE_ENVS)
@@ -19,7 +19,8 @@ def test_check_env_passes(env_id):
 
 
 def test_registered_on_import():
-    assert "ornithopter/AltitudeHold-v0" in gym.registry
+    for env_id in SINGLE_ENVS:
+        assert env_id in gym.registry
 
 
 def test_seeded_resets_repeat():
@@ -159,3 +160,59 @@ def test_sb3_adapter_is_a_vecenv_when_sb3_is_installed():
     v = make_sb3_vec_env(AltitudeHoldVectorEnv(2))
     assert isinstance(v, VecEnv)
     v.reset()
+
+
+def _fly(env, seed, action):
+    obs, _ = env.reset(seed=seed)
+    traj = [obs]
+    while True:
+        obs, r, term, trunc, info = env.step(action)
+        traj.append(obs)
+        if term or trunc:
+            return np.array(traj), r, term, trunc, info
+
+
+@pytest.mark.parametrize("three_d", [False, True])
+def test_window_env_episodes_end_with_an_outcome_and_repeat_for_a_seed(three_d):
+    env = gym.make("ornithopter/Window3d-v0" if three_d else "ornithopter/Window-v0").unwrapped
+    a = np.array([0.0, 85.0] if three_d else [0.0], np.float32)
+    t1, r1, term, trunc, info = _fly(env, 5, a)
+    t2, r2, *_ = _fly(env, 5, a)
+    np.testing.assert_array_equal(t1, t2)
+    assert r1 == r2
+    assert info["outcome"] in ("success", "missed", "left_view", "wall", "timeout", "low", "high", "floor", "ceiling", "diverged")
+    assert (r1 == 1.0) == (info["outcome"] == "success")
+    assert trunc == (info["outcome"] == "timeout") and term != trunc
+    assert len(t1) > 3  # several guidance periods
+    assert t1[-1][3] == 1.0  # frames arrived
+    with pytest.raises(RuntimeError, match="call reset"):
+        env.step(a)
+
+
+def test_window_env_bad_input():
+    env = gym.make("ornithopter/Window-v0").unwrapped
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"action: expected shape \(1,\)"):
+        env.step(np.array([0.0, 85.0], np.float32))
+    with pytest.raises(ValueError, match="action: expected finite values"):
+        env.step(np.array([np.nan], np.float32))
+    with pytest.raises(ValueError, match="action: expected finite values"):
+        env.step(np.array([1e3], np.float32))
+    with pytest.raises(ValueError, match="options: unknown key 'wind'"):
+        env.reset(options={"wind": 1})
+    with pytest.raises(o.ModelError, match="unknown field"):
+        gym.make("ornithopter/Window-v0", overrides=["camera.latency=0.1"])
+    with pytest.raises(ValueError, match="model: is not used by the 2-D window task"):
+        gym.make("ornithopter/Window-v0", model=o.load_model())
+    env3 = gym.make("ornithopter/Window3d-v0", overrides=["window3d.max_duty_pct=95"]).unwrapped
+    assert env3.action_space.high[1] == 95.0
+    env3.reset(seed=0)
+    with pytest.raises(ValueError, match="action: expected finite values"):
+        env3.step(np.array([0.0, 99.0], np.float32))
+
+
+def test_window_env_noise_option():
+    env = gym.make("ornithopter/Window-v0").unwrapped
+    a, _ = env.reset(seed=3, options={"noise": False})
+    b, info = env.reset(seed=3, options={"noise": False})
+    np.testing.assert_array_equal(a, b)

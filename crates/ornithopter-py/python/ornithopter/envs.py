@@ -296,6 +296,76 @@ class AltitudeHoldVectorEnv(_AltitudeHoldCore, gym.vector.VectorEnv):
         return obs, reward, term, trunc, infos
 
 
+class WindowEnv(gym.Env):
+    """``ornithopter/Window-v0`` (2-D, yaw plane) and ``ornithopter/Window3d-v0`` (3-D body):
+    the camera-guided window traversal of the report's Chapter 4 with the agent as the
+    ground station's guidance law. One step is one guidance period (0.1 s at the default
+    10 Hz); the flight itself (camera frames, pixel noise, latencies, lost tracking, the
+    window, the walls) is the study's, flown by the library.
+
+    - observation (float32): ``[image_angle_rad, previous_image_angle_rad, frame_age_s,
+      has_frame, heading_command_rad, time_s]`` in 2-D: the vehicle's angle in the latest
+      camera frame that has arrived (right positive), the one of the frame before it,
+      how old the latest is (s), 1 once a frame has arrived, the last command sent (rad),
+      time since launch (s). 3-D appends ``[elevation_rad, previous_elevation_rad,
+      duty_pct]``. The station has no range: the camera gives angles only.
+    - action (float32): ``[heading_command_deg]`` within the scenario's
+      ``guidance.max_command_deg`` of the approach heading (0); 3-D adds ``duty_pct``
+      within the 3-D parameters' ``min_duty_pct`` to ``max_duty_pct``. Commands reach the
+      vehicle after the radio latency. Out-of-space or NaN actions raise ``ValueError``.
+    - reward: +1 on going through the window, -1 on any other end (missed, wall,
+      left_view; in 3-D also low, high, floor, ceiling, diverged), 0 otherwise.
+    - terminated: the flight ended (``info["outcome"]`` names how); truncated: the
+      scenario's time limit (``study.max_flight_s``, outcome ``timeout``).
+    - reset: a start cell, launch heading and launch noise drawn as the Monte Carlo study
+      draws them (seeded); options: ``noise`` (bool, default True: launch and pixel
+      noise); any other key raises ``ValueError``.
+    - ``overrides``: scenario settings as the CLI's ``--set`` (``"camera.latency_s=0.2"``;
+      3-D parameters as ``window3d.KEY=VALUE``).
+    """
+
+    metadata = {"render_modes": []}
+
+    def __init__(self, three_d: bool = False, *, model=None, scenario=None, overrides=(), render_mode=None):
+        if render_mode is not None:
+            raise ValueError(f"render_mode: this environment does not render, got {render_mode!r}")
+        if isinstance(overrides, str):
+            raise TypeError("overrides: expected a list of 'section.key=value' strings, got one string")
+        self.three_d = bool(three_d)
+        self._task = _core.WindowTask(self.three_d, model, scenario, [str(o) for o in overrides])
+        lo = np.array(self._task.action_low, np.float32)
+        hi = np.array(self._task.action_high, np.float32)
+        self.action_space = spaces.Box(lo, hi, dtype=np.float32)
+        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(self._task.obs_len,), dtype=np.float32)
+        self.dt = self._task.period_s
+        self._lo, self._hi = lo, hi
+        self._done = True
+
+    def reset(self, *, seed: Optional[int] = None, options: Optional[dict] = None):
+        super().reset(seed=seed)
+        noise = True
+        if options:
+            _check_keys("options", options, ("noise",))
+            noise = bool(options.get("noise", True))
+        s = int(self.np_random.integers(0, 2**63 - 1))
+        obs = self._task.reset(s, noise)
+        self._done = False
+        return obs, {"position_m": self._task.position_m}
+
+    def step(self, action):
+        a = np.asarray(action)
+        n = self.action_space.shape[0]
+        if a.shape != (n,):
+            raise ValueError(f"action: expected shape ({n},), got {a.shape}")
+        if not np.issubdtype(a.dtype, np.number):
+            raise TypeError(f"action: expected a number array, got dtype {a.dtype}")
+        a = a.astype(np.float64)
+        if not (np.all(np.isfinite(a)) and np.all(a >= self._lo) and np.all(a <= self._hi)):
+            raise ValueError(f"action: expected finite values in the action space [{self._lo}, {self._hi}], got {a}")
+        obs, reward, term, trunc, outcome = self._task.step(np.ascontiguousarray(a))
+        return obs, float(reward), bool(term), bool(trunc), {"outcome": outcome, "position_m": self._task.position_m}
+
+
 class SB3VecEnv:
     """Adapts :class:`AltitudeHoldVectorEnv` to stable-baselines3's ``VecEnv`` protocol
     (``reset() -> obs``, ``step_async``/``step_wait -> obs, rewards, dones, infos``, a list
@@ -390,3 +460,7 @@ def register_envs() -> None:
             vector_entry_point="ornithopter.envs:AltitudeHoldVectorEnv",
             max_episode_steps=None,
         )
+    if "ornithopter/Window-v0" not in gym.registry:
+        gym.register(id="ornithopter/Window-v0", entry_point="ornithopter.envs:WindowEnv", kwargs={"three_d": False})
+    if "ornithopter/Window3d-v0" not in gym.registry:
+        gym.register(id="ornithopter/Window3d-v0", entry_point="ornithopter.envs:WindowEnv", kwargs={"three_d": True})

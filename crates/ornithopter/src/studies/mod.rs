@@ -14,4 +14,5 @@ pub mod validate;
 pub mod window;
 pub mod window3d;
 pub mod window3d_scenario;
+pub mod window_episode;
 pub mod window_scenario;
