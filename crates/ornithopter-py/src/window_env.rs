@@ -18,6 +18,15 @@ use crate::model::{bad_arg, chain, sim_err, Model, ModelError};
 const OBS2: usize = 6;
 const OBS3: usize = 9;
 
+/// (observation, reward, terminated, truncated, outcome).
+type StepResult<'py> = (
+    Bound<'py, PyArray1<f32>>,
+    f64,
+    bool,
+    bool,
+    Option<&'static str>,
+);
+
 /// The window task; see `ornithopter.envs.WindowEnv`.
 #[pyclass(module = "ornithopter._ornithopter")]
 pub struct WindowTask {
@@ -264,13 +273,7 @@ impl WindowTask {
         &mut self,
         py: Python<'py>,
         action: PyReadonlyArray1<'py, f64>,
-    ) -> PyResult<(
-        Bound<'py, PyArray1<f32>>,
-        f64,
-        bool,
-        bool,
-        Option<&'static str>,
-    )> {
+    ) -> PyResult<StepResult<'py>> {
         let a = action
             .as_slice()
             .map_err(|_| bad_arg("action", "must be a contiguous float64 array"))?;
@@ -281,8 +284,8 @@ impl WindowTask {
                 format!("expected shape ({n},), got ({},)", a.len()),
             ));
         }
-        for i in 0..n {
-            if !(a[i].is_finite() && a[i] >= self.low[i] && a[i] <= self.high[i]) {
+        for (i, &x) in a.iter().enumerate() {
+            if !(x.is_finite() && x >= self.low[i] && x <= self.high[i]) {
                 let what = if i == 0 {
                     "heading_command_deg"
                 } else {
@@ -292,7 +295,7 @@ impl WindowTask {
                     "action",
                     format!(
                         "element {i} ({what}) is {}; expected a finite value in [{}, {}]",
-                        a[i], self.low[i], self.high[i]
+                        x, self.low[i], self.high[i]
                     ),
                 ));
             }

@@ -179,7 +179,7 @@ impl WindowEpisode {
     fn sense(&mut self) -> Option<Outcome> {
         let k = self.k;
         let dt = self.sch.dt_s;
-        if k % self.sch.frame_every == 0 {
+        if k.is_multiple_of(self.sch.frame_every) {
             let cam = &self.sim.camera;
             match cam.project_px(self.s.x_m, self.s.y_m) {
                 Some(u) if cam.column_in_image(u) => {
@@ -282,7 +282,7 @@ impl WindowEpisode {
                 self.outcome = Some(o);
                 return self.outcome;
             }
-            if self.k % self.sch.guidance_every == 0 {
+            if self.k.is_multiple_of(self.sch.guidance_every) {
                 return None;
             }
         }
@@ -388,7 +388,7 @@ impl Window3dEpisode {
     fn sense(&mut self) -> Option<Outcome3d> {
         let k = self.k;
         let dt = self.sch.dt_s;
-        if k % self.sch.frame_every == 0 {
+        if k.is_multiple_of(self.sch.frame_every) {
             let [x, yy, z] = self.position_m();
             let seen = self
                 .sim
@@ -564,7 +564,7 @@ impl Window3dEpisode {
                 self.outcome = Some(o);
                 return self.outcome;
             }
-            if self.k % self.sch.guidance_every == 0 {
+            if self.k.is_multiple_of(self.sch.guidance_every) {
                 return None;
             }
         }
