@@ -141,10 +141,13 @@ impl Batch {
         speed_scale_mps: f64,
         max_steps: u32,
     ) -> PyResult<Self> {
-        if !(1..=1 << 22).contains(&num_envs) {
+        if !(1..=1 << 20).contains(&num_envs) {
             return Err(bad_arg(
                 "num_envs",
-                format!("must be 1 to {}, got {num_envs}", 1 << 22),
+                format!(
+                    "must be 1 to {} (the arrays it allocates grow with it), got {num_envs}",
+                    1 << 20
+                ),
             ));
         }
         check_positive("step_s", step_s, "s")?;

@@ -156,7 +156,7 @@ def test_batch_matches_simulate_at_constant_duty():
     state = b.state  # allocated once, written in place
     for _ in range(100):  # 1 s
         b.step(np.full(3, 80.0))
-    assert b.state is not state or np.shares_memory(b.state, state)
+    assert b.state is state  # the same array, written in place
     for i in range(3):
         x, z, u, w, th, q = st[i]
         vx = u * np.cos(th) + w * np.sin(th)
@@ -214,3 +214,44 @@ def test_model_with_body():
     assert m.mass_kg == 0.015
     with pytest.raises(ValueError, match="body parameters"):
         o.load_model().with_body(mass_kg=-1.0)
+
+
+def test_batch_step_releases_the_gil():
+    import sys
+    import threading
+    import time
+
+    n = 1 << 15
+    b = o.Batch(o.load_model(), n)
+    b.set_states(np.arange(n, dtype=np.int64), _trim_states(n))
+    duty = np.full(n, 85.0)
+    in_step = threading.Event()
+    done = threading.Event()
+    step_s = []
+
+    def work():
+        in_step.set()
+        t0 = time.perf_counter()
+        b.step(duty)  # about 0.2 s of physics
+        step_s.append(time.perf_counter() - t0)
+        in_step.clear()
+        done.set()
+
+    old = sys.getswitchinterval()
+    sys.setswitchinterval(1e-5)
+    first = last = None
+    try:
+        t = threading.Thread(target=work)
+        t.start()
+        while not done.is_set():
+            if in_step.is_set():
+                now = time.perf_counter()
+                first = now if first is None else first
+                last = now
+        t.join()
+    finally:
+        sys.setswitchinterval(old)
+    # This thread ran Python during the call, not only at its edges: had step() held the
+    # GIL it could observe the call only before it started (a C call that holds the GIL,
+    # sum(range(3e7)), gives 0.013 s of a 1.1 s call here; time.sleep 0.31 of 0.32 s).
+    assert first is not None and last - first > 0.5 * step_s[0], (first, last, step_s)

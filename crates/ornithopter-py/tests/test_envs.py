@@ -112,6 +112,7 @@ def test_vector_env_matches_single_envs_and_autoresets_same_step():
             np.testing.assert_array_equal(obs[0], so)
             assert rew[0] == pytest.approx(sr)
     assert trunc.all() and info["_final_obs"].all()
+    assert np.all(info["final_info"]["status"] == 0) and info["_final_info"].all()
     np.testing.assert_array_equal(info["final_obs"][0], so)
     # Same step: the returned observation is already the next episode's first one.
     assert not np.array_equal(obs[0], so)

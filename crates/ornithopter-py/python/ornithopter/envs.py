@@ -288,8 +288,9 @@ class AltitudeHoldVectorEnv(_AltitudeHoldCore, gym.vector.VectorEnv):
             final_obs[idx] = list(obs[idx])
             infos["final_obs"] = final_obs
             infos["_final_obs"] = done
-            infos["status"] = b.status.copy()
-            infos["_status"] = done
+            status = b.status.copy()
+            infos["final_info"] = {"status": status, "_status": done}
+            infos["_final_info"] = done
             opts = self._options if self._options else None
             self._reset_envs(idx, self._np_random, opts)
             obs[idx] = b.obs[idx]
