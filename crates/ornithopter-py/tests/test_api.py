@@ -255,3 +255,15 @@ def test_batch_step_releases_the_gil():
     # GIL it could observe the call only before it started (a C call that holds the GIL,
     # sum(range(3e7)), gives 0.013 s of a 1.1 s call here; time.sleep 0.31 of 0.32 s).
     assert first is not None and last - first > 0.5 * step_s[0], (first, last, step_s)
+
+
+def test_dopri_and_ground_contact():
+    a = o.simulate(duty_pct=85.0, duration_s=1.0)
+    b = o.simulate(duty_pct=85.0, duration_s=1.0, integrator="dopri")
+    np.testing.assert_allclose(a["z_m"], b["z_m"], atol=1e-6)
+    with pytest.raises(ValueError, match="step_s: is not used with integrator='dopri'"):
+        o.simulate(duty_pct=85.0, integrator="dopri", step_s=0.001)
+    g = o.simulate(duty_pct=50.0, duration_s=15.0, z_m=0.5, ground_z_m=0.0)
+    assert g.meta["termination"] == "ground_contact"
+    assert 0 < g.meta["ground_contact_t_s"] < 15.0
+    assert g["z_m"][-1] < 0.0 <= g["z_m"][-2]
