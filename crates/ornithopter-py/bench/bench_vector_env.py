@@ -12,7 +12,8 @@
    (process start, model load and CSV writing included).
 3. A Python callable as controller: its cost per call.
 
-Medians of repeated runs; the machine is shared, so read them as orders of magnitude.
+The peer's figure comes from bench_rotorpy_peer.py (RotorPy in its own venv). Medians of
+repeated runs; the machine is shared, so read them as orders of magnitude.
 """
 
 from __future__ import annotations
@@ -71,6 +72,18 @@ def main() -> None:
     print(f"  VectorEnv.step: {es / t_env:12,.0f} env-steps/s  ({t_env / es * 1e6:.3f} us per env-step)")
     print(f"  Batch.step:     {es / t_batch:12,.0f} env-steps/s  ({t_batch / es * 1e6:.3f} us per env-step,"
           f" {t_batch / es / 10 * 1e9:.0f} ns per 1 ms physics step)")
+
+    single = o.envs.AltitudeHoldEnv(max_episode_steps=10_000)
+    single.reset(seed=0)
+    a1 = np.array([85.0], np.float32)
+    k = 20 * a.steps
+
+    def run_single():
+        for _ in range(k):
+            single.step(a1)
+
+    t_single = median_time(run_single, a.repeats)
+    print(f"  single AltitudeHoldEnv.step: {t_single / k * 1e6:.1f} us a step ({k / t_single:,.0f} steps/s)")
 
     m = o.load_model()
     o.simulate(m, duty_pct=85.0)  # warm up
