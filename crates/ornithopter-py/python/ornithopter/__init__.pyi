@@ -110,7 +110,7 @@ def simulate(
     controller: 'constant' (``duty_pct``), 'schedule' (``schedule`` of (t_s, duty_pct)),
     'pid' (altitude hold of ``target_z_m`` around ``duty_pct``, gains in percent per m,
     per m s, per m/s), or a callable ``f(t_s, state) -> duty_pct`` called every
-    ``control_period_s`` (default 1 ms) with the GIL held: about 0.4 us a call on top of the
+    ``control_period_s`` (default 1 ms) with the GIL held: about 0.3-0.4 us a call on top of the
     flight (docs/python.md). Its exceptions propagate; NaN raises ``SimulationError``.
     Other flights run with the GIL released. Bad arguments raise ``ValueError``/``TypeError``
     naming the argument."""
