@@ -267,3 +267,40 @@ def test_dopri_and_ground_contact():
     assert g.meta["termination"] == "ground_contact"
     assert 0 < g.meta["ground_contact_t_s"] < 15.0
     assert g["z_m"][-1] < 0.0 <= g["z_m"][-2]
+
+
+GARBAGE = [None, "x", float("nan"), float("inf"), -1e308, 1e308, -1, 0, [], {}, object(),
+           np.array([]), np.zeros((3, 3)), np.array(["a"]), 2**70]
+
+
+@pytest.mark.parametrize("name", ["duty_pct", "duration_s", "x_m", "z_m", "vx_mps", "vz_mps", "pitch_deg",
+                                  "q_dps", "record_every_s", "ground_z_m", "step_s", "controller", "integrator"])
+def test_garbage_simulate_arguments_raise_not_crash(name):
+    for v in GARBAGE:
+        kw = {"duty_pct": 85.0, "duration_s": 0.05, name: v}
+        try:
+            o.simulate(**kw)
+        except (ValueError, TypeError, OverflowError, o.OrnithopterError):
+            pass
+
+
+def test_garbage_batch_inputs_raise_not_crash():
+    b = o.Batch(o.load_model(), 3)
+    for v in GARBAGE + [np.full(3, 80.0)[::-1], np.full(6, 80.0)[::2], np.full(3, 80.0, np.float32)]:
+        try:
+            b.step(v)
+        except (ValueError, TypeError):
+            pass
+        try:
+            b.set_states(np.array([0]), v)
+        except (ValueError, TypeError):
+            pass
+        try:
+            b.set_states(v, np.zeros((1, 6)))
+        except (ValueError, TypeError):
+            pass
+    for v in GARBAGE:
+        try:
+            o.sysid(v, v, v)
+        except (ValueError, TypeError, o.OrnithopterError):
+            pass

@@ -217,3 +217,13 @@ def test_window_env_noise_option():
     a, _ = env.reset(seed=3, options={"noise": False})
     b, info = env.reset(seed=3, options={"noise": False})
     np.testing.assert_array_equal(a, b)
+
+
+def test_vector_env_reset_options_and_domain_randomisation():
+    venv = AltitudeHoldVectorEnv(4, domain_randomization={"iyy_kgm2": 0.3})
+    with pytest.raises(ValueError, match="options: unknown key 'gust'"):
+        venv.reset(seed=0, options={"gust": 1})
+    obs, _ = venv.reset(seed=0, options={"target_z_m": 1.0})
+    np.testing.assert_allclose(venv._batch.target_z_m, 1.0)
+    with pytest.raises(TypeError, match="seed: expected an int"):
+        venv.reset(seed=[1, 2])
