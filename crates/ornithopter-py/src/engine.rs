@@ -6,9 +6,16 @@
 //! (`ornithopter::sim::batch`) lands it is a scalar loop over the library's right-hand
 //! side ([`AeroModel::forces`] + [`state_derivative`], the same equation 1.1 as
 //! `Vehicle::kernel()`) integrated with the library's RK4 ([`rk4_step`]). Swapping the
-//! engine means re-implementing [`BatchEngine::new`], [`BatchEngine::set_state`],
-//! [`BatchEngine::set_body`], [`BatchEngine::state`] and [`BatchEngine::step`] on
-//! top of the new one; nothing above this file knows how the vehicles are stepped.
+//! engine means re-implementing this type's methods on top of the new one:
+//! [`BatchEngine::new`], [`BatchEngine::len`], [`BatchEngine::set_state`],
+//! [`BatchEngine::set_body`], [`BatchEngine::body`], [`BatchEngine::state`],
+//! [`BatchEngine::status`], [`BatchEngine::step`], [`BatchEngine::step_s`],
+//! [`BatchEngine::out_of_grid_lookups`]; nothing above this file knows how the vehicles
+//! are stepped (`batch.rs` reads states back per vehicle after each `step`). The
+//! contract the Python tests check: `step` equals the library's `simulate` at a constant
+//! duty to 1e-9 (tests/test_api.py::test_batch_matches_simulate_at_constant_duty), a
+//! vehicle that diverged or left an `error` grid axis is frozen with its [`Status`], and
+//! the results do not depend on the batch size.
 
 use ornithopter::integrate::rk4_step;
 use ornithopter::models::aero::AeroModel;

@@ -304,3 +304,20 @@ def test_garbage_batch_inputs_raise_not_crash():
             o.sysid(v, v, v)
         except (ValueError, TypeError, o.OrnithopterError):
             pass
+
+
+def test_batch_results_do_not_depend_on_the_batch_size():
+    m = o.load_model()
+    st = _trim_states(5)
+    st[:, 1] = np.linspace(-0.2, 0.2, 5)
+    big = o.Batch(m, 5)
+    big.set_states(np.arange(5), st)
+    duties = np.linspace(60.0, 100.0, 5)
+    for _ in range(50):
+        big.step(duties)
+    for i in range(5):
+        one = o.Batch(m, 1)
+        one.set_states(np.array([0]), st[i : i + 1].copy())
+        for _ in range(50):
+            one.step(duties[i : i + 1].copy())
+        np.testing.assert_array_equal(one.state[0], big.state[i])
