@@ -1,0 +1,191 @@
+"""ornithopter: flight simulation of flapping-wing micro air vehicles from measured data
+(after Rose & Fearing, UC Berkeley EECS-2013-60), from Python.
+
+Thin bindings over the Rust library: numpy arrays in and out, SI units inside, the CLI's
+names (units in the names), the CLI's error messages. Importing the package registers the
+Gymnasium environments ``ornithopter/AltitudeHold-v0`` (see :mod:`ornithopter.envs`).
+"""
+
+from __future__ import annotations
+
+from typing import Any, Callable, Dict, Optional, Sequence, Tuple, Union
+
+import numpy as np
+
+from . import _ornithopter as _core
+from ._ornithopter import (  # noqa: F401  (re-exported)
+    FLIGHT3D_COLUMNS,
+    FLIGHT_COLUMNS,
+    WindowScenario,
+    reachable_set,
+    window_scenario,
+    window_success_map,
+    Batch,
+    Model,
+    ModelError,
+    OrnithopterError,
+    SimulationError,
+    __version__,
+    load_model,
+)
+
+__all__ = [
+    "Batch",
+    "FLIGHT3D_COLUMNS",
+    "FLIGHT_COLUMNS",
+    "WindowScenario",
+    "reachable_set",
+    "simulate3d",
+    "sysid",
+    "window_scenario",
+    "window_success_map",
+    "Flight",
+    "Model",
+    "ModelError",
+    "OrnithopterError",
+    "SimulationError",
+    "linearize",
+    "load_model",
+    "simulate",
+    "trim",
+]
+
+_BUNDLED: Optional[Model] = None
+
+
+def _model(model: Optional[Model]) -> Model:
+    global _BUNDLED
+    if model is None:
+        if _BUNDLED is None:
+            _BUNDLED = load_model()
+        return _BUNDLED
+    if not isinstance(model, Model):
+        raise TypeError(
+            f"model: expected an ornithopter.Model (from ornithopter.load_model()) or None, got {type(model).__name__}"
+        )
+    return model
+
+
+class Flight(dict):
+    """A flight's time history: a dict of 1-D float64 numpy columns named and ordered as
+    the columns of ``ornithopter simulate``'s CSV (``t_s``, ``x_m``, ..., ``flight_path_deg``),
+    and ``meta`` (termination, out-of-grid look-ups, saturated commands, controller calls).
+    """
+
+    meta: Dict[str, Any]
+
+    def __init__(self, columns: Dict[str, np.ndarray], meta: Dict[str, Any]):
+        super().__init__(columns)
+        self.meta = meta
+
+    def to_pandas(self):
+        """The columns as a pandas DataFrame (needs pandas: ``pip install pandas``)."""
+        try:
+            import pandas as pd
+        except ImportError as e:  # pragma: no cover - depends on the environment
+            raise ImportError("Flight.to_pandas() needs pandas: pip install pandas") from e
+        return pd.DataFrame(dict(self))
+
+    def __repr__(self) -> str:
+        n = len(self["t_s"]) if "t_s" in self else 0
+        return f"Flight({n} rows, columns={list(self.keys())}, meta={self.meta})"
+
+
+Controller = Union[str, Callable[[float, Tuple[float, float, float, float, float, float]], float]]
+
+
+def simulate(
+    model: Optional[Model] = None,
+    *,
+    duty_pct: Optional[float] = None,
+    duration_s: float = 15.0,
+    x_m: float = 0.0,
+    z_m: float = 0.0,
+    vx_mps: float = 0.85,
+    vz_mps: float = 0.0,
+    pitch_deg: float = 40.0,
+    q_dps: float = 0.0,
+    controller: Controller = "constant",
+    schedule: Optional[Sequence[Tuple[float, float]]] = None,
+    target_z_m: Optional[float] = None,
+    kp_pct_per_m: Optional[float] = None,
+    ki_pct_per_m_s: Optional[float] = None,
+    kd_pct_per_mps: Optional[float] = None,
+    control_period_s: Optional[float] = None,
+    integrator: str = "rk4",
+    step_s: Optional[float] = None,
+    record_every_s: float = 0.01,
+    ground_z_m: Optional[float] = None,
+) -> Flight:
+    """Flies one sagittal-plane flight, as ``ornithopter simulate`` (same flags, with
+    underscores; same defaults; same checks and messages). See ``__init__.pyi``."""
+    r = _core.simulate(
+        _model(model),
+        duty_pct=duty_pct,
+        duration_s=duration_s,
+        x_m=x_m,
+        z_m=z_m,
+        vx_mps=vx_mps,
+        vz_mps=vz_mps,
+        pitch_deg=pitch_deg,
+        q_dps=q_dps,
+        controller=controller,
+        schedule=None if schedule is None else [(float(t), float(d)) for t, d in schedule],
+        target_z_m=target_z_m,
+        kp_pct_per_m=kp_pct_per_m,
+        ki_pct_per_m_s=ki_pct_per_m_s,
+        kd_pct_per_mps=kd_pct_per_mps,
+        control_period_s=control_period_s,
+        integrator=integrator,
+        step_s=step_s,
+        record_every_s=record_every_s,
+        ground_z_m=ground_z_m,
+    )
+    return Flight(r["columns"], r["meta"])
+
+
+def trim(duty_pct: float, model: Optional[Model] = None) -> Dict[str, Any]:
+    """The equilibrium at ``duty_pct`` (percent), as ``ornithopter trim --format json``."""
+    return _core.trim(_model(model), float(duty_pct))
+
+
+def linearize(duty_pct: float, model: Optional[Model] = None) -> Dict[str, Any]:
+    """Equation 1.1 linearised about the trim at ``duty_pct``: ``A`` (6, 6) and ``B`` (6, 1)
+    float64 arrays (states x_m, z_m, u_mps, w_mps, theta_rad, q_radps; input duty_pct)."""
+    return _core.linearize(_model(model), float(duty_pct))
+
+
+def _f64_array(name: str, x: Any) -> np.ndarray:
+    a = np.asarray(x)
+    if a.dtype == object or not (np.issubdtype(a.dtype, np.floating) or np.issubdtype(a.dtype, np.integer)):
+        raise TypeError(f"{name}: expected a 1-D array of numbers, got dtype {a.dtype}")
+    if a.ndim != 1:
+        raise ValueError(f"{name}: expected a 1-D array, got shape {a.shape}")
+    return np.ascontiguousarray(a, dtype=np.float64)
+
+
+def sysid(time_s, reference_rad, measured_rad, *, fit_delay: bool = False, speed_mps: float = 1.2) -> Dict[str, Any]:
+    """Fits the heading model (report eq. 1.2: K, R and optionally a delay) to a step
+    response given as three 1-D arrays of equal length: time (s, strictly increasing),
+    reference heading (rad), measured heading (rad). As ``ornithopter yaw sysid``."""
+    return _core.sysid(
+        _f64_array("time_s", time_s),
+        _f64_array("reference_rad", reference_rad),
+        _f64_array("measured_rad", measured_rad),
+        fit_delay=bool(fit_delay),
+        speed_mps=float(speed_mps),
+    )
+
+
+def simulate3d(model: Optional[Model] = None, **kwargs: Any) -> Flight:
+    """Flies the 3-D body, as ``ornithopter simulate3d`` (same flags with underscores);
+    the columns are that command's CSV columns (``FLIGHT3D_COLUMNS``). See ``__init__.pyi``."""
+    if "duty_pct" not in kwargs:
+        raise ValueError("duty_pct: is required")
+    r = _core.simulate3d(_model(model), **kwargs)
+    return Flight(r["columns"], r["meta"])
+
+
+from . import envs as envs  # noqa: E402  (registers the Gymnasium environments)
+
+envs.register_envs()

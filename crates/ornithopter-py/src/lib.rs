@@ -1,0 +1,38 @@
+//! Python bindings of the ornithopter library (the `ornithopter._ornithopter` extension
+//! module): thin wrappers, no physics of their own. The Python package around it
+//! (`python/ornithopter`) adds the Gymnasium environments.
+
+mod batch;
+pub mod engine;
+mod flight;
+mod model;
+mod studies;
+mod window_env;
+
+use pyo3::prelude::*;
+
+#[pymodule]
+fn _ornithopter(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add("OrnithopterError", py.get_type::<model::OrnithopterError>())?;
+    m.add("ModelError", py.get_type::<model::ModelError>())?;
+    m.add("SimulationError", py.get_type::<model::SimulationError>())?;
+    m.add("FLIGHT_COLUMNS", flight::FLIGHT_COLUMNS.to_vec())?;
+    m.add_class::<model::Model>()?;
+    m.add_class::<batch::Batch>()?;
+    m.add_function(wrap_pyfunction!(model::load_model, m)?)?;
+    m.add_function(wrap_pyfunction!(flight::simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(flight::trim, m)?)?;
+    m.add_function(wrap_pyfunction!(flight::linearize, m)?)?;
+    m.add_function(wrap_pyfunction!(flight::_rust_simulate_time_s, m)?)?;
+    m.add("FLIGHT3D_COLUMNS", studies::FLIGHT3D_COLUMNS.to_vec())?;
+    m.add_class::<studies::WindowScenario>()?;
+    m.add_class::<window_env::WindowTask>()?;
+    m.add_function(wrap_pyfunction!(studies::sysid, m)?)?;
+    m.add_function(wrap_pyfunction!(studies::window_scenario, m)?)?;
+    m.add_function(wrap_pyfunction!(studies::window_success_map, m)?)?;
+    m.add_function(wrap_pyfunction!(studies::reachable_set, m)?)?;
+    m.add_function(wrap_pyfunction!(studies::simulate3d, m)?)?;
+    Ok(())
+}
