@@ -384,7 +384,7 @@ pub fn simulate3d<'py>(
         record_every_s,
         ..Sim3dConfig::default()
     };
-    cfg.check()
+    cfg.check_settings()
         .map_err(|e| pyo3::exceptions::PyValueError::new_err(chain("", &e)))?;
     model.check_duty("duty_pct", duty_pct)?;
     let steady = match wind_mps {

@@ -78,7 +78,7 @@ impl FlightConfig {
         wind: &WindField,
     ) -> Result<(), SimError> {
         let bad = |m: String| Err(SimError::InvalidSetting(m));
-        self.integrator.validate()?;
+        self.check_settings()?;
         vehicle.validate().map_err(SimError::InvalidSetting)?;
         wind.validate()
             .map_err(|e| SimError::InvalidSetting(e.to_string()))?;
@@ -88,6 +88,25 @@ impl FlightConfig {
                     .into(),
             );
         }
+        if let Some(zg) = self.ground_z_m {
+            let z0 = V::height_m(initial);
+            if zg > z0 {
+                return bad(format!(
+                    "ground_z_m {zg} is above the initial height z_m {z0}: the run starts under the ground"
+                ));
+            }
+        }
+        vehicle
+            .check_initial(initial)
+            .map_err(SimError::InvalidSetting)
+    }
+
+    /// The checks that need no vehicle: the integrator, positive finite times and
+    /// limits, periods no shorter than the step, a finite ground height, and a step and
+    /// row count within the limits.
+    pub fn check_settings(&self) -> Result<(), SimError> {
+        let bad = |m: String| Err(SimError::InvalidSetting(m));
+        self.integrator.validate()?;
         let h = self.integrator.sample_step_s();
         for (name, v) in [
             ("duration_s", self.duration_s),
@@ -120,16 +139,7 @@ impl FlightConfig {
             if !zg.is_finite() {
                 return bad(format!("ground_z_m must be a finite height, got {zg}"));
             }
-            let z0 = V::height_m(initial);
-            if zg > z0 {
-                return bad(format!(
-                    "ground_z_m {zg} is above the initial height z_m {z0}: the run starts under the ground"
-                ));
-            }
         }
-        vehicle
-            .check_initial(initial)
-            .map_err(SimError::InvalidSetting)?;
         let b = SimBudget::of(self.duration_s, h, self.record_every_s);
         if !b.within_limits() {
             return bad(format!(

@@ -83,6 +83,11 @@ impl Sim3dConfig {
         self.flight().check(vehicle, &initial.to_array(), wind)
     }
 
+    /// The checks that need no vehicle ([`FlightConfig::check_settings`]).
+    pub fn check_settings(&self) -> Result<(), SimError> {
+        self.flight().check_settings()
+    }
+
     /// The same settings for the loop of any body ([`fly`]): RK4 at `step_s`, no ground
     /// plane, the duty saturated to the model's grid.
     pub fn flight(&self) -> FlightConfig {
