@@ -93,6 +93,26 @@ pub const MAX_MOMENT_NM: f64 = 100.0;
 /// Largest magnitude of a sensor mounting offset or a motion-capture coordinate, m.
 pub const MAX_OFFSET_M: f64 = 10.0;
 
+/// Most vehicles of one batch (`sim::batch`, `ornithopter batch`). The engine keeps
+/// about 200 bytes of arrays a vehicle, so 1e6 vehicles are about 200 MB.
+pub const MAX_BATCH_VEHICLES: usize = 1_000_000;
+
+/// Most vehicle-steps of one batch call (vehicles times RK4 steps): a bound on the
+/// running time, about 15 minutes on one core at 40 ns a vehicle-step.
+pub const MAX_BATCH_VEHICLE_STEPS: f64 = 2e10;
+
+/// Most recorded trajectory samples of one batch, over all vehicles (`--record-every-s`):
+/// each is held in memory (48 bytes) and written as about 100 bytes of CSV.
+pub const MAX_BATCH_RECORDED_SAMPLES: f64 = 4e6;
+
+/// Most bytes of the batch layout of the models' tables (each grid cell's 24 corner
+/// values, 192 bytes a cell, for every model of the batch).
+pub const MAX_BATCH_TABLE_BYTES: f64 = 1e9;
+
+/// Largest per-vehicle scale factor of a table channel (thrust, lift, moment) in a
+/// batch; factors are between 0 and this.
+pub const MAX_TABLE_SCALE: f64 = 10.0;
+
 /// What a sagittal flight implies: steps and recorded rows.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SimBudget {

@@ -1,6 +1,7 @@
 //! The sagittal simulation loop (report Figure 1.2): controller, aerodynamics, body
 //! dynamics, integrator.
 
+pub mod batch;
 pub mod three_d;
 
 use serde::Serialize;

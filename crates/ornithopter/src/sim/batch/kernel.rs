@@ -1,0 +1,486 @@
+//! The batch engine's inner loop: RK4 steps of equation 1.1 over a block of vehicles
+//! held in stack arrays (structure of arrays, one array a state component), so that
+//! every arithmetic phase is a loop over the block that the compiler turns into vector
+//! instructions. The look-up runs lane by lane between the vector phases: each vehicle
+//! reads its cell's 24 corner values from one contiguous record ([`CellTable`]).
+//!
+//! The same source is compiled three times: with AVX2 and FMA enabled (chosen at run
+//! time when the processor has them), for the baseline x86-64 target, and as the exact
+//! reference (libm's `atan2` and `sin_cos`, the model's own [`Table3`] look-up, the
+//! operations in the order of `models::vehicle::Kernel` and `integrate::rk4_step`, which
+//! makes it bit-for-bit the single-vehicle simulator's step). Every lane's arithmetic is
+//! independent of the others and of its position in the block, so the results do not
+//! depend on the block, chunk or thread a vehicle lands in.
+//!
+//! [`Table3`]: crate::models::aero::Table3
+
+use crate::models::aero::AeroModel;
+use crate::models::aero::Axis;
+use crate::models::aero::OutOfGrid;
+use crate::sim::batch::vmath::atan2;
+use crate::sim::batch::vmath::fmadd;
+use crate::sim::batch::vmath::sin_cos;
+
+/// Lanes of the wide block (the engine's working set: about 40 arrays of 64 doubles,
+/// 20 KB, in L1).
+pub(crate) const WIDE: usize = 64;
+/// Lanes of the narrow block used for the tail of a chunk and for a single vehicle.
+pub(crate) const NARROW: usize = 4;
+
+/// Status codes of a lane (see `VehicleStatus` in the parent module).
+pub(crate) const ST_OK: u8 = 0;
+pub(crate) const ST_NON_FINITE: u8 = 1;
+pub(crate) const ST_AIRSPEED: u8 = 2;
+pub(crate) const ST_PITCH_RATE: u8 = 3;
+/// `ST_OUT_OF_GRID + k` for axis `k` (0 duty, 1 angle of attack, 2 airspeed).
+pub(crate) const ST_OUT_OF_GRID: u8 = 4;
+
+/// The models' tables laid out for the batch: per cell of the (shared) grid, its eight
+/// corners' `[thrust, lift, moment]`, 24 doubles (three cache lines), corner order
+/// `000, 001, 010, 011, 100, 101, 110, 111` (duty, angle of attack, airspeed bits); the
+/// models one after the other.
+#[derive(Debug, Clone)]
+pub(crate) struct CellTable {
+    pub cells: Vec<[f64; 24]>,
+    pub axes: [Axis; 3],
+    /// Cells along the angle-of-attack and airspeed axes.
+    pub n1c: usize,
+    pub n2c: usize,
+    /// Cells of one model.
+    pub per_model: usize,
+    /// Axes whose policy is `error`, as look-up flag bits.
+    pub error_mask: u8,
+}
+
+impl CellTable {
+    /// Lays out `tables`, which must share their axes (checked by the caller).
+    pub fn new(tables: &[&AeroModel]) -> Self {
+        let axes = tables[0].table().axes().clone();
+        let (n0, n1, n2) = (axes[0].len(), axes[1].len(), axes[2].len());
+        let (n0c, n1c, n2c) = (n0 - 1, n1 - 1, n2 - 1);
+        let per_model = n0c * n1c * n2c;
+        let mut cells = Vec::with_capacity(per_model * tables.len());
+        for m in tables {
+            let t = m.table();
+            let v = t.values();
+            for i in 0..n0c {
+                for j in 0..n1c {
+                    for k in 0..n2c {
+                        let mut rec = [0.0; 24];
+                        for c in 0..8 {
+                            let (di, dj, dk) = (c >> 2, (c >> 1) & 1, c & 1);
+                            let node = v[t.flat(i + di, j + dj, k + dk)];
+                            rec[3 * c..3 * c + 3].copy_from_slice(&node);
+                        }
+                        cells.push(rec);
+                    }
+                }
+            }
+        }
+        let mut error_mask = 0;
+        for (k, a) in axes.iter().enumerate() {
+            if a.policy() == OutOfGrid::Error {
+                error_mask |= 1 << k;
+            }
+        }
+        Self {
+            cells,
+            axes,
+            n1c,
+            n2c,
+            per_model,
+            error_mask,
+        }
+    }
+}
+
+/// What the look-up reads: the batch layout (fast paths) or the models themselves
+/// (exact path).
+#[derive(Clone, Copy)]
+pub(crate) enum Lookup<'a> {
+    Cells(&'a CellTable),
+    Models(&'a [AeroModel], u8),
+}
+
+/// Settings of one call, shared by all lanes.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct StepSettings {
+    pub h_s: f64,
+    /// Index of the first step (for the event times).
+    pub first_step: u64,
+    pub n_steps: u64,
+    pub max_airspeed_mps: f64,
+    pub max_pitch_rate_radps: f64,
+}
+
+/// One chunk's slices of the engine's arrays (all of the same length).
+pub(crate) struct Lanes<'a> {
+    pub x: &'a mut [f64],
+    pub z: &'a mut [f64],
+    pub u: &'a mut [f64],
+    pub w: &'a mut [f64],
+    pub theta: &'a mut [f64],
+    pub q: &'a mut [f64],
+    pub status: &'a mut [u8],
+    pub event_t: &'a mut [f64],
+    pub oog: &'a mut [u64],
+    pub duty: &'a [f64],
+    pub duty_idx: &'a [usize],
+    pub duty_frac: &'a [f64],
+    pub duty_out: &'a [u8],
+    pub model: &'a [usize],
+    pub inv_mass: &'a [f64],
+    pub inv_iyy: &'a [f64],
+    pub gravity: &'a [f64],
+    pub damping: &'a [f64],
+    pub scale_t: &'a [f64],
+    pub scale_l: &'a [f64],
+    pub scale_m: &'a [f64],
+    pub wind_x: &'a [f64],
+    pub wind_z: &'a [f64],
+}
+
+/// Which compiled copy of the kernel runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Path {
+    Avx2Fma,
+    Baseline,
+    Exact,
+}
+
+/// Steps every lane of `lanes` by `s.n_steps`, block by block.
+pub(crate) fn run_chunk(path: Path, lk: Lookup<'_>, s: &StepSettings, lanes: &mut Lanes<'_>) {
+    let n = lanes.x.len();
+    let mut off = 0;
+    while n - off >= WIDE {
+        run_block_dispatch::<WIDE>(path, lk, s, lanes, off, WIDE);
+        off += WIDE;
+    }
+    while off < n {
+        let len = (n - off).min(NARROW);
+        run_block_dispatch::<NARROW>(path, lk, s, lanes, off, len);
+        off += len;
+    }
+}
+
+fn run_block_dispatch<const B: usize>(
+    path: Path,
+    lk: Lookup<'_>,
+    s: &StepSettings,
+    lanes: &mut Lanes<'_>,
+    off: usize,
+    len: usize,
+) {
+    match path {
+        #[cfg(target_arch = "x86_64")]
+        Path::Avx2Fma => {
+            // The parent module selects this path only after `is_x86_feature_detected!`
+            // reported both features.
+            debug_assert!(
+                std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma")
+            );
+            // SAFETY: the processor supports AVX2 and FMA (checked by the caller).
+            unsafe { block_avx2_fma::<B>(lk, s, lanes, off, len) }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        Path::Avx2Fma => run_block::<B, false, false>(lk, s, lanes, off, len),
+        Path::Baseline => run_block::<B, false, false>(lk, s, lanes, off, len),
+        Path::Exact => run_block::<B, false, true>(lk, s, lanes, off, len),
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn block_avx2_fma<const B: usize>(
+    lk: Lookup<'_>,
+    s: &StepSettings,
+    lanes: &mut Lanes<'_>,
+    off: usize,
+    len: usize,
+) {
+    run_block::<B, true, false>(lk, s, lanes, off, len)
+}
+
+/// The per-lane constants of a block.
+struct Consts<const B: usize> {
+    duty: [f64; B],
+    duty_idx: [usize; B],
+    duty_frac: [f64; B],
+    duty_out: [u8; B],
+    cell_base: [usize; B],
+    model: [usize; B],
+    inv_mass: [f64; B],
+    inv_iyy: [f64; B],
+    gravity: [f64; B],
+    damping: [f64; B],
+    scale: [[f64; B]; 3],
+    wind_x: [f64; B],
+    wind_z: [f64; B],
+}
+
+type Vec6<const B: usize> = [[f64; B]; 6];
+
+#[inline(always)]
+fn run_block<const B: usize, const FMA: bool, const EXACT: bool>(
+    lk: Lookup<'_>,
+    s: &StepSettings,
+    l: &mut Lanes<'_>,
+    off: usize,
+    len: usize,
+) {
+    // Padding lanes repeat the block's first vehicle and are discarded.
+    let src = |i: usize| off + if i < len { i } else { 0 };
+    let per_model = match lk {
+        Lookup::Cells(c) => c.per_model,
+        Lookup::Models(..) => 0,
+    };
+    let mut c = Consts::<B> {
+        duty: [0.0; B],
+        duty_idx: [0; B],
+        duty_frac: [0.0; B],
+        duty_out: [0; B],
+        cell_base: [0; B],
+        model: [0; B],
+        inv_mass: [0.0; B],
+        inv_iyy: [0.0; B],
+        gravity: [0.0; B],
+        damping: [0.0; B],
+        scale: [[0.0; B]; 3],
+        wind_x: [0.0; B],
+        wind_z: [0.0; B],
+    };
+    let mut y: Vec6<B> = [[0.0; B]; 6];
+    let mut status = [0u8; B];
+    let mut event_t = [0.0; B];
+    let mut oog = [0u64; B];
+    for i in 0..B {
+        let j = src(i);
+        c.duty[i] = l.duty[j];
+        c.duty_idx[i] = l.duty_idx[j];
+        c.duty_frac[i] = l.duty_frac[j];
+        c.duty_out[i] = l.duty_out[j];
+        c.model[i] = l.model[j];
+        c.cell_base[i] = l.model[j] * per_model;
+        c.inv_mass[i] = l.inv_mass[j];
+        c.inv_iyy[i] = l.inv_iyy[j];
+        c.gravity[i] = l.gravity[j];
+        c.damping[i] = l.damping[j];
+        c.scale[0][i] = l.scale_t[j];
+        c.scale[1][i] = l.scale_l[j];
+        c.scale[2][i] = l.scale_m[j];
+        c.wind_x[i] = l.wind_x[j];
+        c.wind_z[i] = l.wind_z[j];
+        y[0][i] = l.x[j];
+        y[1][i] = l.z[j];
+        y[2][i] = l.u[j];
+        y[3][i] = l.w[j];
+        y[4][i] = l.theta[j];
+        y[5][i] = l.q[j];
+        status[i] = l.status[j];
+        event_t[i] = l.event_t[j];
+        oog[i] = l.oog[j];
+    }
+    let h = s.h_s;
+    let half = 0.5 * h;
+    let sixth = h / 6.0;
+    let mut k1: Vec6<B> = [[0.0; B]; 6];
+    let mut k2: Vec6<B> = [[0.0; B]; 6];
+    let mut kk: Vec6<B> = [[0.0; B]; 6];
+    let mut tmp: Vec6<B> = [[0.0; B]; 6];
+    let mut err = [0u8; B];
+    let mut sc = Scratch::<B>::new();
+    let error_mask = match lk {
+        Lookup::Cells(t) => t.error_mask,
+        Lookup::Models(_, m) => m,
+    };
+    for step in 0..s.n_steps {
+        err.fill(0);
+        derivative::<B, FMA, EXACT>(lk, &c, &y, &mut k1, &mut sc, &mut err, &mut oog);
+        for n in 0..6 {
+            for i in 0..B {
+                tmp[n][i] = fmadd::<FMA>(half, k1[n][i], y[n][i]);
+            }
+        }
+        derivative::<B, FMA, EXACT>(lk, &c, &tmp, &mut k2, &mut sc, &mut err, &mut oog);
+        for n in 0..6 {
+            for i in 0..B {
+                tmp[n][i] = fmadd::<FMA>(half, k2[n][i], y[n][i]);
+            }
+        }
+        derivative::<B, FMA, EXACT>(lk, &c, &tmp, &mut kk, &mut sc, &mut err, &mut oog);
+        for n in 0..6 {
+            for i in 0..B {
+                tmp[n][i] = fmadd::<FMA>(h, kk[n][i], y[n][i]);
+                // k1 + 2 (k2 + k3), in rk4_step's order.
+                k1[n][i] += 2.0 * (k2[n][i] + kk[n][i]);
+            }
+        }
+        derivative::<B, FMA, EXACT>(lk, &c, &tmp, &mut kk, &mut sc, &mut err, &mut oog);
+        for n in 0..6 {
+            for i in 0..B {
+                tmp[n][i] = fmadd::<FMA>(sixth, k1[n][i] + kk[n][i], y[n][i]);
+            }
+        }
+        // Checks in the single-vehicle loop's order; a lane that fails keeps the state
+        // of its last good step and is not advanced again.
+        let mut any_new = false;
+        for i in 0..B {
+            let (u, w, q) = (tmp[2][i], tmp[3][i], tmp[5][i]);
+            let finite = tmp.iter().all(|a| a[i].is_finite());
+            let airspeed = fmadd::<FMA>(u, u, w * w).sqrt();
+            let bad = !finite
+                || err[i] & error_mask != 0
+                || airspeed > s.max_airspeed_mps
+                || q.abs() > s.max_pitch_rate_radps;
+            any_new |= bad & (status[i] == ST_OK);
+        }
+        if any_new {
+            let t = (s.first_step + step) as f64 * h;
+            let t_next = t + h;
+            for i in 0..B {
+                if status[i] != ST_OK {
+                    continue;
+                }
+                let (u, w, q) = (tmp[2][i], tmp[3][i], tmp[5][i]);
+                let airspeed = fmadd::<FMA>(u, u, w * w).sqrt();
+                let e = err[i] & error_mask;
+                let (code, at) = if !tmp.iter().all(|a| a[i].is_finite()) {
+                    (ST_NON_FINITE, t_next)
+                } else if e != 0 {
+                    (ST_OUT_OF_GRID + e.trailing_zeros() as u8, t)
+                } else if airspeed > s.max_airspeed_mps {
+                    (ST_AIRSPEED, t_next)
+                } else if q.abs() > s.max_pitch_rate_radps {
+                    (ST_PITCH_RATE, t_next)
+                } else {
+                    (ST_OK, 0.0)
+                };
+                status[i] = code;
+                event_t[i] = at;
+            }
+        }
+        for n in 0..6 {
+            for i in 0..B {
+                y[n][i] = if status[i] == ST_OK {
+                    tmp[n][i]
+                } else {
+                    y[n][i]
+                };
+            }
+        }
+    }
+    for i in 0..len {
+        let j = off + i;
+        l.x[j] = y[0][i];
+        l.z[j] = y[1][i];
+        l.u[j] = y[2][i];
+        l.w[j] = y[3][i];
+        l.theta[j] = y[4][i];
+        l.q[j] = y[5][i];
+        l.status[j] = status[i];
+        l.event_t[j] = event_t[i];
+        l.oog[j] = oog[i];
+    }
+}
+
+/// Per-stage temporaries of a block.
+struct Scratch<const B: usize> {
+    st: [f64; B],
+    ct: [f64; B],
+    aoa: [f64; B],
+    v: [f64; B],
+    f: [[f64; B]; 3],
+}
+
+impl<const B: usize> Scratch<B> {
+    fn new() -> Self {
+        Self {
+            st: [0.0; B],
+            ct: [0.0; B],
+            aoa: [0.0; B],
+            v: [0.0; B],
+            f: [[0.0; B]; 3],
+        }
+    }
+}
+
+/// Equation 1.1 for every lane of the block: trigonometry and airspeed (vector), the
+/// look-up (lane by lane), the right-hand side (vector). Look-up flags of the stage are
+/// OR-ed into `err` and counted in `oog`.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn derivative<const B: usize, const FMA: bool, const EXACT: bool>(
+    lk: Lookup<'_>,
+    c: &Consts<B>,
+    y: &Vec6<B>,
+    d: &mut Vec6<B>,
+    sc: &mut Scratch<B>,
+    err: &mut [u8; B],
+    oog: &mut [u64; B],
+) {
+    for i in 0..B {
+        let (st, ct) = if EXACT {
+            y[4][i].sin_cos()
+        } else {
+            sin_cos::<FMA>(y[4][i])
+        };
+        // The steady wind seen in the body frame, subtracted from the body velocity.
+        let (wx, wz) = (c.wind_x[i], c.wind_z[i]);
+        let ua = y[2][i] - fmadd::<FMA>(wx, ct, wz * st);
+        let wa = y[3][i] - fmadd::<FMA>(wx, st, -(wz * ct));
+        sc.st[i] = st;
+        sc.ct[i] = ct;
+        sc.aoa[i] = if EXACT {
+            wa.atan2(ua)
+        } else {
+            atan2::<FMA>(wa, ua)
+        };
+        sc.v[i] = fmadd::<FMA>(ua, ua, wa * wa).sqrt();
+    }
+    match lk {
+        Lookup::Cells(t) => {
+            for i in 0..B {
+                let la = t.axes[1].locate(sc.aoa[i]);
+                let lv = t.axes[2].locate(sc.v[i]);
+                let flags = c.duty_out[i] | ((la.outside as u8) << 1) | ((lv.outside as u8) << 2);
+                err[i] |= flags;
+                oog[i] += (flags != 0) as u64;
+                let cell = c.cell_base[i] + (c.duty_idx[i] * t.n1c + la.index) * t.n2c + lv.index;
+                let r = &t.cells[cell];
+                let (t0, t1, t2) = (c.duty_frac[i], la.frac, lv.frac);
+                let lerp = |a: f64, b: f64, t: f64| fmadd::<FMA>(b - a, t, a);
+                for o in 0..3 {
+                    let a00 = lerp(r[o], r[3 + o], t2);
+                    let a01 = lerp(r[6 + o], r[9 + o], t2);
+                    let a10 = lerp(r[12 + o], r[15 + o], t2);
+                    let a11 = lerp(r[18 + o], r[21 + o], t2);
+                    sc.f[o][i] = lerp(lerp(a00, a01, t1), lerp(a10, a11, t1), t0);
+                }
+            }
+        }
+        Lookup::Models(models, _) => {
+            for i in 0..B {
+                let (f, flags) = models[c.model[i]].forces(c.duty[i], sc.aoa[i], sc.v[i]);
+                err[i] |= flags;
+                oog[i] += (flags != 0) as u64;
+                sc.f[0][i] = f.thrust_n;
+                sc.f[1][i] = f.lift_n;
+                sc.f[2][i] = f.moment_nm;
+            }
+        }
+    }
+    for i in 0..B {
+        let (u, w, q) = (y[2][i], y[3][i], y[5][i]);
+        let (st, ct) = (sc.st[i], sc.ct[i]);
+        let g = c.gravity[i];
+        let thrust = sc.f[0][i] * c.scale[0][i];
+        let lift = sc.f[1][i] * c.scale[1][i];
+        let moment = sc.f[2][i] * c.scale[2][i];
+        d[0][i] = fmadd::<FMA>(u, ct, w * st);
+        d[1][i] = fmadd::<FMA>(u, st, -(w * ct));
+        d[2][i] = fmadd::<FMA>(thrust, c.inv_mass[i], -w * q) - g * st;
+        d[3][i] = fmadd::<FMA>(u, q, -(lift * c.inv_mass[i])) + g * ct;
+        d[4][i] = q;
+        d[5][i] = fmadd::<FMA>(moment, c.inv_iyy[i], -(c.damping[i] * q));
+    }
+}

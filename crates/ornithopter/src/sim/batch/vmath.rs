@@ -1,0 +1,335 @@
+//! Branch-free `atan2` and `sin_cos` for the batch engine's lanes.
+//!
+//! Each function works on one element and is `#[inline(always)]`, so that a loop over a
+//! block of vehicles compiles to vector instructions (four f64 a register with AVX2)
+//! inside the engine's `#[target_feature]` functions: there are no branches, only
+//! selects. `FMA` chooses fused multiply-adds (the AVX2+FMA path) or a separate multiply
+//! and add (the baseline x86-64 path, where `mul_add` would be a libm call).
+//!
+//! The algorithms are fdlibm's (the reference behind most libms): `sin_cos` reduces by
+//! `k pi/2` with pi/2 split in three 33-bit parts (exact products for |k| < 2^20) and
+//! evaluates fdlibm's degree-13 and degree-14 kernels; `atan2` reduces `|y/x|` to
+//! `|t| < 7/16` with fdlibm's four breakpoints and its degree-21 odd polynomial. Arguments
+//! with `|x| > 2^19 pi/2` (about 823,550 rad), where the three-part reduction runs out of
+//! exact bits, fall back to libm lane by lane, as do non-finite arguments.
+//!
+//! Maximum error against the platform libm, measured by the tests below over the whole
+//! range of doubles: see [`SIN_COS_MAX_ULP`] and [`ATAN2_MAX_ULP`].
+
+/// Largest difference, in units in the last place of the libm result, between
+/// [`sin_cos`] and `f64::sin_cos`, as measured by this module's tests over the whole
+/// range (random exponents from 2^-1074 to 2^1023, and dense sweeps of [-100, 100] and
+/// near multiples of pi/2); the test fails above it. Below 1e-8 in magnitude `sin x = x`
+/// and `cos x = 1` are exact to the ulp.
+pub const SIN_COS_MAX_ULP: f64 = 1.0;
+
+/// Largest difference, in ulps of the libm result, between [`atan2`] and `f64::atan2`,
+/// as measured by this module's tests over all four quadrants and the whole range of
+/// magnitudes (including zeros and infinities).
+pub const ATAN2_MAX_ULP: f64 = 1.0;
+
+#[inline(always)]
+pub(crate) fn fmadd<const FMA: bool>(a: f64, b: f64, c: f64) -> f64 {
+    if FMA {
+        a.mul_add(b, c)
+    } else {
+        a * b + c
+    }
+}
+
+/// Arguments at or above this magnitude go to libm (see the module documentation).
+const REDUCE_MAX: f64 = 823_549.6;
+
+const INV_PIO2: f64 = 6.366_197_723_675_813_824_33e-1;
+const PIO2_1: f64 = 1.570_796_326_734_125_614_17e0;
+const PIO2_2: f64 = 6.077_100_506_303_965_976_60e-11;
+const PIO2_3: f64 = 2.022_266_248_711_166_455_80e-21;
+const PIO2_3T: f64 = 8.478_427_660_368_899_569_97e-32;
+
+const S1: f64 = -1.666_666_666_666_663_243_48e-1;
+const S2: f64 = 8.333_333_333_322_489_461_24e-3;
+const S3: f64 = -1.984_126_982_985_794_931_34e-4;
+const S4: f64 = 2.755_731_370_707_006_767_89e-6;
+const S5: f64 = -2.505_076_025_340_686_341_95e-8;
+const S6: f64 = 1.589_690_995_211_550_102_21e-10;
+
+const C1: f64 = 4.166_666_666_666_660_190_37e-2;
+const C2: f64 = -1.388_888_888_887_410_957_49e-3;
+const C3: f64 = 2.480_158_728_947_672_941_78e-5;
+const C4: f64 = -2.755_731_435_139_066_330_35e-7;
+const C5: f64 = 2.087_572_321_298_174_827_90e-9;
+const C6: f64 = -1.135_964_755_778_819_482_65e-11;
+
+/// `(sin x, cos x)` without libm for `|x| < 823,549` rad; libm beyond (one lane at a time).
+#[inline(always)]
+pub fn sin_cos<const FMA: bool>(x: f64) -> (f64, f64) {
+    // Round to nearest by the 1.5 * 2^52 trick: exact for |k| < 2^51, no libm `round`.
+    const SHIFTER: f64 = 6_755_399_441_055_744.0;
+    let kf = fmadd::<FMA>(x, INV_PIO2, SHIFTER) - SHIFTER;
+    // Each k * PIO2_i is exact (33 + 20 bits) and the first subtraction is exact; the
+    // second is done as an exact two-sum, so `r + y` carries the reduced argument to
+    // about 2^-150 (fdlibm's three-round reduction, without its branches).
+    let t = x - kf * PIO2_1;
+    let p2 = kf * PIO2_2;
+    let hi = t - p2;
+    let bb = hi - t;
+    let e = (t - (hi - bb)) + (-p2 - bb);
+    let lo = (e - kf * PIO2_3) - kf * PIO2_3T;
+    let r = hi + lo;
+    let y = (hi - r) + lo;
+    let z = r * r;
+    let v = z * r;
+    let ps = fmadd::<FMA>(
+        z,
+        fmadd::<FMA>(z, fmadd::<FMA>(z, fmadd::<FMA>(z, S6, S5), S4), S3),
+        S2,
+    );
+    // fdlibm's __kernel_sin and __kernel_cos with the tail `y`.
+    let s = r - ((z * (0.5 * y - v * ps) - y) - v * S1);
+    let pc = z * fmadd::<FMA>(
+        z,
+        fmadd::<FMA>(
+            z,
+            fmadd::<FMA>(z, fmadd::<FMA>(z, fmadd::<FMA>(z, C6, C5), C4), C3),
+            C2,
+        ),
+        C1,
+    );
+    let hz = 0.5 * z;
+    let w = 1.0 - hz;
+    let c = w + (((1.0 - w) - hz) + (z * pc - r * y));
+    // Quadrant from the low bits of k (kf is an integer-valued double here).
+    let q = (kf as i64) & 3;
+    let (sa, ca) = if q & 1 == 0 { (s, c) } else { (c, s) };
+    let sn = if q & 2 == 0 { sa } else { -sa };
+    let cn = if (q + 1) & 2 == 0 { ca } else { -ca };
+    if x.abs() < REDUCE_MAX {
+        (sn, cn)
+    } else {
+        x.sin_cos()
+    }
+}
+
+const ATANHI: [f64; 4] = [
+    4.636_476_090_008_060_935_15e-1,
+    7.853_981_633_974_482_789_99e-1,
+    9.827_937_232_473_290_540_82e-1,
+    1.570_796_326_794_896_558_00e0,
+];
+const ATANLO: [f64; 4] = [
+    2.269_877_745_296_168_709_24e-17,
+    3.061_616_997_868_383_017_93e-17,
+    1.390_331_103_123_099_845_16e-17,
+    6.123_233_995_736_766_035_87e-17,
+];
+const AT: [f64; 11] = [
+    3.333_333_333_333_293_180_27e-1,
+    -1.999_999_999_987_648_324_76e-1,
+    1.428_571_427_250_346_637_11e-1,
+    -1.111_111_040_546_235_578_80e-1,
+    9.090_887_133_436_506_561_96e-2,
+    -7.691_876_205_044_829_994_95e-2,
+    6.661_073_137_387_531_206_69e-2,
+    -5.833_570_133_790_573_486_45e-2,
+    4.976_877_994_615_932_360_17e-2,
+    -3.653_157_274_421_691_552_70e-2,
+    1.628_582_011_536_578_236_23e-2,
+];
+const PI: f64 = std::f64::consts::PI;
+const PI_LO: f64 = 1.224_646_799_147_353_207_2e-16;
+
+/// `atan2(y, x)` without libm for finite arguments (libm for NaN and infinities).
+#[inline(always)]
+pub fn atan2<const FMA: bool>(y: f64, x: f64) -> f64 {
+    let (ax, ay) = (x.abs(), y.abs());
+    // |y/x|, with 0/0 taken as 0 as libm does for atan2(+-0, +-0).
+    let t = if ay == 0.0 { 0.0 } else { ay / ax };
+    // fdlibm's argument reduction: one of five ranges, one division.
+    let (num, den, hi, lo, reduced) = if t < 0.4375 {
+        (t, 1.0, 0.0, 0.0, false)
+    } else if t < 0.6875 {
+        (2.0 * t - 1.0, 2.0 + t, ATANHI[0], ATANLO[0], true)
+    } else if t < 1.1875 {
+        (t - 1.0, t + 1.0, ATANHI[1], ATANLO[1], true)
+    } else if t < 2.4375 {
+        (
+            t - 1.5,
+            fmadd::<FMA>(1.5, t, 1.0),
+            ATANHI[2],
+            ATANLO[2],
+            true,
+        )
+    } else {
+        (-1.0, t, ATANHI[3], ATANLO[3], true)
+    };
+    let a = num / den;
+    let z = a * a;
+    let w = z * z;
+    let s1 = z * fmadd::<FMA>(
+        w,
+        fmadd::<FMA>(
+            w,
+            fmadd::<FMA>(
+                w,
+                fmadd::<FMA>(w, fmadd::<FMA>(w, AT[10], AT[8]), AT[6]),
+                AT[4],
+            ),
+            AT[2],
+        ),
+        AT[0],
+    );
+    let s2 = w * fmadd::<FMA>(
+        w,
+        fmadd::<FMA>(
+            w,
+            fmadd::<FMA>(w, fmadd::<FMA>(w, AT[9], AT[7]), AT[5]),
+            AT[3],
+        ),
+        AT[1],
+    );
+    let p = a * (s1 + s2);
+    let r = if reduced { hi - ((p - lo) - a) } else { a - p };
+    // Quadrant: x < 0 (including -0) reflects about pi/2; the sign follows y.
+    let r = if x.is_sign_negative() {
+        PI - (r - PI_LO)
+    } else {
+        r
+    };
+    let r = if y.is_sign_negative() { -r } else { r };
+    if x.is_finite() && y.is_finite() {
+        r
+    } else {
+        y.atan2(x)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::Rng;
+    use rand::SeedableRng;
+
+    fn ulps(got: f64, want: f64) -> f64 {
+        if got == want || (got.is_nan() && want.is_nan()) {
+            return 0.0;
+        }
+        let ulp = if want == 0.0 {
+            f64::from_bits(1)
+        } else {
+            let b = want.abs().to_bits();
+            f64::from_bits(b + 1) - want.abs()
+        };
+        (got - want).abs() / ulp
+    }
+
+    /// Doubles spread over the whole range: random sign, exponent and mantissa.
+    fn any_double(rng: &mut rand_pcg::Pcg64) -> f64 {
+        let bits: u64 = rng.random::<u64>() & !(0x7ff << 52);
+        let exp: u64 = rng.random_range(0..2047);
+        f64::from_bits(bits | (exp << 52))
+    }
+
+    fn check_sin_cos<const F: bool>(x: f64, worst: &mut f64) {
+        let (s, c) = sin_cos::<F>(x);
+        let (ws, wc) = x.sin_cos();
+        let e = ulps(s, ws).max(ulps(c, wc));
+        assert!(
+            e <= SIN_COS_MAX_ULP,
+            "sin_cos::<{F}>({x:e}) = ({s:e}, {c:e}), libm ({ws:e}, {wc:e}): {e} ulp"
+        );
+        *worst = worst.max(e);
+    }
+
+    fn sweep_sin_cos<const F: bool>() -> f64 {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(7);
+        let mut worst = 0.0f64;
+        for _ in 0..400_000 {
+            check_sin_cos::<F>(any_double(&mut rng), &mut worst);
+        }
+        for i in -1_000_000..=1_000_000 {
+            check_sin_cos::<F>(i as f64 * 1e-4, &mut worst);
+        }
+        // Near multiples of pi/2 up to the fall-back bound, where the reduction matters.
+        for k in (0..600_000i64).step_by(7) {
+            let c = k as f64 * std::f64::consts::FRAC_PI_2;
+            for d in [-1e-9, 0.0, 1e-9, 1e-3] {
+                check_sin_cos::<F>(c + d, &mut worst);
+                check_sin_cos::<F>(-c - d, &mut worst);
+            }
+        }
+        for x in [0.0, -0.0, 1e-300, 5e-324, REDUCE_MAX, -REDUCE_MAX, 1e300] {
+            check_sin_cos::<F>(x, &mut worst);
+        }
+        let (s, c) = sin_cos::<F>(f64::NAN);
+        assert!(s.is_nan() && c.is_nan());
+        let (s, c) = sin_cos::<F>(f64::INFINITY);
+        assert!(s.is_nan() && c.is_nan());
+        worst
+    }
+
+    #[test]
+    fn val_sin_cos_within_the_stated_ulps_of_libm_over_the_whole_range() {
+        let a = sweep_sin_cos::<false>();
+        let b = sweep_sin_cos::<true>();
+        eprintln!("sin_cos worst: {a} ulp (no FMA), {b} ulp (FMA)");
+    }
+
+    fn check_atan2<const F: bool>(y: f64, x: f64, worst: &mut f64) {
+        let got = atan2::<F>(y, x);
+        let want = y.atan2(x);
+        let e = ulps(got, want);
+        assert!(
+            e <= ATAN2_MAX_ULP,
+            "atan2::<{F}>({y:e}, {x:e}) = {got:e}, libm {want:e}: {e} ulp"
+        );
+        *worst = worst.max(e);
+    }
+
+    fn sweep_atan2<const F: bool>() -> f64 {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(11);
+        let mut worst = 0.0f64;
+        for _ in 0..400_000 {
+            let (y, x) = (any_double(&mut rng), any_double(&mut rng));
+            check_atan2::<F>(y, x, &mut worst);
+        }
+        // Flight-like magnitudes in all four quadrants, and the reduction breakpoints.
+        for _ in 0..1_000_000 {
+            let y: f64 = rng.random_range(-10.0..10.0);
+            let x: f64 = rng.random_range(-10.0..10.0);
+            check_atan2::<F>(y, x, &mut worst);
+        }
+        for t in [0.4375, 0.6875, 1.1875, 2.4375] {
+            for d in [-1e-15, 0.0, 1e-15] {
+                for (sy, sx) in [(1.0, 1.0), (-1.0, 1.0), (1.0, -1.0), (-1.0, -1.0)] {
+                    check_atan2::<F>(sy * (t + d), sx, &mut worst);
+                }
+            }
+        }
+        let specials = [
+            0.0,
+            -0.0,
+            5e-324,
+            -5e-324,
+            1.0,
+            -1.0,
+            1e308,
+            -1e308,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        ];
+        for &y in &specials {
+            for &x in &specials {
+                check_atan2::<F>(y, x, &mut worst);
+            }
+        }
+        assert!(atan2::<F>(f64::NAN, 1.0).is_nan() && atan2::<F>(1.0, f64::NAN).is_nan());
+        worst
+    }
+
+    #[test]
+    fn val_atan2_within_the_stated_ulps_of_libm_over_the_whole_range() {
+        let a = sweep_atan2::<false>();
+        let b = sweep_atan2::<true>();
+        eprintln!("atan2 worst: {a} ulp (no FMA), {b} ulp (FMA)");
+    }
+}
