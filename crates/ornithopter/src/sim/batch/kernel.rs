@@ -17,9 +17,10 @@
 use crate::models::aero::AeroModel;
 use crate::models::aero::Axis;
 use crate::models::aero::OutOfGrid;
-use crate::sim::batch::vmath::atan2;
+use crate::sim::batch::vmath::atan2_poly;
 use crate::sim::batch::vmath::fmadd;
-use crate::sim::batch::vmath::sin_cos;
+use crate::sim::batch::vmath::sin_cos_in_range;
+use crate::sim::batch::vmath::sin_cos_poly;
 
 /// Lanes of the wide block (the engine's working set: about 40 arrays of 64 doubles,
 /// 20 KB, in L1).
@@ -36,9 +37,11 @@ pub(crate) const ST_PITCH_RATE: u8 = 3;
 pub(crate) const ST_OUT_OF_GRID: u8 = 4;
 
 /// The models' tables laid out for the batch: per cell of the (shared) grid, its eight
-/// corners' `[thrust, lift, moment]`, 24 doubles (three cache lines), corner order
-/// `000, 001, 010, 011, 100, 101, 110, 111` (duty, angle of attack, airspeed bits); the
-/// models one after the other.
+/// corners' `[thrust, lift, moment]`, 24 doubles (three cache lines): first the four
+/// corners at the cell's lower airspeed, then the four at its upper airspeed, each four
+/// in the order (duty, angle of attack) = 00, 01, 10, 11. The first interpolation (along
+/// airspeed) is then one 12-wide operation, the second a 6-wide one. The models follow
+/// one another.
 #[derive(Debug, Clone)]
 pub(crate) struct CellTable {
     pub cells: Vec<[f64; 24]>,
@@ -50,6 +53,67 @@ pub(crate) struct CellTable {
     pub per_model: usize,
     /// Axes whose policy is `error`, as look-up flag bits.
     pub error_mask: u8,
+    /// The angle-of-attack and airspeed axes as vector-friendly uniform locators, when
+    /// both are evenly spaced.
+    pub uniform: Option<[Uniform; 2]>,
+}
+
+/// An evenly spaced axis, located with the same arithmetic as `Axis::locate`.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Uniform {
+    lo: f64,
+    hi: f64,
+    x0: f64,
+    inv: f64,
+    last_cell: f64,
+    extrapolate: bool,
+}
+
+impl Uniform {
+    fn of(a: &Axis) -> Option<Self> {
+        let nodes = a.nodes();
+        let n = nodes.len();
+        let step = (nodes[n - 1] - nodes[0]) / (n - 1) as f64;
+        let even = nodes
+            .iter()
+            .enumerate()
+            .all(|(i, &v)| (v - (nodes[0] + step * i as f64)).abs() <= 1e-9 * step);
+        even.then_some(Self {
+            lo: a.min(),
+            hi: a.max(),
+            x0: nodes[0],
+            inv: 1.0 / step,
+            last_cell: (n - 2) as f64,
+            extrapolate: a.policy() == OutOfGrid::Extrapolate,
+        })
+    }
+
+    /// `(cell index, fraction, outside)` as doubles, branch-free.
+    #[inline(always)]
+    fn locate(&self, x: f64) -> (f64, f64, f64) {
+        let outside = !(x >= self.lo && x <= self.hi);
+        let xc = if outside && !self.extrapolate {
+            if x > self.hi {
+                self.hi
+            } else {
+                self.lo
+            }
+        } else {
+            x
+        };
+        let u = (xc - self.x0) * self.inv;
+        let uc = if u <= 0.0 {
+            0.0
+        } else if u >= self.last_cell {
+            self.last_cell
+        } else {
+            u
+        };
+        // Truncation through i32 (one vector instruction on every x86-64) equals the
+        // floor here: 0 <= uc <= the last cell.
+        let idx = (uc as i32) as f64;
+        (idx, u - idx, if outside { 1.0 } else { 0.0 })
+    }
 }
 
 impl CellTable {
@@ -70,7 +134,8 @@ impl CellTable {
                         for c in 0..8 {
                             let (di, dj, dk) = (c >> 2, (c >> 1) & 1, c & 1);
                             let node = v[t.flat(i + di, j + dj, k + dk)];
-                            rec[3 * c..3 * c + 3].copy_from_slice(&node);
+                            let slot = 12 * dk + 3 * (2 * di + dj);
+                            rec[slot..slot + 3].copy_from_slice(&node);
                         }
                         cells.push(rec);
                     }
@@ -83,6 +148,10 @@ impl CellTable {
                 error_mask |= 1 << k;
             }
         }
+        let uniform = match (Uniform::of(&axes[1]), Uniform::of(&axes[2])) {
+            (Some(a), Some(v)) => Some([a, v]),
+            _ => None,
+        };
         Self {
             cells,
             axes,
@@ -90,6 +159,7 @@ impl CellTable {
             n2c,
             per_model,
             error_mask,
+            uniform,
         }
     }
 }
@@ -207,6 +277,9 @@ struct Consts<const B: usize> {
     duty_idx: [usize; B],
     duty_frac: [f64; B],
     duty_out: [u8; B],
+    duty_idx_f: [f64; B],
+    duty_out_f: [f64; B],
+    cell_base_f: [f64; B],
     cell_base: [usize; B],
     model: [usize; B],
     inv_mass: [f64; B],
@@ -239,6 +312,9 @@ fn run_block<const B: usize, const FMA: bool, const EXACT: bool>(
         duty_idx: [0; B],
         duty_frac: [0.0; B],
         duty_out: [0; B],
+        duty_idx_f: [0.0; B],
+        duty_out_f: [0.0; B],
+        cell_base_f: [0.0; B],
         cell_base: [0; B],
         model: [0; B],
         inv_mass: [0.0; B],
@@ -261,6 +337,9 @@ fn run_block<const B: usize, const FMA: bool, const EXACT: bool>(
         c.duty_out[i] = l.duty_out[j];
         c.model[i] = l.model[j];
         c.cell_base[i] = l.model[j] * per_model;
+        c.cell_base_f[i] = c.cell_base[i] as f64;
+        c.duty_idx_f[i] = c.duty_idx[i] as f64;
+        c.duty_out_f[i] = c.duty_out[i] as f64;
         c.inv_mass[i] = l.inv_mass[j];
         c.inv_iyy[i] = l.inv_iyy[j];
         c.gravity[i] = l.gravity[j];
@@ -383,6 +462,26 @@ fn run_block<const B: usize, const FMA: bool, const EXACT: bool>(
     }
 }
 
+/// Trilinear interpolation in one cell record (see [`CellTable`]), in the order of
+/// operations of `Table3`'s own (airspeed, then angle of attack, then duty).
+#[inline(always)]
+fn interpolate<const FMA: bool>(r: &[f64; 24], t0: f64, t1: f64, t2: f64) -> [f64; 3] {
+    let mut a = [0.0; 12];
+    for j in 0..12 {
+        a[j] = fmadd::<FMA>(r[12 + j] - r[j], t2, r[j]);
+    }
+    let mut b = [0.0; 6];
+    for j in 0..3 {
+        b[j] = fmadd::<FMA>(a[3 + j] - a[j], t1, a[j]);
+        b[3 + j] = fmadd::<FMA>(a[9 + j] - a[6 + j], t1, a[6 + j]);
+    }
+    let mut out = [0.0; 3];
+    for j in 0..3 {
+        out[j] = fmadd::<FMA>(b[3 + j] - b[j], t0, b[j]);
+    }
+    out
+}
+
 /// Per-stage temporaries of a block.
 struct Scratch<const B: usize> {
     st: [f64; B],
@@ -390,6 +489,10 @@ struct Scratch<const B: usize> {
     aoa: [f64; B],
     v: [f64; B],
     f: [[f64; B]; 3],
+    cell: [f64; B],
+    fa: [f64; B],
+    fv: [f64; B],
+    flags: [f64; B],
 }
 
 impl<const B: usize> Scratch<B> {
@@ -400,6 +503,10 @@ impl<const B: usize> Scratch<B> {
             aoa: [0.0; B],
             v: [0.0; B],
             f: [[0.0; B]; 3],
+            cell: [0.0; B],
+            fa: [0.0; B],
+            fv: [0.0; B],
+            flags: [0.0; B],
         }
     }
 }
@@ -418,43 +525,82 @@ fn derivative<const B: usize, const FMA: bool, const EXACT: bool>(
     err: &mut [u8; B],
     oog: &mut [u64; B],
 ) {
+    // Vector phase: trigonometry, the air-relative velocity, angle of attack, airspeed.
+    // Branch-free; the rare lanes the polynomials do not cover are redone below.
     for i in 0..B {
         let (st, ct) = if EXACT {
             y[4][i].sin_cos()
         } else {
-            sin_cos::<FMA>(y[4][i])
+            sin_cos_poly::<FMA>(y[4][i])
         };
+        sc.st[i] = st;
+        sc.ct[i] = ct;
+    }
+    if !EXACT {
+        let mut all_in = true;
+        for i in 0..B {
+            all_in &= sin_cos_in_range(y[4][i]);
+        }
+        if !all_in {
+            for i in 0..B {
+                if !sin_cos_in_range(y[4][i]) {
+                    (sc.st[i], sc.ct[i]) = y[4][i].sin_cos();
+                }
+            }
+        }
+    }
+    for i in 0..B {
+        let (st, ct) = (sc.st[i], sc.ct[i]);
         // The steady wind seen in the body frame, subtracted from the body velocity.
         let (wx, wz) = (c.wind_x[i], c.wind_z[i]);
         let ua = y[2][i] - fmadd::<FMA>(wx, ct, wz * st);
         let wa = y[3][i] - fmadd::<FMA>(wx, st, -(wz * ct));
-        sc.st[i] = st;
-        sc.ct[i] = ct;
+        // A non-finite velocity (a vehicle diverging in this step) gives a NaN angle
+        // here; the step's end flags the vehicle and discards the step.
         sc.aoa[i] = if EXACT {
             wa.atan2(ua)
         } else {
-            atan2::<FMA>(wa, ua)
+            atan2_poly::<FMA>(wa, ua)
         };
         sc.v[i] = fmadd::<FMA>(ua, ua, wa * wa).sqrt();
     }
     match lk {
         Lookup::Cells(t) => {
-            for i in 0..B {
-                let la = t.axes[1].locate(sc.aoa[i]);
-                let lv = t.axes[2].locate(sc.v[i]);
-                let flags = c.duty_out[i] | ((la.outside as u8) << 1) | ((lv.outside as u8) << 2);
-                err[i] |= flags;
-                oog[i] += (flags != 0) as u64;
-                let cell = c.cell_base[i] + (c.duty_idx[i] * t.n1c + la.index) * t.n2c + lv.index;
-                let r = &t.cells[cell];
-                let (t0, t1, t2) = (c.duty_frac[i], la.frac, lv.frac);
-                let lerp = |a: f64, b: f64, t: f64| fmadd::<FMA>(b - a, t, a);
-                for o in 0..3 {
-                    let a00 = lerp(r[o], r[3 + o], t2);
-                    let a01 = lerp(r[6 + o], r[9 + o], t2);
-                    let a10 = lerp(r[12 + o], r[15 + o], t2);
-                    let a11 = lerp(r[18 + o], r[21 + o], t2);
-                    sc.f[o][i] = lerp(lerp(a00, a01, t1), lerp(a10, a11, t1), t0);
+            if let Some([ua, uv]) = t.uniform {
+                // Vector phase: both cells and fractions, the flat cell index as a double.
+                let (n1c, n2c) = (t.n1c as f64, t.n2c as f64);
+                for i in 0..B {
+                    let (ia, fa, oa) = ua.locate(sc.aoa[i]);
+                    let (iv, fv, ov) = uv.locate(sc.v[i]);
+                    sc.cell[i] = c.cell_base_f[i] + (c.duty_idx_f[i] * n1c + ia) * n2c + iv;
+                    sc.fa[i] = fa;
+                    sc.fv[i] = fv;
+                    sc.flags[i] = c.duty_out_f[i] + 2.0 * oa + 4.0 * ov;
+                }
+                for i in 0..B {
+                    let flags = sc.flags[i] as u8;
+                    err[i] |= flags;
+                    oog[i] += (flags != 0) as u64;
+                    let r = &t.cells[sc.cell[i] as usize];
+                    let f = interpolate::<FMA>(r, c.duty_frac[i], sc.fa[i], sc.fv[i]);
+                    sc.f[0][i] = f[0];
+                    sc.f[1][i] = f[1];
+                    sc.f[2][i] = f[2];
+                }
+            } else {
+                for i in 0..B {
+                    let la = t.axes[1].locate(sc.aoa[i]);
+                    let lv = t.axes[2].locate(sc.v[i]);
+                    let flags =
+                        c.duty_out[i] | ((la.outside as u8) << 1) | ((lv.outside as u8) << 2);
+                    err[i] |= flags;
+                    oog[i] += (flags != 0) as u64;
+                    let cell =
+                        c.cell_base[i] + (c.duty_idx[i] * t.n1c + la.index) * t.n2c + lv.index;
+                    let f = interpolate::<FMA>(&t.cells[cell], c.duty_frac[i], la.frac, lv.frac);
+                    sc.f[0][i] = f[0];
+                    sc.f[1][i] = f[1];
+                    sc.f[2][i] = f[2];
                 }
             }
         }

@@ -63,6 +63,23 @@ const C6: f64 = -1.135_964_755_778_819_482_65e-11;
 /// `(sin x, cos x)` without libm for `|x| < 823,549` rad; libm beyond (one lane at a time).
 #[inline(always)]
 pub fn sin_cos<const FMA: bool>(x: f64) -> (f64, f64) {
+    if sin_cos_in_range(x) {
+        sin_cos_poly::<FMA>(x)
+    } else {
+        x.sin_cos()
+    }
+}
+
+/// Whether [`sin_cos_poly`] is valid at `x` (finite and `|x| < 823,549`).
+#[inline(always)]
+pub fn sin_cos_in_range(x: f64) -> bool {
+    x.abs() < REDUCE_MAX
+}
+
+/// [`sin_cos`] without the libm fall-back: valid where [`sin_cos_in_range`] holds,
+/// branch-free (so a loop over lanes vectorises).
+#[inline(always)]
+pub fn sin_cos_poly<const FMA: bool>(x: f64) -> (f64, f64) {
     // Round to nearest by the 1.5 * 2^52 trick: exact for |k| < 2^51, no libm `round`.
     const SHIFTER: f64 = 6_755_399_441_055_744.0;
     let kf = fmadd::<FMA>(x, INV_PIO2, SHIFTER) - SHIFTER;
@@ -103,11 +120,7 @@ pub fn sin_cos<const FMA: bool>(x: f64) -> (f64, f64) {
     let (sa, ca) = if q & 1 == 0 { (s, c) } else { (c, s) };
     let sn = if q & 2 == 0 { sa } else { -sa };
     let cn = if (q + 1) & 2 == 0 { ca } else { -ca };
-    if x.abs() < REDUCE_MAX {
-        (sn, cn)
-    } else {
-        x.sin_cos()
-    }
+    (sn, cn)
 }
 
 const ATANHI: [f64; 4] = [
@@ -141,6 +154,16 @@ const PI_LO: f64 = 1.224_646_799_147_353_207_2e-16;
 /// `atan2(y, x)` without libm for finite arguments (libm for NaN and infinities).
 #[inline(always)]
 pub fn atan2<const FMA: bool>(y: f64, x: f64) -> f64 {
+    if x.is_finite() && y.is_finite() {
+        atan2_poly::<FMA>(y, x)
+    } else {
+        y.atan2(x)
+    }
+}
+
+/// [`atan2`] without the libm fall-back: valid for finite arguments, branch-free.
+#[inline(always)]
+pub fn atan2_poly<const FMA: bool>(y: f64, x: f64) -> f64 {
     let (ax, ay) = (x.abs(), y.abs());
     // |y/x|, with 0/0 taken as 0 as libm does for atan2(+-0, +-0).
     let t = if ay == 0.0 { 0.0 } else { ay / ax };
@@ -195,11 +218,10 @@ pub fn atan2<const FMA: bool>(y: f64, x: f64) -> f64 {
     } else {
         r
     };
-    let r = if y.is_sign_negative() { -r } else { r };
-    if x.is_finite() && y.is_finite() {
-        r
+    if y.is_sign_negative() {
+        -r
     } else {
-        y.atan2(x)
+        r
     }
 }
 
