@@ -106,7 +106,7 @@ pub const MAX_BATCH_VEHICLE_STEPS: f64 = 2e10;
 pub const MAX_BATCH_RECORDED_SAMPLES: f64 = 4e6;
 
 /// Most bytes of the batch layout of the models' tables (each grid cell's 24 corner
-/// values, 192 bytes a cell, for every model of the batch).
+/// values padded to 32, 256 bytes a cell, for every model of the batch).
 pub const MAX_BATCH_TABLE_BYTES: f64 = 1e9;
 
 /// Largest per-vehicle scale factor of a table channel (thrust, lift, moment) in a

@@ -10,8 +10,8 @@ use ornithopter::models::sagittal::SagittalState;
 use ornithopter::models::Vehicle;
 use ornithopter::pipeline::load_model;
 use ornithopter::sim::batch::{
-    avx2_fma_available, fly_sagittal_batch, BatchConfig, BatchError, BatchMath, BatchVehicle,
-    Divergence, GridAxis, SagittalBatch, VehicleParams, VehicleStatus,
+    avx2_fma_available, avx512_available, fly_sagittal_batch, BatchConfig, BatchError, BatchMath,
+    BatchVehicle, Divergence, GridAxis, SagittalBatch, VehicleParams, VehicleStatus,
 };
 use ornithopter::sim::{simulate, SimConfig};
 
@@ -49,6 +49,9 @@ fn maths() -> Vec<BatchMath> {
     let mut m = vec![BatchMath::Baseline, BatchMath::Exact];
     if avx2_fma_available() {
         m.push(BatchMath::Avx2Fma);
+    }
+    if avx512_available() {
+        m.push(BatchMath::Avx512);
     }
     m
 }
@@ -132,6 +135,26 @@ fn val_results_are_identical_for_any_thread_count_and_chunk_size() {
         let alone = fly_sagittal_batch(&v, &vehicles[100..101], &base).unwrap();
         assert_eq!(alone.final_states[0], reference.final_states[100]);
     }
+}
+
+#[test]
+fn val_avx2_and_avx512_give_the_same_bits() {
+    if !avx512_available() {
+        return;
+    }
+    let v = [model()];
+    let vehicles = varied(77);
+    let run = |math| {
+        let cfg = BatchConfig {
+            duration_s: 1.0,
+            math,
+            ..BatchConfig::default()
+        };
+        fly_sagittal_batch(&v, &vehicles, &cfg)
+            .unwrap()
+            .final_states
+    };
+    assert_eq!(run(BatchMath::Avx2Fma), run(BatchMath::Avx512));
 }
 
 #[test]

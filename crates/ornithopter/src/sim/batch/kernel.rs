@@ -21,6 +21,7 @@ use crate::sim::batch::vmath::atan2_poly;
 use crate::sim::batch::vmath::fmadd;
 use crate::sim::batch::vmath::sin_cos_in_range;
 use crate::sim::batch::vmath::sin_cos_poly;
+use crate::sim::batch::vmath::SHIFTER;
 
 /// Lanes of the wide block (the engine's working set: about 40 arrays of 64 doubles,
 /// 20 KB, in L1).
@@ -36,15 +37,23 @@ pub(crate) const ST_PITCH_RATE: u8 = 3;
 /// `ST_OUT_OF_GRID + k` for axis `k` (0 duty, 1 angle of attack, 2 airspeed).
 pub(crate) const ST_OUT_OF_GRID: u8 = 4;
 
-/// The models' tables laid out for the batch: per cell of the (shared) grid, its eight
-/// corners' `[thrust, lift, moment]`, 24 doubles (three cache lines): first the four
-/// corners at the cell's lower airspeed, then the four at its upper airspeed, each four
-/// in the order (duty, angle of attack) = 00, 01, 10, 11. The first interpolation (along
-/// airspeed) is then one 12-wide operation, the second a 6-wide one. The models follow
-/// one another.
+/// One grid cell's eight corners, each `[thrust, lift, moment, 0]` (32 doubles, four
+/// cache lines, aligned): first the four corners at the cell's lower airspeed node, then
+/// the four at its upper one, each four in the order (duty, angle of attack) = 00, 01,
+/// 10, 11. A corner is one 4-wide vector, so the trilinear interpolation is seven
+/// vector lerps (four along airspeed, two along angle of attack, one along duty).
+#[derive(Debug, Clone, Copy)]
+#[repr(C, align(64))]
+pub(crate) struct Cell(pub [[f64; 4]; 8]);
+
+/// Bytes of one [`Cell`].
+pub(crate) const CELL_BYTES: f64 = 256.0;
+
+/// The models' tables laid out for the batch: the [`Cell`]s of the (shared) grid, duty
+/// slowest and airspeed fastest, the models one after the other.
 #[derive(Debug, Clone)]
 pub(crate) struct CellTable {
-    pub cells: Vec<[f64; 24]>,
+    pub cells: Vec<Cell>,
     pub axes: [Axis; 3],
     /// Cells along the angle-of-attack and airspeed axes.
     pub n1c: usize,
@@ -109,9 +118,11 @@ impl Uniform {
         } else {
             u
         };
-        // Truncation through i32 (one vector instruction on every x86-64) equals the
-        // floor here: 0 <= uc <= the last cell.
-        let idx = (uc as i32) as f64;
+        // The floor of 0 <= uc < 2^51 (which `Axis::locate`'s truncation equals) without
+        // a libm call or a float-to-integer conversion: round by the 1.5 * 2^52 shift,
+        // then step down where rounding went up.
+        let rounded = (uc + SHIFTER) - SHIFTER;
+        let idx = if rounded > uc { rounded - 1.0 } else { rounded };
         (idx, u - idx, if outside { 1.0 } else { 0.0 })
     }
 }
@@ -130,14 +141,13 @@ impl CellTable {
             for i in 0..n0c {
                 for j in 0..n1c {
                     for k in 0..n2c {
-                        let mut rec = [0.0; 24];
+                        let mut rec = [[0.0; 4]; 8];
                         for c in 0..8 {
                             let (di, dj, dk) = (c >> 2, (c >> 1) & 1, c & 1);
                             let node = v[t.flat(i + di, j + dj, k + dk)];
-                            let slot = 12 * dk + 3 * (2 * di + dj);
-                            rec[slot..slot + 3].copy_from_slice(&node);
+                            rec[4 * dk + 2 * di + dj][..3].copy_from_slice(&node);
                         }
-                        cells.push(rec);
+                        cells.push(Cell(rec));
                     }
                 }
             }
@@ -213,6 +223,7 @@ pub(crate) struct Lanes<'a> {
 /// Which compiled copy of the kernel runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) enum Path {
+    Avx512,
     Avx2Fma,
     Baseline,
     Exact,
@@ -252,8 +263,15 @@ fn run_block_dispatch<const B: usize>(
             // SAFETY: the processor supports AVX2 and FMA (checked by the caller).
             unsafe { block_avx2_fma::<B>(lk, s, lanes, off, len) }
         }
+        #[cfg(target_arch = "x86_64")]
+        Path::Avx512 => {
+            debug_assert!(std::is_x86_feature_detected!("avx512f"));
+            // SAFETY: the processor supports AVX-512F/DQ/VL, AVX2 and FMA (checked by the
+            // caller).
+            unsafe { block_avx512::<B>(lk, s, lanes, off, len) }
+        }
         #[cfg(not(target_arch = "x86_64"))]
-        Path::Avx2Fma => run_block::<B, false, false>(lk, s, lanes, off, len),
+        Path::Avx2Fma | Path::Avx512 => run_block::<B, false, false>(lk, s, lanes, off, len),
         Path::Baseline => run_block::<B, false, false>(lk, s, lanes, off, len),
         Path::Exact => run_block::<B, false, true>(lk, s, lanes, off, len),
     }
@@ -262,6 +280,18 @@ fn run_block_dispatch<const B: usize>(
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 unsafe fn block_avx2_fma<const B: usize>(
+    lk: Lookup<'_>,
+    s: &StepSettings,
+    lanes: &mut Lanes<'_>,
+    off: usize,
+    len: usize,
+) {
+    run_block::<B, true, false>(lk, s, lanes, off, len)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,fma")]
+unsafe fn block_avx512<const B: usize>(
     lk: Lookup<'_>,
     s: &StepSettings,
     lanes: &mut Lanes<'_>,
@@ -462,24 +492,47 @@ fn run_block<const B: usize, const FMA: bool, const EXACT: bool>(
     }
 }
 
-/// Trilinear interpolation in one cell record (see [`CellTable`]), in the order of
-/// operations of `Table3`'s own (airspeed, then angle of attack, then duty).
+/// Trilinear interpolation in one [`Cell`], in the order of operations of `Table3`'s
+/// own (airspeed, then angle of attack, then duty); `[thrust, lift, moment, 0]`.
 #[inline(always)]
-fn interpolate<const FMA: bool>(r: &[f64; 24], t0: f64, t1: f64, t2: f64) -> [f64; 3] {
-    let mut a = [0.0; 12];
-    for j in 0..12 {
-        a[j] = fmadd::<FMA>(r[12 + j] - r[j], t2, r[j]);
+fn interpolate<const FMA: bool>(r: &Cell, t0: f64, t1: f64, t2: f64) -> [f64; 4] {
+    #[cfg(target_arch = "x86_64")]
+    if FMA {
+        // SAFETY: `FMA` is true only inside `block_avx2_fma`, which runs only where the
+        // processor has AVX2 and FMA; the loads read the cell's own 32 doubles.
+        return unsafe { interpolate_avx(r, t0, t1, t2) };
     }
-    let mut b = [0.0; 6];
-    for j in 0..3 {
-        b[j] = fmadd::<FMA>(a[3 + j] - a[j], t1, a[j]);
-        b[3 + j] = fmadd::<FMA>(a[9 + j] - a[6 + j], t1, a[6 + j]);
-    }
-    let mut out = [0.0; 3];
-    for j in 0..3 {
-        out[j] = fmadd::<FMA>(b[3 + j] - b[j], t0, b[j]);
-    }
-    out
+    let lerp4 = |a: &[f64; 4], b: &[f64; 4], t: f64| {
+        let mut o = [0.0; 4];
+        for j in 0..4 {
+            o[j] = fmadd::<FMA>(b[j] - a[j], t, a[j]);
+        }
+        o
+    };
+    let c = &r.0;
+    let a00 = lerp4(&c[0], &c[4], t2);
+    let a01 = lerp4(&c[1], &c[5], t2);
+    let a10 = lerp4(&c[2], &c[6], t2);
+    let a11 = lerp4(&c[3], &c[7], t2);
+    lerp4(&lerp4(&a00, &a01, t1), &lerp4(&a10, &a11, t1), t0)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn interpolate_avx(r: &Cell, t0: f64, t1: f64, t2: f64) -> [f64; 4] {
+    use std::arch::x86_64::*;
+    let p = r.0.as_ptr() as *const f64;
+    let lerp = |a: __m256d, b: __m256d, t: __m256d| _mm256_fmadd_pd(_mm256_sub_pd(b, a), t, a);
+    let (v0, v1, v2) = (_mm256_set1_pd(t0), _mm256_set1_pd(t1), _mm256_set1_pd(t2));
+    let ld = |k: usize| _mm256_load_pd(p.add(4 * k));
+    let a00 = lerp(ld(0), ld(4), v2);
+    let a01 = lerp(ld(1), ld(5), v2);
+    let a10 = lerp(ld(2), ld(6), v2);
+    let a11 = lerp(ld(3), ld(7), v2);
+    let out = lerp(lerp(a00, a01, v1), lerp(a10, a11, v1), v0);
+    let mut o = [0.0; 4];
+    _mm256_storeu_pd(o.as_mut_ptr(), out);
+    o
 }
 
 /// Per-stage temporaries of a block.
@@ -488,7 +541,7 @@ struct Scratch<const B: usize> {
     ct: [f64; B],
     aoa: [f64; B],
     v: [f64; B],
-    f: [[f64; B]; 3],
+    f4: [[f64; 4]; B],
     cell: [f64; B],
     fa: [f64; B],
     fv: [f64; B],
@@ -502,7 +555,7 @@ impl<const B: usize> Scratch<B> {
             ct: [0.0; B],
             aoa: [0.0; B],
             v: [0.0; B],
-            f: [[0.0; B]; 3],
+            f4: [[0.0; 4]; B],
             cell: [0.0; B],
             fa: [0.0; B],
             fv: [0.0; B],
@@ -582,10 +635,7 @@ fn derivative<const B: usize, const FMA: bool, const EXACT: bool>(
                     err[i] |= flags;
                     oog[i] += (flags != 0) as u64;
                     let r = &t.cells[sc.cell[i] as usize];
-                    let f = interpolate::<FMA>(r, c.duty_frac[i], sc.fa[i], sc.fv[i]);
-                    sc.f[0][i] = f[0];
-                    sc.f[1][i] = f[1];
-                    sc.f[2][i] = f[2];
+                    sc.f4[i] = interpolate::<FMA>(r, c.duty_frac[i], sc.fa[i], sc.fv[i]);
                 }
             } else {
                 for i in 0..B {
@@ -597,10 +647,7 @@ fn derivative<const B: usize, const FMA: bool, const EXACT: bool>(
                     oog[i] += (flags != 0) as u64;
                     let cell =
                         c.cell_base[i] + (c.duty_idx[i] * t.n1c + la.index) * t.n2c + lv.index;
-                    let f = interpolate::<FMA>(&t.cells[cell], c.duty_frac[i], la.frac, lv.frac);
-                    sc.f[0][i] = f[0];
-                    sc.f[1][i] = f[1];
-                    sc.f[2][i] = f[2];
+                    sc.f4[i] = interpolate::<FMA>(&t.cells[cell], c.duty_frac[i], la.frac, lv.frac);
                 }
             }
         }
@@ -609,9 +656,7 @@ fn derivative<const B: usize, const FMA: bool, const EXACT: bool>(
                 let (f, flags) = models[c.model[i]].forces(c.duty[i], sc.aoa[i], sc.v[i]);
                 err[i] |= flags;
                 oog[i] += (flags != 0) as u64;
-                sc.f[0][i] = f.thrust_n;
-                sc.f[1][i] = f.lift_n;
-                sc.f[2][i] = f.moment_nm;
+                sc.f4[i] = [f.thrust_n, f.lift_n, f.moment_nm, 0.0];
             }
         }
     }
@@ -619,9 +664,9 @@ fn derivative<const B: usize, const FMA: bool, const EXACT: bool>(
         let (u, w, q) = (y[2][i], y[3][i], y[5][i]);
         let (st, ct) = (sc.st[i], sc.ct[i]);
         let g = c.gravity[i];
-        let thrust = sc.f[0][i] * c.scale[0][i];
-        let lift = sc.f[1][i] * c.scale[1][i];
-        let moment = sc.f[2][i] * c.scale[2][i];
+        let thrust = sc.f4[i][0] * c.scale[0][i];
+        let lift = sc.f4[i][1] * c.scale[1][i];
+        let moment = sc.f4[i][2] * c.scale[2][i];
         d[0][i] = fmadd::<FMA>(u, ct, w * st);
         d[1][i] = fmadd::<FMA>(u, st, -(w * ct));
         d[2][i] = fmadd::<FMA>(thrust, c.inv_mass[i], -w * q) - g * st;

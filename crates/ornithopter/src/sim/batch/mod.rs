@@ -95,9 +95,13 @@ impl BatchVehicle {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum BatchMath {
-    /// The fastest fast path this processor runs: AVX2 + FMA if present, else baseline.
+    /// The fastest fast path this processor runs: AVX-512, else AVX2 + FMA, else
+    /// baseline.
     #[default]
     Auto,
+    /// Polynomial trigonometry with fused multiply-adds, AVX-512 vectors (the same
+    /// results as `Avx2Fma`); refused on a processor without AVX-512 F, DQ and VL.
+    Avx512,
     /// Polynomial trigonometry with fused multiply-adds, AVX2 vectors; refused on a
     /// processor without AVX2 and FMA.
     Avx2Fma,
@@ -314,9 +318,31 @@ pub fn avx2_fma_available() -> bool {
     }
 }
 
+/// Whether this processor runs the AVX-512 path (AVX-512 F, DQ and VL with AVX2 and FMA).
+pub fn avx512_available() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        avx2_fma_available()
+            && std::is_x86_feature_detected!("avx512f")
+            && std::is_x86_feature_detected!("avx512dq")
+            && std::is_x86_feature_detected!("avx512vl")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
 fn choose_path(m: BatchMath) -> Result<Path, BatchError> {
     Ok(match m {
+        BatchMath::Auto if avx512_available() => Path::Avx512,
         BatchMath::Auto if avx2_fma_available() => Path::Avx2Fma,
+        BatchMath::Avx512 if avx512_available() => Path::Avx512,
+        BatchMath::Avx512 => {
+            return Err(BatchError::InvalidSetting(
+                "math avx512: this processor lacks AVX-512 F/DQ/VL; use auto".into(),
+            ))
+        }
         BatchMath::Auto | BatchMath::Baseline => Path::Baseline,
         BatchMath::Avx2Fma if avx2_fma_available() => Path::Avx2Fma,
         BatchMath::Avx2Fma => {
@@ -330,6 +356,7 @@ fn choose_path(m: BatchMath) -> Result<Path, BatchError> {
 
 fn path_name(p: Path) -> &'static str {
     match p {
+        Path::Avx512 => "avx512",
         Path::Avx2Fma => "avx2_fma",
         Path::Baseline => "baseline",
         Path::Exact => "exact",
@@ -492,7 +519,7 @@ fn check_models(models: &[Vehicle], path: Path) -> Result<(), BatchError> {
                 .iter()
                 .map(|a| (a.len() - 1) as f64)
                 .product::<f64>()
-            * 192.0;
+            * kernel::CELL_BYTES;
         if bytes > crate::limits::MAX_BATCH_TABLE_BYTES {
             return Err(BatchError::InvalidSetting(format!(
                 "{} models take {} in the batch layout; the limit is {} (limits::MAX_BATCH_TABLE_BYTES)",

@@ -37,6 +37,9 @@ pub(crate) fn fmadd<const FMA: bool>(a: f64, b: f64, c: f64) -> f64 {
     }
 }
 
+/// 1.5 * 2^52: adding and subtracting it rounds a double below 2^51 to an integer.
+pub(crate) const SHIFTER: f64 = 6_755_399_441_055_744.0;
+
 /// Arguments at or above this magnitude go to libm (see the module documentation).
 const REDUCE_MAX: f64 = 823_549.6;
 
@@ -81,8 +84,8 @@ pub fn sin_cos_in_range(x: f64) -> bool {
 #[inline(always)]
 pub fn sin_cos_poly<const FMA: bool>(x: f64) -> (f64, f64) {
     // Round to nearest by the 1.5 * 2^52 trick: exact for |k| < 2^51, no libm `round`.
-    const SHIFTER: f64 = 6_755_399_441_055_744.0;
-    let kf = fmadd::<FMA>(x, INV_PIO2, SHIFTER) - SHIFTER;
+    let shifted = fmadd::<FMA>(x, INV_PIO2, SHIFTER);
+    let kf = shifted - SHIFTER;
     // Each k * PIO2_i is exact (33 + 20 bits) and the first subtraction is exact; the
     // second is done as an exact two-sum, so `r + y` carries the reduced argument to
     // about 2^-150 (fdlibm's three-round reduction, without its branches).
@@ -115,8 +118,9 @@ pub fn sin_cos_poly<const FMA: bool>(x: f64) -> (f64, f64) {
     let hz = 0.5 * z;
     let w = 1.0 - hz;
     let c = w + (((1.0 - w) - hz) + (z * pc - r * y));
-    // Quadrant from the low bits of k (kf is an integer-valued double here).
-    let q = (kf as i64) & 3;
+    // Quadrant from the low bits of k, read from the shifted double's mantissa (an
+    // integer bit operation that vectorises, unlike a float-to-i64 conversion).
+    let q = shifted.to_bits() & 3;
     let (sa, ca) = if q & 1 == 0 { (s, c) } else { (c, s) };
     let sn = if q & 2 == 0 { sa } else { -sa };
     let cn = if (q + 1) & 2 == 0 { ca } else { -ca };
