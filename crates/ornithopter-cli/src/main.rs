@@ -17,6 +17,7 @@ macro_rules! eprintln {
     ($($t:tt)*) => { $crate::output::print_stderr(format_args!("{}\n", format_args!($($t)*))) };
 }
 
+mod batch_cmd;
 mod checks;
 mod commands;
 mod control_cmd;
@@ -69,6 +70,9 @@ enum Command {
     Reproduce(reproduce::ReproduceArgs),
     /// Fly one sagittal-plane flight and write its time history as CSV.
     Simulate(commands::SimulateArgs),
+    /// Fly many sagittal vehicles at once on the batch engine (SIMD lanes, threads) and
+    /// write each one's final state, and optionally their trajectories, as CSV.
+    Batch(batch_cmd::BatchArgs),
     /// Fly the 3-D body (both planes, the tail's heading loop and elevator, wind) and
     /// write its time history as CSV.
     Simulate3d(sim3d_cmd::Simulate3dArgs),
@@ -177,6 +181,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Reproduce(a) => reproduce::run(a),
         Command::Simulate(a) => commands::simulate(a),
+        Command::Batch(a) => batch_cmd::run(a),
         Command::Simulate3d(a) => sim3d_cmd::simulate3d(a),
         Command::Trim(a) => commands::trim(a),
         Command::Trim3d(a) => trim3d_cmd::run(a),

@@ -567,15 +567,14 @@ fn check_config(cfg: &BatchConfig) -> Result<(), BatchError> {
     Ok(())
 }
 
-fn check_vehicle(i: usize, v: &BatchVehicle, models: &[Vehicle]) -> Result<(), BatchError> {
+fn check_vehicle(i: usize, v: &BatchVehicle, n_models: usize) -> Result<(), BatchError> {
     use crate::limits::{MAX_IYY_KGM2, MAX_MASS_KG, MAX_PITCH_DAMPING_PER_S, MAX_TABLE_SCALE};
     use crate::models::wind::MAX_WIND_MPS;
     let bad = |what: String| Err(BatchError::Vehicle { index: i, what });
-    if v.model >= models.len() {
+    if v.model >= n_models {
         return bad(format!(
-            "model index {} but only {} models are given",
-            v.model,
-            models.len()
+            "model index {} but only {n_models} models are given",
+            v.model
         ));
     }
     if !(v.duty_pct.is_finite() && (0.0..=100.0).contains(&v.duty_pct)) {
@@ -662,7 +661,7 @@ impl SagittalBatch {
             )));
         }
         for (i, v) in vehicles.iter().enumerate() {
-            check_vehicle(i, v, models)?;
+            check_vehicle(i, v, models.len())?;
         }
         let axes = models[0].aero.table().axes();
         let (cells, exact_models, error_mask) = if path == Path::Exact {
@@ -773,6 +772,17 @@ impl SagittalBatch {
         let duties: Vec<f64> = vehicles.iter().map(|v| v.duty_pct).collect();
         b.set_duty(&duties)?;
         Ok(b)
+    }
+
+    /// Checks one vehicle as [`SagittalBatch::new`] does (index `index` in the errors),
+    /// against a batch of `n_models` models: for callers that read vehicles from a file
+    /// and report the offending row.
+    pub fn check_vehicle(
+        index: usize,
+        vehicle: &BatchVehicle,
+        n_models: usize,
+    ) -> Result<(), BatchError> {
+        check_vehicle(index, vehicle, n_models)
     }
 
     /// Number of vehicles.
