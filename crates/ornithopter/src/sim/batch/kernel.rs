@@ -239,7 +239,13 @@ pub(crate) fn run_chunk(path: Path, lk: Lookup<'_>, s: &StepSettings, lanes: &mu
     }
     while off < n {
         let len = (n - off).min(NARROW);
-        run_block_dispatch::<NARROW>(path, lk, s, lanes, off, len);
+        if len == 1 {
+            // A lone vehicle (a single flight, or a chunk's last one) runs as scalar
+            // code: the same operations on one lane, so the same bits.
+            run_block_dispatch::<1>(path, lk, s, lanes, off, 1);
+        } else {
+            run_block_dispatch::<NARROW>(path, lk, s, lanes, off, len);
+        }
         off += len;
     }
 }
