@@ -14,6 +14,10 @@
 //!
 //! [`Table3`]: crate::models::aero::Table3
 
+// The block's arrays are parallel (one a state component); indexing them by lane is the
+// point, and what the compiler vectorises.
+#![allow(clippy::needless_range_loop)]
+
 use crate::models::aero::AeroModel;
 use crate::models::aero::Axis;
 use crate::models::aero::OutOfGrid;

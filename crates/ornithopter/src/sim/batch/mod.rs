@@ -412,7 +412,7 @@ impl Soa {
             cut!(inv_iyy, gravity, damping, scale_t, scale_l, scale_m);
         let (mut wind_x, mut wind_z) = cut!(wind_x, wind_z);
         let mut out = Vec::new();
-        while let Some(xc) = x.next() {
+        for xc in x.by_ref() {
             // All iterators have the same length: every array has one entry a vehicle.
             out.push(Lanes {
                 x: xc,

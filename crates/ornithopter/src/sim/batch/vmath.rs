@@ -16,6 +16,9 @@
 //! Maximum error against the platform libm, measured by the tests below over the whole
 //! range of doubles: see [`SIN_COS_MAX_ULP`] and [`ATAN2_MAX_ULP`].
 
+// fdlibm's coefficients are kept digit for digit as published.
+#![allow(clippy::excessive_precision)]
+
 /// Largest difference, in units in the last place of the libm result, between
 /// [`sin_cos`] and `f64::sin_cos`, as measured by this module's tests over the whole
 /// range (random exponents from 2^-1074 to 2^1023, and dense sweeps of [-100, 100] and
@@ -43,7 +46,7 @@ pub(crate) const SHIFTER: f64 = 6_755_399_441_055_744.0;
 /// Arguments at or above this magnitude go to libm (see the module documentation).
 const REDUCE_MAX: f64 = 823_549.6;
 
-const INV_PIO2: f64 = 6.366_197_723_675_813_824_33e-1;
+const INV_PIO2: f64 = std::f64::consts::FRAC_2_PI;
 const PIO2_1: f64 = 1.570_796_326_734_125_614_17e0;
 const PIO2_2: f64 = 6.077_100_506_303_965_976_60e-11;
 const PIO2_3: f64 = 2.022_266_248_711_166_455_80e-21;
@@ -129,9 +132,9 @@ pub fn sin_cos_poly<const FMA: bool>(x: f64) -> (f64, f64) {
 
 const ATANHI: [f64; 4] = [
     4.636_476_090_008_060_935_15e-1,
-    7.853_981_633_974_482_789_99e-1,
+    std::f64::consts::FRAC_PI_4,
     9.827_937_232_473_290_540_82e-1,
-    1.570_796_326_794_896_558_00e0,
+    std::f64::consts::FRAC_PI_2,
 ];
 const ATANLO: [f64; 4] = [
     2.269_877_745_296_168_709_24e-17,
