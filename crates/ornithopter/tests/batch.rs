@@ -107,6 +107,10 @@ fn varied(n: usize) -> Vec<BatchVehicle> {
         .collect()
 }
 
+fn run_counts(r: &ornithopter::sim::batch::BatchRun) -> Vec<u64> {
+    r.out_of_grid_lookups.clone()
+}
+
 #[test]
 fn val_results_are_identical_for_any_thread_count_and_chunk_size() {
     let v = [model()];
@@ -134,6 +138,24 @@ fn val_results_are_identical_for_any_thread_count_and_chunk_size() {
         // A vehicle flown alone (narrow block, padding lanes) lands on the same bits.
         let alone = fly_sagittal_batch(&v, &vehicles[100..101], &base).unwrap();
         assert_eq!(alone.final_states[0], reference.final_states[100]);
+        assert_eq!(
+            alone.out_of_grid_lookups[0],
+            reference.out_of_grid_lookups[100]
+        );
+        assert_eq!(
+            run_counts(&reference),
+            run_counts(
+                &fly_sagittal_batch(
+                    &v,
+                    &vehicles,
+                    &BatchConfig {
+                        chunk_size: 1,
+                        ..base.clone()
+                    }
+                )
+                .unwrap()
+            )
+        );
     }
 }
 
@@ -326,6 +348,9 @@ fn val_diverging_or_out_of_grid_vehicles_are_frozen_and_do_not_touch_the_others(
             Divergence::PitchRate | Divergence::NonFinite
         ));
         assert!(run.final_states[4].to_array().iter().all(|x| x.is_finite()));
+        let alone = fly_sagittal_batch(std::slice::from_ref(&v), &with_bad[4..5], &cfg).unwrap();
+        assert_eq!(alone.status[0], run.status[4], "{math:?}");
+        assert_eq!(alone.final_states[0], run.final_states[4], "{math:?}");
         let kept: Vec<_> = (0..with_bad.len()).filter(|&i| i != 4).collect();
         for (j, &i) in kept.iter().enumerate() {
             assert_eq!(run.status[i], VehicleStatus::Ok);

@@ -407,6 +407,7 @@ fn run_block<const B: usize, const FMA: bool, const EXACT: bool>(
     let mut kk: Vec6<B> = [[0.0; B]; 6];
     let mut tmp: Vec6<B> = [[0.0; B]; 6];
     let mut err = [0u8; B];
+    let mut cnt = [0u64; B];
     let mut sc = Scratch::<B>::new();
     let error_mask = match lk {
         Lookup::Cells(t) => t.error_mask,
@@ -414,19 +415,20 @@ fn run_block<const B: usize, const FMA: bool, const EXACT: bool>(
     };
     for step in 0..s.n_steps {
         err.fill(0);
-        derivative::<B, FMA, EXACT>(lk, &c, &y, &mut k1, &mut sc, &mut err, &mut oog);
+        cnt.fill(0);
+        derivative::<B, FMA, EXACT>(lk, &c, &y, &mut k1, &mut sc, &mut err, &mut cnt);
         for n in 0..6 {
             for i in 0..B {
                 tmp[n][i] = fmadd::<FMA>(half, k1[n][i], y[n][i]);
             }
         }
-        derivative::<B, FMA, EXACT>(lk, &c, &tmp, &mut k2, &mut sc, &mut err, &mut oog);
+        derivative::<B, FMA, EXACT>(lk, &c, &tmp, &mut k2, &mut sc, &mut err, &mut cnt);
         for n in 0..6 {
             for i in 0..B {
                 tmp[n][i] = fmadd::<FMA>(half, k2[n][i], y[n][i]);
             }
         }
-        derivative::<B, FMA, EXACT>(lk, &c, &tmp, &mut kk, &mut sc, &mut err, &mut oog);
+        derivative::<B, FMA, EXACT>(lk, &c, &tmp, &mut kk, &mut sc, &mut err, &mut cnt);
         for n in 0..6 {
             for i in 0..B {
                 tmp[n][i] = fmadd::<FMA>(h, kk[n][i], y[n][i]);
@@ -434,11 +436,16 @@ fn run_block<const B: usize, const FMA: bool, const EXACT: bool>(
                 k1[n][i] += 2.0 * (k2[n][i] + kk[n][i]);
             }
         }
-        derivative::<B, FMA, EXACT>(lk, &c, &tmp, &mut kk, &mut sc, &mut err, &mut oog);
+        derivative::<B, FMA, EXACT>(lk, &c, &tmp, &mut kk, &mut sc, &mut err, &mut cnt);
         for n in 0..6 {
             for i in 0..B {
                 tmp[n][i] = fmadd::<FMA>(sixth, k1[n][i] + kk[n][i], y[n][i]);
             }
+        }
+        // Look-ups count for the lanes that flew this step (a frozen lane's stages are
+        // computed with the others but discarded).
+        for i in 0..B {
+            oog[i] += if status[i] == ST_OK { cnt[i] } else { 0 };
         }
         // Checks in the single-vehicle loop's order; a lane that fails keeps the state
         // of its last good step and is not advanced again.
