@@ -1,6 +1,9 @@
-//! The sagittal simulation loop (report Figure 1.2): controller, aerodynamics, body
-//! dynamics, integrator.
+//! The simulation loop (report Figure 1.2: controller, aerodynamics, body dynamics,
+//! integrator): one loop for any body ([`flight`]), its sagittal front end ([`simulate`],
+//! here) and its 3-D front end ([`three_d`]), and the batch engine for many vehicles at
+//! once ([`batch`]).
 
+pub mod batch;
 pub mod flight;
 pub mod three_d;
 
