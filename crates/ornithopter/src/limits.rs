@@ -53,6 +53,11 @@ pub const MAX_WINDOW3D_RECORDED_STEPS: f64 = 1e6;
 /// overhead); above this cap it refuses.
 pub const MAX_THREADS: usize = 256;
 
+/// Most shards a study may be split into (`--shard i/n`, docs/distributed.md). Every
+/// shard draws all the study's samples, so more shards than this only repeat the
+/// drawing; the merge holds one file name per shard.
+pub const MAX_SHARDS: u64 = 100_000;
+
 /// Largest absolute coordinate of a position, m: launch and initial positions, the
 /// walls, the window and the camera. A 14 g flapping-wing vehicle flies for seconds
 /// at about 1 m/s; a coordinate beyond 10 km is a typo.

@@ -7,6 +7,11 @@
 //! randomness (noise during a simulation) should draw a sub-seed in `draw` and seed its
 //! own generator from it, as [`crate::studies::window::success_map`] does.
 //!
+//! Sharding ([`run_monte_carlo_sharded`], [`crate::studies::shard`]) follows from the
+//! same rule: a shard draws every sample in index order, runs only its own indices
+//! (strided, `i % count == index`) and returns them with their global index, so the
+//! shards' results sorted by index are the single run's, whatever machine ran them.
+//!
 //! Progress goes through a plain callback so the library does not depend on a
 //! terminal crate: it receives the number of finished runs, is called from worker
 //! threads, about 200 times per study, and once at the end with the total.
@@ -16,13 +21,15 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use rand::SeedableRng;
 use rayon::prelude::*;
 
+use crate::studies::shard::Shard;
+
 /// Draws `n` samples with `draw(index, rng)` from one generator seeded with `seed`,
 /// runs `run(index, &sample)` on each in parallel, and returns the results in index
 /// order.
 pub fn run_monte_carlo<S, R, D, F>(
     n: u64,
     seed: u64,
-    mut draw: D,
+    draw: D,
     run: F,
     progress: &(dyn Fn(u64) + Sync),
 ) -> Vec<R>
@@ -32,28 +39,79 @@ where
     D: FnMut(u64, &mut rand_pcg::Pcg64) -> S,
     F: Fn(u64, &S) -> R + Sync + Send,
 {
+    run_monte_carlo_selected(n, seed, draw, run, &|_| true, progress)
+        .into_iter()
+        .map(|(_, r)| r)
+        .collect()
+}
+
+/// Shard `shard` of [`run_monte_carlo`]: draws all `n` samples exactly as the whole
+/// study does, runs only the indices the shard owns (`i % count == index`, see
+/// [`crate::studies::shard`]) and returns them with their global index, in index
+/// order. The shards' results, sorted by index, are the whole study's.
+pub fn run_monte_carlo_sharded<S, R, D, F>(
+    n: u64,
+    seed: u64,
+    shard: Shard,
+    draw: D,
+    run: F,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Vec<(u64, R)>
+where
+    S: Send + Sync,
+    R: Send,
+    D: FnMut(u64, &mut rand_pcg::Pcg64) -> S,
+    F: Fn(u64, &S) -> R + Sync + Send,
+{
+    run_monte_carlo_selected(n, seed, draw, run, &|i| shard.owns(i), progress)
+}
+
+/// The runner behind [`run_monte_carlo`] and [`run_monte_carlo_sharded`]: draws all `n`
+/// samples in index order, runs those whose index `keep` accepts, and returns them with
+/// their index, in index order. Progress counts the kept runs.
+pub fn run_monte_carlo_selected<S, R, D, F>(
+    n: u64,
+    seed: u64,
+    mut draw: D,
+    run: F,
+    keep: &(dyn Fn(u64) -> bool + Sync),
+    progress: &(dyn Fn(u64) + Sync),
+) -> Vec<(u64, R)>
+where
+    S: Send + Sync,
+    R: Send,
+    D: FnMut(u64, &mut rand_pcg::Pcg64) -> S,
+    F: Fn(u64, &S) -> R + Sync + Send,
+{
     let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
-    let samples: Vec<S> = (0..n).map(|i| draw(i, &mut rng)).collect();
+    // Every sample is drawn, kept or not, so each index sees the same random numbers
+    // in every shard; only the kept ones are held.
+    let samples: Vec<(u64, S)> = (0..n)
+        .filter_map(|i| {
+            let s = draw(i, &mut rng);
+            keep(i).then_some((i, s))
+        })
+        .collect();
+    let total = samples.len() as u64;
     let done = AtomicU64::new(0);
-    let every = (n / 200).max(1);
+    let every = (total / 200).max(1);
     let mut results: Vec<(u64, R)> = samples
         .par_iter()
-        .enumerate()
         .with_min_len(16)
         .map(|(i, s)| {
-            let r = run(i as u64, s);
+            let r = run(*i, s);
             let d = done.fetch_add(1, Ordering::Relaxed) + 1;
-            if d.is_multiple_of(every) && d != n {
+            if d.is_multiple_of(every) && d != total {
                 progress(d);
             }
-            (i as u64, r)
+            (*i, r)
         })
         .collect();
     // `collect` on an indexed parallel iterator already keeps order; the sort makes the
     // guarantee explicit and costs nothing on sorted input.
     results.sort_by_key(|(i, _)| *i);
-    progress(n);
-    results.into_iter().map(|(_, r)| r).collect()
+    progress(total);
+    results
 }
 
 #[cfg(test)]
@@ -111,5 +169,37 @@ mod tests {
         let a = run_monte_carlo(10, 1, |_, rng| rng.random::<u64>(), |_, &s| s, &|_| {});
         let b = run_monte_carlo(10, 2, |_, rng| rng.random::<u64>(), |_, &s| s, &|_| {});
         assert_ne!(a, b);
+    }
+
+    #[test]
+    fn val_merged_shards_equal_the_whole_study_on_one_and_two_threads() {
+        let whole = study();
+        for threads in [1, 2] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            for count in 1..=3 {
+                let mut merged: Vec<(u64, f64)> = (0..count)
+                    .flat_map(|index| {
+                        pool.install(|| {
+                            run_monte_carlo_sharded(
+                                1000,
+                                42,
+                                Shard::new(index, count).unwrap(),
+                                |_, rng| rng.random::<f64>(),
+                                |i, &x| x * x + i as f64,
+                                &|_| {},
+                            )
+                        })
+                    })
+                    .collect();
+                merged.sort_by_key(|(i, _)| *i);
+                let idx: Vec<u64> = merged.iter().map(|(i, _)| *i).collect();
+                assert_eq!(idx, (0..1000).collect::<Vec<_>>());
+                let v: Vec<f64> = merged.into_iter().map(|(_, r)| r).collect();
+                assert_eq!(v, whole, "{count} shards on {threads} threads");
+            }
+        }
     }
 }

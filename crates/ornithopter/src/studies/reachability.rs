@@ -24,6 +24,7 @@
 
 use serde::Serialize;
 
+use crate::studies::shard::Shard;
 use crate::studies::window::WindowParams;
 
 use crate::studies::window::WindowSim;
@@ -65,11 +66,26 @@ pub fn reachable_set(
     grid_m: f64,
     progress: &(dyn Fn(u64) + Sync),
 ) -> Vec<ReachCell> {
+    reachable_set_sharded(sim, grid_m, Shard::WHOLE, progress)
+        .into_iter()
+        .map(|(_, c)| c)
+        .collect()
+}
+
+/// Shard `shard` of [`reachable_set`]: the cells of [`WindowSim::start_cells`] whose
+/// index the shard owns, each with its index.
+pub fn reachable_set_sharded(
+    sim: &WindowSim,
+    grid_m: f64,
+    shard: Shard,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Vec<(u64, ReachCell)> {
     let cells = sim.start_cells(grid_m);
     let r = sim.scenario.vehicle.min_radius_m();
-    crate::studies::montecarlo::run_monte_carlo(
+    crate::studies::montecarlo::run_monte_carlo_sharded(
         cells.len() as u64,
         0,
+        shard,
         |i, _| cells[i as usize],
         |_, &(x, y)| {
             let o = sim.fly(&sim.nominal_launch(x, y, 0.0), None, None);

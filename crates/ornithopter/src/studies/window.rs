@@ -29,6 +29,7 @@ use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 
 use crate::random::gaussian;
+use crate::studies::shard::Shard;
 
 use crate::control::guidance::estimate_pose;
 
@@ -1189,6 +1190,33 @@ pub fn success_map(
     opts: &SuccessMapOptions,
     progress: &(dyn Fn(u64) + Sync),
 ) -> Vec<CellResult> {
+    success_map_selected(sim, opts, &|_| true, progress)
+        .into_iter()
+        .map(|(_, c)| c)
+        .collect()
+}
+
+/// Shard `shard` of [`success_map`]: the cells of [`WindowSim::start_cells`] whose index
+/// the shard owns (a cell is the unit: all its trials run in the same shard), each with
+/// its cell index. Every trial of the whole map is drawn, so a cell's trials are the
+/// same in every split; the shards' cells sorted by index are [`success_map`]'s.
+pub fn success_map_sharded(
+    sim: &WindowSim,
+    opts: &SuccessMapOptions,
+    shard: Shard,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Vec<(usize, CellResult)> {
+    success_map_selected(sim, opts, &|c| shard.owns(c as u64), progress)
+}
+
+/// [`success_map`] on the cells whose index (in [`WindowSim::start_cells`]) `keep`
+/// accepts, each with its index, in index order. The trials are drawn for all cells.
+pub fn success_map_selected(
+    sim: &WindowSim,
+    opts: &SuccessMapOptions,
+    keep: &(dyn Fn(usize) -> bool + Sync),
+    progress: &(dyn Fn(u64) + Sync),
+) -> Vec<(usize, CellResult)> {
     let cells = sim.start_cells(opts.grid_m);
     let st = &sim.scenario.study;
     let (h0, h1) = (
@@ -1197,7 +1225,7 @@ pub fn success_map(
     );
     let n = cells.len() as u64 * opts.trials;
     let trials = opts.trials;
-    let outcomes = crate::studies::montecarlo::run_monte_carlo(
+    let outcomes = crate::studies::montecarlo::run_monte_carlo_selected(
         n,
         opts.seed,
         |i, rng| {
@@ -1216,31 +1244,42 @@ pub fn success_map(
             let mut rng = rand_pcg::Pcg64::seed_from_u64(t.noise_seed);
             (t.cell, sim.fly(&t.launch, Some(&mut rng), None))
         },
+        &|i| keep((i / trials) as usize),
         progress,
     );
-    let mut out: Vec<CellResult> = cells
+    // Every kept cell is listed, even with no trials (as the whole map lists all).
+    let mut out: Vec<Option<CellResult>> = cells
         .iter()
-        .map(|&(x_m, y_m)| CellResult {
-            x_m,
-            y_m,
-            trials: 0,
-            successes: 0,
-            probability: 0.0,
-            outcome_counts: [0; 5],
+        .enumerate()
+        .map(|(i, &(x_m, y_m))| {
+            keep(i).then_some(CellResult {
+                x_m,
+                y_m,
+                trials: 0,
+                successes: 0,
+                probability: 0.0,
+                outcome_counts: [0; 5],
+            })
         })
         .collect();
-    for (cell, o) in outcomes {
-        let c = &mut out[cell];
+    for (_, (cell, o)) in outcomes {
+        let Some(c) = out[cell].as_mut() else {
+            continue;
+        };
         c.trials += 1;
         c.outcome_counts[o.index()] += 1;
         if o.is_success() {
             c.successes += 1;
         }
     }
-    for c in &mut out {
-        c.probability = c.successes as f64 / c.trials.max(1) as f64;
-    }
-    out
+    out.into_iter()
+        .enumerate()
+        .filter_map(|(i, c)| c.map(|c| (i, c)))
+        .map(|(i, mut c)| {
+            c.probability = c.successes as f64 / c.trials.max(1) as f64;
+            (i, c)
+        })
+        .collect()
 }
 
 /// Result of an experiment-protocol batch (the report's hand-launch trials).
@@ -1256,22 +1295,45 @@ pub struct ProtocolTrial {
 
 /// The report's hand-launch protocol in simulation: nominal launches facing the window
 /// (heading 0) plus the scenario's launch noise, each with its own noise stream, all
-/// drawn in order from one seed.
+/// drawn in order from one seed (flown in parallel; the result does not depend on the
+/// thread count).
 pub fn protocol_trials(sim: &WindowSim, starts: &[(f64, f64)], seed: u64) -> Vec<ProtocolTrial> {
-    let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
-    starts
-        .iter()
-        .map(|&(x, y)| {
-            let launch = sim.perturb_launch(&sim.nominal_launch(x, y, 0.0), &mut rng);
-            let noise_seed = rng.random::<u64>();
+    protocol_trials_sharded(sim, starts, seed, Shard::WHOLE)
+        .into_iter()
+        .map(|(_, t)| t)
+        .collect()
+}
+
+/// Shard `shard` of [`protocol_trials`]: the launches whose index the shard owns, each
+/// with its index (all launches are drawn, so each is the same in every split).
+pub fn protocol_trials_sharded(
+    sim: &WindowSim,
+    starts: &[(f64, f64)],
+    seed: u64,
+    shard: Shard,
+) -> Vec<(usize, ProtocolTrial)> {
+    crate::studies::montecarlo::run_monte_carlo_sharded(
+        starts.len() as u64,
+        seed,
+        shard,
+        |i, rng| {
+            let (x, y) = starts[i as usize];
+            let launch = sim.perturb_launch(&sim.nominal_launch(x, y, 0.0), rng);
+            (launch, rng.random::<u64>())
+        },
+        |_, &(launch, noise_seed)| {
             let mut noise = rand_pcg::Pcg64::seed_from_u64(noise_seed);
             ProtocolTrial {
                 launch,
                 outcome: sim.fly(&launch, Some(&mut noise), None),
                 noise_seed,
             }
-        })
-        .collect()
+        },
+        &|_| {},
+    )
+    .into_iter()
+    .map(|(i, t)| (i as usize, t))
+    .collect()
 }
 
 /// Start points of the report's edge experiments: along both edges of the view, at
@@ -1400,6 +1462,56 @@ mod tests {
         assert!(cells.len() > 500, "{}", cells.len());
         for &(x, y) in &cells {
             assert!(s.camera.sees(x, y) && y <= 3.56 + 1e-9 && x.abs() <= 2.4 + 1e-9);
+        }
+    }
+
+    /// Merges shards by their global index (the CLI's merge does the same with rows).
+    fn merged<T>(parts: Vec<Vec<(usize, T)>>) -> Vec<(usize, T)> {
+        let mut all: Vec<(usize, T)> = parts.into_iter().flatten().collect();
+        all.sort_by_key(|(i, _)| *i);
+        all
+    }
+
+    #[test]
+    fn val_merged_shards_equal_the_whole_map_and_protocol_on_one_and_two_threads() {
+        let s = sim();
+        let opts = SuccessMapOptions {
+            grid_m: 0.4,
+            trials: 4,
+            seed: 7,
+        };
+        let whole = success_map(&s, &opts, &|_| {});
+        let starts = [(0.0, 0.8), (0.1, 0.9), (-0.2, 1.2), (0.3, 0.7), (0.0, 1.5)];
+        let whole_p = protocol_trials(&s, &starts, 42);
+        for threads in [1, 2] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            for count in 1..=3u64 {
+                let shards: Vec<Shard> =
+                    (0..count).map(|i| Shard::new(i, count).unwrap()).collect();
+                let m = merged(
+                    shards
+                        .iter()
+                        .map(|&sh| pool.install(|| success_map_sharded(&s, &opts, sh, &|_| {})))
+                        .collect(),
+                );
+                assert_eq!(
+                    m.iter().map(|(i, _)| *i).collect::<Vec<_>>(),
+                    (0..whole.len()).collect::<Vec<_>>()
+                );
+                let cells: Vec<CellResult> = m.into_iter().map(|(_, c)| c).collect();
+                assert_eq!(cells, whole, "{count} shards, {threads} threads");
+                let p = merged(
+                    shards
+                        .iter()
+                        .map(|&sh| pool.install(|| protocol_trials_sharded(&s, &starts, 42, sh)))
+                        .collect(),
+                );
+                let p: Vec<ProtocolTrial> = p.into_iter().map(|(_, t)| t).collect();
+                assert_eq!(p, whole_p, "{count} shards, {threads} threads");
+            }
         }
     }
 }

@@ -48,6 +48,7 @@ use crate::models::body3d::STATE_LEN;
 use crate::models::sagittal::SagittalState;
 use crate::random::gaussian;
 use crate::studies::reachability::geometric_feasible;
+use crate::studies::shard::Shard;
 use crate::studies::window::view_edge_starts;
 use crate::studies::window::Launch;
 use crate::studies::window::ScenarioParamError;
@@ -989,6 +990,34 @@ pub fn success_map3d(
     opts: &SuccessMap3dOptions,
     progress: &(dyn Fn(u64) + Sync),
 ) -> Vec<Cell3dResult> {
+    success_map3d_selected(sim, cells, opts, &|_| true, progress)
+        .into_iter()
+        .map(|(_, c)| c)
+        .collect()
+}
+
+/// Shard `shard` of [`success_map3d`]: the cells whose index the shard owns (a cell with
+/// all its trials is the unit), each with its index into `cells`. Every trial is drawn,
+/// so the shards' cells sorted by index are [`success_map3d`]'s.
+pub fn success_map3d_sharded(
+    sim: &Window3dSim,
+    cells: &[(f64, f64, f64)],
+    opts: &SuccessMap3dOptions,
+    shard: Shard,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Vec<(usize, Cell3dResult)> {
+    success_map3d_selected(sim, cells, opts, &|c| shard.owns(c as u64), progress)
+}
+
+/// [`success_map3d`] on the cells whose index `keep` accepts, each with its index, in
+/// index order. The trials are drawn for all cells.
+pub fn success_map3d_selected(
+    sim: &Window3dSim,
+    cells: &[(f64, f64, f64)],
+    opts: &SuccessMap3dOptions,
+    keep: &(dyn Fn(usize) -> bool + Sync),
+    progress: &(dyn Fn(u64) + Sync),
+) -> Vec<(usize, Cell3dResult)> {
     let st = &sim.plane.scenario.study;
     let (h0, h1) = (
         st.heading_min_deg.to_radians(),
@@ -996,7 +1025,7 @@ pub fn success_map3d(
     );
     let trials = opts.trials;
     let n = cells.len() as u64 * trials;
-    let outcomes = crate::studies::montecarlo::run_monte_carlo(
+    let outcomes = crate::studies::montecarlo::run_monte_carlo_selected(
         n,
         opts.seed,
         |i, rng| {
@@ -1014,30 +1043,41 @@ pub fn success_map3d(
             let mut rng = rand_pcg::Pcg64::seed_from_u64(t.noise_seed);
             (t.cell, sim.fly(&t.launch, Some(&mut rng), None))
         },
+        &|i| keep((i / trials) as usize),
         progress,
     );
-    let mut out: Vec<Cell3dResult> = cells
+    // Every kept cell is listed, even with no trials (as the whole map lists all).
+    let mut out: Vec<Option<Cell3dResult>> = cells
         .iter()
-        .map(|&(x_m, y_m, z_m)| Cell3dResult {
-            x_m,
-            y_m,
-            z_m,
-            trials: 0,
-            successes: 0,
-            probability: 0.0,
-            outcome_counts: [0; 10],
+        .enumerate()
+        .map(|(i, &(x_m, y_m, z_m))| {
+            keep(i).then_some(Cell3dResult {
+                x_m,
+                y_m,
+                z_m,
+                trials: 0,
+                successes: 0,
+                probability: 0.0,
+                outcome_counts: [0; 10],
+            })
         })
         .collect();
-    for (cell, o) in outcomes {
-        let c = &mut out[cell];
+    for (_, (cell, o)) in outcomes {
+        let Some(c) = out[cell].as_mut() else {
+            continue;
+        };
         c.trials += 1;
         c.outcome_counts[o.index()] += 1;
         c.successes += u64::from(o.is_success());
     }
-    for c in &mut out {
-        c.probability = c.successes as f64 / c.trials.max(1) as f64;
-    }
-    out
+    out.into_iter()
+        .enumerate()
+        .filter_map(|(i, c)| c.map(|c| (i, c)))
+        .map(|(i, mut c)| {
+            c.probability = c.successes as f64 / c.trials.max(1) as f64;
+            (i, c)
+        })
+        .collect()
 }
 
 /// One launch of a protocol batch.
@@ -1053,26 +1093,49 @@ pub struct Protocol3dTrial {
 
 /// The report's hand-launch protocol in 3-D: nominal launches facing the window
 /// (heading 0) at the given starts plus the launch noise, each with its own noise
-/// stream, all drawn in order from one seed (as the 2-D `protocol_trials`).
+/// stream, all drawn in order from one seed (as the 2-D `protocol_trials`; flown in
+/// parallel, the result does not depend on the thread count).
 pub fn protocol_trials3d(
     sim: &Window3dSim,
     starts: &[(f64, f64, f64)],
     seed: u64,
 ) -> Vec<Protocol3dTrial> {
-    let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
-    starts
-        .iter()
-        .map(|&(x, y, z)| {
-            let launch = sim.perturb_launch(&sim.nominal_launch(x, y, z, 0.0), &mut rng);
-            let noise_seed = rng.random::<u64>();
+    protocol_trials3d_sharded(sim, starts, seed, Shard::WHOLE)
+        .into_iter()
+        .map(|(_, t)| t)
+        .collect()
+}
+
+/// Shard `shard` of [`protocol_trials3d`]: the launches whose index the shard owns, each
+/// with its index (all launches are drawn, so each is the same in every split).
+pub fn protocol_trials3d_sharded(
+    sim: &Window3dSim,
+    starts: &[(f64, f64, f64)],
+    seed: u64,
+    shard: Shard,
+) -> Vec<(usize, Protocol3dTrial)> {
+    crate::studies::montecarlo::run_monte_carlo_sharded(
+        starts.len() as u64,
+        seed,
+        shard,
+        |i, rng| {
+            let (x, y, z) = starts[i as usize];
+            let launch = sim.perturb_launch(&sim.nominal_launch(x, y, z, 0.0), rng);
+            (launch, rng.random::<u64>())
+        },
+        |_, &(launch, noise_seed)| {
             let mut noise = rand_pcg::Pcg64::seed_from_u64(noise_seed);
             Protocol3dTrial {
                 launch,
                 outcome: sim.fly(&launch, Some(&mut noise), None),
                 noise_seed,
             }
-        })
-        .collect()
+        },
+        &|_| {},
+    )
+    .into_iter()
+    .map(|(i, t)| (i as usize, t))
+    .collect()
 }
 
 /// The report's front protocol: `n` launches 0.8 m in front of the camera on its axis,
@@ -1358,5 +1421,43 @@ mod tests {
         assert!(!s.sees(0.0, d, 1.0 + 1.01 * d * half.tan()));
         assert!(!s.sees(0.0, d, 1.0 - 1.01 * d * half.tan()));
         assert!(!s.is_start(0.0, 0.8, 0.5), "below the view at 0.8 m");
+    }
+
+    #[test]
+    fn val_merged_shards_equal_the_whole_map_and_protocol_on_one_and_two_threads() {
+        let s = sim();
+        let cells = s.position_cells(0.8);
+        assert!(cells.len() >= 3, "{}", cells.len());
+        let opts = SuccessMap3dOptions { trials: 2, seed: 5 };
+        let whole = success_map3d(&s, &cells, &opts, &|_| {});
+        let starts = front_protocol_starts(&s, 5);
+        let whole_p = protocol_trials3d(&s, &starts, 42);
+        for threads in [1, 2] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            for count in 1..=3u64 {
+                let mut m: Vec<(usize, Cell3dResult)> = Vec::new();
+                let mut p: Vec<(usize, Protocol3dTrial)> = Vec::new();
+                for i in 0..count {
+                    let sh = Shard::new(i, count).unwrap();
+                    m.extend(
+                        pool.install(|| success_map3d_sharded(&s, &cells, &opts, sh, &|_| {})),
+                    );
+                    p.extend(pool.install(|| protocol_trials3d_sharded(&s, &starts, 42, sh)));
+                }
+                m.sort_by_key(|(i, _)| *i);
+                p.sort_by_key(|(i, _)| *i);
+                assert_eq!(
+                    m.iter().map(|(i, _)| *i).collect::<Vec<_>>(),
+                    (0..cells.len()).collect::<Vec<_>>()
+                );
+                let m: Vec<Cell3dResult> = m.into_iter().map(|(_, c)| c).collect();
+                assert_eq!(m, whole, "{count} shards, {threads} threads");
+                let p: Vec<Protocol3dTrial> = p.into_iter().map(|(_, t)| t).collect();
+                assert_eq!(p, whole_p, "{count} shards, {threads} threads");
+            }
+        }
     }
 }
