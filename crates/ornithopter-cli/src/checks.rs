@@ -111,3 +111,20 @@ pub fn unused(flag: &str, given: bool, why: &str) -> Result<()> {
     }
     Ok(())
 }
+
+/// `--shard I/N`: two integers with `0 <= I < N <= MAX_SHARDS` (docs/distributed.md).
+pub fn shard(v: &str) -> Result<ornithopter::studies::shard::Shard> {
+    ornithopter::studies::shard::Shard::parse(v).map_err(|e| anyhow::anyhow!("--{e}"))
+}
+
+/// `--shard I/N` against the study's units (`cells`, `launches`): no more shards than
+/// units, so that no shard has nothing to do.
+pub fn shard_units(
+    shard: ornithopter::studies::shard::Shard,
+    units: u64,
+    what: &'static str,
+) -> Result<()> {
+    shard
+        .check_units(units, what)
+        .map_err(|e| anyhow::anyhow!("--{e}"))
+}

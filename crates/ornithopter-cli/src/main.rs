@@ -21,10 +21,12 @@ mod checks;
 mod commands;
 mod control_cmd;
 mod lab_cmd;
+mod merge_cmd;
 mod output;
 mod plot;
 mod report;
 mod reproduce;
+mod shard;
 mod shared;
 mod sim3d_cmd;
 mod study3d_cmd;
@@ -103,6 +105,9 @@ enum Command {
         #[command(subcommand)]
         command: control_cmd::ControlCommand,
     },
+    /// Merge the shards of a study run with `--shard i/n` into exactly the files the
+    /// unsharded command writes (docs/distributed.md).
+    MergeShards(merge_cmd::MergeArgs),
 }
 
 /// `--model` flag shared by the commands.
@@ -188,5 +193,6 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Validate(a) => lab_cmd::validate(a),
         Command::Linearize(a) => control_cmd::linearize(a),
         Command::Control { command } => control_cmd::run(command),
+        Command::MergeShards(a) => merge_cmd::run(a),
     }
 }

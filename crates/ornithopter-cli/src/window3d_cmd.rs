@@ -35,8 +35,16 @@ use crate::plot::HeatmapPlot;
 use crate::plot::LinePlot;
 
 use crate::plot::Series;
+use crate::shard::ShardArg;
+use crate::shard::ShardFile;
+use crate::shard::ShardSet;
 use crate::yaw_cmd::ScenarioArgs;
 use crate::ModelArg;
+use ornithopter::studies::shard::Shard;
+use ornithopter::studies::window::success_map_selected;
+use ornithopter::studies::window::WindowScenario;
+use ornithopter::studies::window3d::success_map3d_sharded;
+use ornithopter::studies::window3d::Window3dParams;
 
 use ornithopter::limits::MAX_BATCH_STEPS as MAX_TOTAL_STEPS;
 
@@ -154,6 +162,10 @@ pub struct MontecarloArgs {
     /// Worker threads (results do not depend on it). [default: all cores]
     #[arg(long)]
     pub threads: Option<usize>,
+    /// Shard of the cells to fly (docs/distributed.md); with `--map position` the 2-D
+    /// comparison flies the same cells.
+    #[command(flatten)]
+    pub shard: ShardArg,
     /// Output CSV; the picture and the JSON sidecar are written beside it.
     #[arg(long, default_value = "results/window3d/montecarlo.csv")]
     pub out: PathBuf,
@@ -172,10 +184,22 @@ fn load(scenario: &ScenarioArgs, model: &ModelArg) -> Result<Window3dSim> {
     let (plane, w3) = split_window3d_overrides(&scenario.set);
     let sc = load_scenario(scenario.scenario.as_deref(), &plane)?;
     let params = parse_window3d_params(&w3)?;
+    build(scenario, model, &sc, &params).map(|(sim, _)| sim)
+}
+
+/// The simulation of a resolved scenario and 3-D parameters with the `--model`, and the
+/// model's fingerprint (for shard sidecars).
+fn build(
+    scenario: &ScenarioArgs,
+    model: &ModelArg,
+    sc: &WindowScenario,
+    params: &Window3dParams,
+) -> Result<(Window3dSim, String)> {
     let path = model.path();
     let m = load_model(&path).with_context(|| format!("cannot load {}", path.display()))?;
+    let fingerprint = crate::shard::fingerprint(&format!("{:?} {:?}", m.body, m.aero));
     let vehicle = Vehicle3d::with_default_lateral(m.body, m.aero);
-    Window3dSim::new(&sc, &params, &vehicle).map_err(|e| {
+    let sim = Window3dSim::new(sc, params, &vehicle).map_err(|e| {
         anyhow::anyhow!(
             "{}: {e}",
             scenario
@@ -183,7 +207,8 @@ fn load(scenario: &ScenarioArgs, model: &ModelArg) -> Result<Window3dSim> {
                 .as_ref()
                 .map_or("<defaults>".to_string(), |p| p.display().to_string())
         )
-    })
+    })?;
+    Ok((sim, fingerprint))
 }
 
 /// RK4 steps of the longest flight the scenario allows.
@@ -405,30 +430,47 @@ fn simulate(a: SimulateArgs) -> Result<()> {
 
 // ----- montecarlo -----
 
-fn mc_csv(cells: &[Cell3dResult], p2: Option<&[f64]>) -> String {
+/// The study name of `window3d montecarlo` in shard sidecars.
+pub const MONTECARLO_STUDY: &str = "window3d montecarlo";
+
+fn mc_header(with_2d: bool) -> String {
     let mut s = String::from("x_m,y_m,z_m,trials,successes,probability");
-    if p2.is_some() {
+    if with_2d {
         s.push_str(",probability_2d");
     }
     for r in &OUTCOME3D_REASONS[1..] {
         let _ = write!(s, ",{r}");
     }
+    s
+}
+
+fn mc_row(c: &Cell3dResult, p2: Option<f64>) -> String {
+    let mut s = format!(
+        "{:.4},{:.4},{:.4},{},{},{:.4}",
+        c.x_m, c.y_m, c.z_m, c.trials, c.successes, c.probability
+    );
+    if let Some(p) = p2 {
+        let _ = write!(s, ",{p:.4}");
+    }
+    for n in &c.outcome_counts[1..] {
+        let _ = write!(s, ",{n}");
+    }
+    s
+}
+
+fn mc_csv(cells: &[Cell3dResult], p2: Option<&[f64]>) -> String {
+    let mut s = mc_header(p2.is_some());
     s.push('\n');
     for (i, c) in cells.iter().enumerate() {
-        let _ = write!(
-            s,
-            "{:.4},{:.4},{:.4},{},{},{:.4}",
-            c.x_m, c.y_m, c.z_m, c.trials, c.successes, c.probability
-        );
-        if let Some(p) = p2 {
-            let _ = write!(s, ",{:.4}", p[i]);
-        }
-        for n in &c.outcome_counts[1..] {
-            let _ = write!(s, ",{n}");
-        }
+        s.push_str(&mc_row(c, p2.map(|p| p[i])));
         s.push('\n');
     }
     s
+}
+
+/// `(x, y)` of a cell as a key, with -0 and +0 alike (the maps match cells with `==`).
+fn xy_key(x: f64, y: f64) -> (u64, u64) {
+    ((x + 0.0).to_bits(), (y + 0.0).to_bits())
 }
 
 /// Heat map of `(a, b, value)` cells on grids of spacing `da`, `db`.
@@ -475,7 +517,11 @@ fn heatmap(
 }
 
 fn montecarlo(a: MontecarloArgs) -> Result<()> {
-    let sim = load(&a.scenario, &a.model)?;
+    let shard = a.shard.get()?;
+    let (plane, w3) = split_window3d_overrides(&a.scenario.set);
+    let sc = load_scenario(a.scenario.scenario.as_deref(), &plane)?;
+    let params = parse_window3d_params(&w3)?;
+    let (sim, fingerprint) = build(&a.scenario, &a.model, &sc, &params)?;
     let st = &sim.plane.scenario.study;
     let grid = a.grid_m.unwrap_or(st.montecarlo_grid_m);
     let trials = a.trials.unwrap_or(st.trials);
@@ -499,6 +545,10 @@ fn montecarlo(a: MontecarloArgs) -> Result<()> {
         !cells.is_empty(),
         "no start cells: the grid has no point inside the view and the room"
     );
+    let units = cells.len() as u64;
+    if let Some(sh) = shard {
+        crate::checks::shard_units(sh, units, "cells")?;
+    }
     let flights = cells.len() as u64 * trials;
     anyhow::ensure!(
         flights <= MAX_FLIGHTS,
@@ -513,23 +563,33 @@ fn montecarlo(a: MontecarloArgs) -> Result<()> {
     );
     let name = file_name(&a.out)?;
     let opts = SuccessMap3dOptions { trials, seed };
-    let pb = ProgressBar::new(flights);
+    let sh = shard.unwrap_or(Shard::WHOLE);
+    let pb = ProgressBar::new(sh.len(units) * trials);
     pb.set_style(
         ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} {elapsed_precise}")
             .expect("static template"),
     );
     pb.set_prefix("window3d monte carlo");
     let t0 = std::time::Instant::now();
+    let with_2d = a.map == MapKind::Position;
     let work = || {
-        let r3 = success_map3d(&sim, &cells, &opts, &|d| pb.set_position(d));
-        // The 2-D map on the same cells and seed, for the side-by-side comparison.
-        let r2 = (a.map == MapKind::Position).then(|| {
-            success_map(
+        let r3 = success_map3d_sharded(&sim, &cells, &opts, sh, &|d| pb.set_position(d));
+        // The 2-D map on the same cells and seed, for the side-by-side comparison: the
+        // 2-D cells that match one of this shard's cells.
+        let r2 = with_2d.then(|| {
+            let mine: std::collections::HashSet<(u64, u64)> =
+                r3.iter().map(|(_, c)| xy_key(c.x_m, c.y_m)).collect();
+            let cells2 = sim.plane.start_cells(grid);
+            success_map_selected(
                 &sim.plane,
                 &SuccessMapOptions {
                     grid_m: grid,
                     trials,
                     seed,
+                },
+                &|j| {
+                    let (x, y) = cells2[j];
+                    mine.contains(&xy_key(x, y))
                 },
                 &|_| {},
             )
@@ -545,18 +605,187 @@ fn montecarlo(a: MontecarloArgs) -> Result<()> {
     };
     pb.finish_and_clear();
     let elapsed = t0.elapsed();
-    let p2: Option<Vec<f64>> = r2.map(|m| {
+    // Per 3-D cell, the matching 2-D cell's successes (its trials are `trials`).
+    let s2: Option<Vec<Option<u64>>> = r2.map(|m| {
         r3.iter()
-            .map(|c| {
+            .map(|(_, c)| {
                 m.iter()
-                    .find(|d| d.x_m == c.x_m && d.y_m == c.y_m)
-                    .map_or(f64::NAN, |d| d.probability)
+                    .find(|(_, d)| d.x_m == c.x_m && d.y_m == c.y_m)
+                    .map(|(_, d)| d.successes)
             })
             .collect()
     });
+    if let Some(sh) = shard {
+        let header = if with_2d {
+            format!("{},successes_2d", mc_header(true))
+        } else {
+            mc_header(false)
+        };
+        let rows = r3
+            .iter()
+            .enumerate()
+            .map(|(k, (i, c))| {
+                let row = match &s2 {
+                    Some(s2) => format!(
+                        "{},{}",
+                        mc_row(c, Some(p2_of(s2[k], trials))),
+                        s2[k].map_or(String::new(), |s| s.to_string())
+                    ),
+                    None => mc_row(c, None),
+                };
+                (*i as u64, row)
+            })
+            .collect();
+        let files = crate::shard::write(
+            &a.out,
+            &ShardFile {
+                study: MONTECARLO_STUDY,
+                settings: serde_json::json!({
+                    "map": format!("{:?}", a.map).to_lowercase(),
+                    "grid_m": grid,
+                    "trials": trials,
+                    "seed": seed,
+                    "scenario_file": a.scenario.scenario,
+                    "overrides": a.scenario.set,
+                    "model": a.model.model,
+                    "model_fingerprint": fingerprint,
+                    "scenario": sim.plane.scenario,
+                    "window3d": sim.params,
+                }),
+                shard: sh,
+                units,
+                unit: "cell",
+                header: &header,
+                rows,
+            },
+        )?;
+        println!(
+            "shard {sh}: {} of {units} cells x {trials} trials in {:.2} s",
+            r3.len(),
+            elapsed.as_secs_f64()
+        );
+        crate::output::commit()?;
+        println!("wrote {}", join_paths(&files));
+        return Ok(());
+    }
+    let r3: Vec<Cell3dResult> = r3.into_iter().map(|(_, c)| c).collect();
+    let p2: Option<Vec<f64>> = s2.map(|s2| s2.iter().map(|&s| p2_of(s, trials)).collect());
+    write_montecarlo(&a, &sim, grid, &r3, p2, Some(elapsed), &name)
+}
+
+/// The 2-D probability of a cell from its successes (none: no matching 2-D cell).
+fn p2_of(successes: Option<u64>, trials: u64) -> f64 {
+    successes.map_or(f64::NAN, |s| s as f64 / trials.max(1) as f64)
+}
+
+/// Merges the shards of `window3d montecarlo` into exactly the unsharded command's files.
+pub fn merge_montecarlo(set: &ShardSet, out: &Path) -> Result<()> {
+    let map = match set.setting_as::<String>("map")?.as_str() {
+        "position" => MapKind::Position,
+        "height" => MapKind::Height,
+        other => anyhow::bail!("settings.map `{other}`: expected position or height"),
+    };
+    let a = MontecarloArgs {
+        scenario: ScenarioArgs {
+            scenario: set.setting_as("scenario_file")?,
+            set: set.setting_as("overrides")?,
+        },
+        model: ModelArg {
+            model: set.setting_as("model")?,
+        },
+        map,
+        grid_m: Some(set.setting_as("grid_m")?),
+        trials: Some(set.setting_as("trials")?),
+        seed: Some(set.setting_as("seed")?),
+        threads: None,
+        shard: ShardArg::default(),
+        out: out.to_path_buf(),
+    };
+    let (grid, trials) = (a.grid_m.unwrap_or_default(), a.trials.unwrap_or_default());
+    let sc: WindowScenario = set.setting_as("scenario")?;
+    let params: Window3dParams = set.setting_as("window3d")?;
+    let (sim, fingerprint) = build(&a.scenario, &a.model, &sc, &params)?;
+    let expected: String = set.setting_as("model_fingerprint")?;
+    anyhow::ensure!(
+        fingerprint == expected,
+        "the model {} is not the one the shards flew (fingerprint {fingerprint}, shards {expected}): merge with the same --model file",
+        a.model.path().display()
+    );
+    let cells = match map {
+        MapKind::Position => sim.position_cells(grid),
+        MapKind::Height => sim.height_cells(grid),
+    };
+    anyhow::ensure!(
+        cells.len() == set.rows.len(),
+        "the shards hold {} cells but their settings give {}",
+        set.rows.len(),
+        cells.len()
+    );
+    let with_2d = map == MapKind::Position;
+    let mut r3 = Vec::with_capacity(cells.len());
+    let mut p2 = Vec::new();
+    for (i, row) in set.rows.iter().enumerate() {
+        let f = row.fields();
+        let n = |k: usize, name: &str| crate::shard::int_field(row, &f, k, name);
+        let (t, successes) = (n(3, "trials")?, n(4, "successes")?);
+        let first = if with_2d { 7 } else { 6 };
+        let mut outcome_counts = [0u64; 10];
+        outcome_counts[0] = successes;
+        for (k, r) in OUTCOME3D_REASONS.iter().enumerate().skip(1) {
+            outcome_counts[k] = n(first + k - 1, r)?;
+        }
+        let (x_m, y_m, z_m) = cells[i];
+        let c = Cell3dResult {
+            x_m,
+            y_m,
+            z_m,
+            trials: t,
+            successes,
+            probability: successes as f64 / t.max(1) as f64,
+            outcome_counts,
+        };
+        let rebuilt = if with_2d {
+            let last = f.len() - 1;
+            let s2 = if f[last].is_empty() {
+                None
+            } else {
+                Some(n(last, "successes_2d")?)
+            };
+            let p = p2_of(s2, trials);
+            p2.push(p);
+            format!(
+                "{},{}",
+                mc_row(&c, Some(p)),
+                s2.map_or(String::new(), |s| s.to_string())
+            )
+        } else {
+            mc_row(&c, None)
+        };
+        set.check_row(i, &rebuilt)?;
+        r3.push(c);
+    }
+    println!("merged {} shards of `window3d montecarlo`", set.count);
+    let name = file_name(out)?;
+    write_montecarlo(&a, &sim, grid, &r3, with_2d.then_some(p2), None, &name)
+}
+
+/// Writes `window3d montecarlo`'s CSV, figures and sidecar and commits (the unsharded
+/// command, and the merge of its shards with `elapsed` None).
+fn write_montecarlo(
+    a: &MontecarloArgs,
+    sim: &Window3dSim,
+    grid: f64,
+    r3: &[Cell3dResult],
+    p2: Option<Vec<f64>>,
+    elapsed: Option<std::time::Duration>,
+    name: &str,
+) -> Result<()> {
+    let st = &sim.plane.scenario.study;
+    let trials = a.trials.unwrap_or(st.trials);
+    let seed = a.seed.unwrap_or(st.seed);
     let stage = Staging::new(&a.out)?;
-    let csv = stage.path(&name);
-    write_text(&csv, &mc_csv(&r3, p2.as_deref()))?;
+    let csv = stage.path(name);
+    write_text(&csv, &mc_csv(r3, p2.as_deref()))?;
     let stem = csv.with_extension("");
     let mut files = vec![csv.clone()];
     let sc = &sim.plane.scenario;
@@ -656,12 +885,12 @@ fn montecarlo(a: MontecarloArgs) -> Result<()> {
     write_text(&sidecar, &serde_json::to_string_pretty(&provenance)?)?;
     files.push(sidecar);
     let written = stage.commit(&files)?;
+    let took = elapsed.map_or(String::new(), |e| format!(" in {:.2} s", e.as_secs_f64()));
     println!(
-        "{} cells x {} trials = {} flights in {:.2} s: overall success {:.1} %",
+        "{} cells x {} trials = {} flights{took}: overall success {:.1} %",
         r3.len(),
         trials,
         total,
-        elapsed.as_secs_f64(),
         100.0 * succ as f64 / total.max(1) as f64
     );
     if let Some(p2) = &p2 {
@@ -672,7 +901,7 @@ fn montecarlo(a: MontecarloArgs) -> Result<()> {
         // Success by launch height over the slice's cells (rows of the map).
         let dz = sim.params.height_grid_m;
         let mut rows: Vec<(i64, u64, u64, usize)> = Vec::new();
-        for c in &r3 {
+        for c in r3 {
             let k = (c.z_m / dz).round() as i64;
             match rows.iter_mut().find(|r| r.0 == k) {
                 Some(r) => {

@@ -41,7 +41,14 @@ use crate::plot::Series;
 
 use crate::plot::RECONSTRUCTED_NOTE;
 use crate::report::FigureEntry;
+use crate::shard::ShardArg;
+use crate::shard::ShardFile;
+use crate::shard::ShardSet;
 use crate::Format;
+use ornithopter::studies::reachability::reachable_set_sharded;
+use ornithopter::studies::shard::Shard;
+use ornithopter::studies::window::success_map_sharded;
+use ornithopter::studies::window::OUTCOME_REASONS;
 
 /// Yaw-plane commands.
 #[derive(clap::Args, Debug)]
@@ -139,6 +146,9 @@ pub struct ReachableArgs {
     /// Grid spacing, m. [default: the scenario's study.reachable_grid_m, 0.05]
     #[arg(long)]
     pub grid_m: Option<f64>,
+    /// Shard of the cells to fly (docs/distributed.md).
+    #[command(flatten)]
+    pub shard: ShardArg,
     /// Output CSV (must end in .csv); the picture is written beside it with the same
     /// stem (.svg, .png).
     #[arg(long, default_value = "results/yaw/reachable.csv")]
@@ -163,6 +173,9 @@ pub struct MontecarloArgs {
     /// Worker threads (results do not depend on it). [default: all cores]
     #[arg(long)]
     pub threads: Option<usize>,
+    /// Shard of the cells to fly (docs/distributed.md).
+    #[command(flatten)]
+    pub shard: ShardArg,
     /// Output CSV (must end in .csv); the picture is written beside it with the same
     /// stem (.svg, .png).
     #[arg(long, default_value = "results/yaw/montecarlo.csv")]
@@ -517,14 +530,21 @@ fn sysid(a: SysidArgs) -> Result<()> {
 
 // ----- reachable -----
 
+/// The study name of `yaw reachable` in shard sidecars.
+pub const REACHABLE_STUDY: &str = "yaw reachable";
+const REACH_HEADER: &str = "x_m,y_m,geometric_feasible,closed_loop_success,outcome";
+
+fn reach_row(c: &ReachCell) -> String {
+    format!(
+        "{:.4},{:.4},{},{},{}",
+        c.x_m, c.y_m, c.geometric_feasible, c.closed_loop_success, c.outcome
+    )
+}
+
 fn reach_csv(cells: &[ReachCell]) -> String {
-    let mut s = String::from("x_m,y_m,geometric_feasible,closed_loop_success,outcome\n");
+    let mut s = format!("{REACH_HEADER}\n");
     for c in cells {
-        let _ = writeln!(
-            s,
-            "{:.4},{:.4},{},{},{}",
-            c.x_m, c.y_m, c.geometric_feasible, c.closed_loop_success, c.outcome
-        );
+        let _ = writeln!(s, "{}", reach_row(c));
     }
     s
 }
@@ -585,19 +605,49 @@ fn run_reachable(sim: &WindowSim, grid_m: f64) -> Vec<ReachCell> {
 
 fn reachable(a: ReachableArgs) -> Result<()> {
     crate::output::require_ext(&a.out, "csv", "--out")?;
+    let shard = a.shard.get()?;
     let sim = a.scenario.load()?;
     let grid = a.grid_m.unwrap_or(sim.scenario.study.reachable_grid_m);
     check_positive("grid-m", grid)?;
     if let Err(m) = ornithopter::studies::window::batch_size(&sim.scenario, grid, 1) {
         anyhow::bail!("--grid-m {grid}: expected {m}");
     }
-    let cells = run_reachable(&sim, grid);
+    let units = sim.start_cells(grid).len() as u64;
     anyhow::ensure!(
-        !cells.is_empty(),
+        units > 0,
         "no start cells: the grid has no point inside the view and the room"
     );
-    write_text(&a.out, &reach_csv(&cells))?;
-    let files = figure_4_4(&sim, &cells, &stem_of(&a.out))?;
+    if let Some(sh) = shard {
+        crate::checks::shard_units(sh, units, "cells")?;
+        let pb = progress_bar(sh.len(units), "reachable");
+        let cells = reachable_set_sharded(&sim, grid, sh, &|d| pb.set_position(d));
+        pb.finish_and_clear();
+        let files = crate::shard::write(
+            &a.out,
+            &ShardFile {
+                study: REACHABLE_STUDY,
+                settings: serde_json::json!({ "grid_m": grid, "scenario": sim.scenario }),
+                shard: sh,
+                units,
+                unit: "cell",
+                header: REACH_HEADER,
+                rows: cells.iter().map(|(i, c)| (*i, reach_row(c))).collect(),
+            },
+        )?;
+        println!("shard {sh}: {} of {units} cells", cells.len());
+        crate::output::commit()?;
+        println!("wrote {}", join_paths(&files));
+        return Ok(());
+    }
+    let cells = run_reachable(&sim, grid);
+    write_reachable(&sim, &cells, &a.out)
+}
+
+/// Writes `yaw reachable`'s CSV and figure at `out` and commits (the unsharded command
+/// and the merge of its shards).
+fn write_reachable(sim: &WindowSim, cells: &[ReachCell], out: &Path) -> Result<()> {
+    write_text(out, &reach_csv(cells))?;
+    let files = figure_4_4(sim, cells, &stem_of(out))?;
     let geo = cells.iter().filter(|c| c.geometric_feasible).count();
     let cl = cells.iter().filter(|c| c.closed_loop_success).count();
     println!(
@@ -607,22 +657,69 @@ fn reachable(a: ReachableArgs) -> Result<()> {
         cl
     );
     crate::output::commit()?;
-    println!("wrote {} and {}", a.out.display(), join_paths(&files));
+    println!("wrote {} and {}", out.display(), join_paths(&files));
     Ok(())
+}
+
+/// Merges the shards of `yaw reachable` into exactly the unsharded command's files.
+pub fn merge_reachable(set: &ShardSet, out: &Path) -> Result<()> {
+    crate::output::require_ext(out, "csv", "--out")?;
+    let scenario: WindowScenario = set.setting_as("scenario")?;
+    let sim = WindowSim::new(&scenario)?;
+    let grid: f64 = set.setting_as("grid_m")?;
+    let starts = sim.start_cells(grid);
+    anyhow::ensure!(
+        starts.len() == set.rows.len(),
+        "the shards hold {} cells but their settings give {}",
+        set.rows.len(),
+        starts.len()
+    );
+    let mut cells = Vec::with_capacity(starts.len());
+    for (i, row) in set.rows.iter().enumerate() {
+        let f = row.fields();
+        let flag = |k: usize, name: &str| -> Result<bool> {
+            f[k].parse().map_err(|_| {
+                anyhow::anyhow!("{}: {name} `{}` is not true or false", row.origin, f[k])
+            })
+        };
+        let outcome = OUTCOME_REASONS
+            .iter()
+            .copied()
+            .find(|r| *r == f[4])
+            .with_context(|| format!("{}: unknown outcome `{}`", row.origin, f[4]))?;
+        let (x_m, y_m) = starts[i];
+        let c = ReachCell {
+            x_m,
+            y_m,
+            geometric_feasible: flag(2, "geometric_feasible")?,
+            closed_loop_success: flag(3, "closed_loop_success")?,
+            outcome,
+        };
+        set.check_row(i, &reach_row(&c))?;
+        cells.push(c);
+    }
+    println!("merged {} shards of `yaw reachable`", set.count);
+    write_reachable(&sim, &cells, out)
 }
 
 // ----- montecarlo -----
 
+/// The study name of `yaw montecarlo` in shard sidecars.
+pub const MONTECARLO_STUDY: &str = "yaw montecarlo";
+const MC_HEADER: &str = "x_m,y_m,trials,successes,probability,left_view,missed,wall,timeout";
+
+fn mc_row(c: &CellResult) -> String {
+    let o = c.outcome_counts;
+    format!(
+        "{:.4},{:.4},{},{},{:.4},{},{},{},{}",
+        c.x_m, c.y_m, c.trials, c.successes, c.probability, o[1], o[2], o[3], o[4]
+    )
+}
+
 fn mc_csv(cells: &[CellResult]) -> String {
-    let mut s =
-        String::from("x_m,y_m,trials,successes,probability,left_view,missed,wall,timeout\n");
+    let mut s = format!("{MC_HEADER}\n");
     for c in cells {
-        let o = c.outcome_counts;
-        let _ = writeln!(
-            s,
-            "{:.4},{:.4},{},{},{:.4},{},{},{},{}",
-            c.x_m, c.y_m, c.trials, c.successes, c.probability, o[1], o[2], o[3], o[4]
-        );
+        let _ = writeln!(s, "{}", mc_row(c));
     }
     s
 }
@@ -691,6 +788,7 @@ fn run_montecarlo(sim: &WindowSim, opts: &SuccessMapOptions) -> Vec<CellResult> 
 
 fn montecarlo(a: MontecarloArgs) -> Result<()> {
     crate::output::require_ext(&a.out, "csv", "--out")?;
+    let shard = a.shard.get()?;
     let sim = a.scenario.load()?;
     let st = &sim.scenario.study;
     let opts = SuccessMapOptions {
@@ -710,33 +808,153 @@ fn montecarlo(a: MontecarloArgs) -> Result<()> {
         );
     }
     let threads = a.threads.map(crate::checks::threads).transpose()?;
+    let units = sim.start_cells(opts.grid_m).len() as u64;
+    anyhow::ensure!(
+        units > 0,
+        "no start cells: the grid has no point inside the view and the room"
+    );
+    if let Some(sh) = shard {
+        crate::checks::shard_units(sh, units, "cells")?;
+    }
     let t0 = std::time::Instant::now();
-    let cells = match threads {
+    let work = || match shard {
+        Some(sh) => run_montecarlo_shard(&sim, &opts, sh),
+        None => run_montecarlo(&sim, &opts)
+            .into_iter()
+            .enumerate()
+            .collect(),
+    };
+    let cells: Vec<(usize, CellResult)> = match threads {
         Some(n) => rayon::ThreadPoolBuilder::new()
             .num_threads(n)
             .build()?
-            .install(|| run_montecarlo(&sim, &opts)),
-        None => run_montecarlo(&sim, &opts),
+            .install(work),
+        None => work(),
     };
     let elapsed = t0.elapsed();
-    anyhow::ensure!(
-        !cells.is_empty(),
-        "no start cells: the grid has no point inside the view and the room"
-    );
-    write_text(&a.out, &mc_csv(&cells))?;
-    let files = figure_4_5(&sim, &cells, opts.grid_m, opts.trials, &stem_of(&a.out))?;
-    let total: u64 = cells.iter().map(|c| c.trials).sum();
-    let succ: u64 = cells.iter().map(|c| c.successes).sum();
+    let Some(sh) = shard else {
+        let cells: Vec<CellResult> = cells.into_iter().map(|(_, c)| c).collect();
+        let files = write_montecarlo(&sim, &cells, &opts, &a.out)?;
+        println!(
+            "{} cells x {} trials = {} flights in {:.2} s: overall success {:.1} %",
+            cells.len(),
+            opts.trials,
+            cells.iter().map(|c| c.trials).sum::<u64>(),
+            elapsed.as_secs_f64(),
+            overall_pct(&cells)
+        );
+        crate::output::commit()?;
+        println!("wrote {} and {}", a.out.display(), join_paths(&files));
+        return Ok(());
+    };
+    let files = crate::shard::write(
+        &a.out,
+        &ShardFile {
+            study: MONTECARLO_STUDY,
+            settings: serde_json::json!({
+                "grid_m": opts.grid_m,
+                "trials": opts.trials,
+                "seed": opts.seed,
+                "scenario": sim.scenario,
+            }),
+            shard: sh,
+            units,
+            unit: "cell",
+            header: MC_HEADER,
+            rows: cells.iter().map(|(i, c)| (*i as u64, mc_row(c))).collect(),
+        },
+    )?;
     println!(
-        "{} cells x {} trials = {} flights in {:.2} s: overall success {:.1} %",
+        "shard {sh}: {} of {units} cells x {} trials in {:.2} s",
         cells.len(),
         opts.trials,
-        total,
-        elapsed.as_secs_f64(),
-        100.0 * succ as f64 / total.max(1) as f64
+        elapsed.as_secs_f64()
     );
     crate::output::commit()?;
-    println!("wrote {} and {}", a.out.display(), join_paths(&files));
+    println!("wrote {}", join_paths(&files));
+    Ok(())
+}
+
+fn run_montecarlo_shard(
+    sim: &WindowSim,
+    opts: &SuccessMapOptions,
+    shard: Shard,
+) -> Vec<(usize, CellResult)> {
+    let units = sim.start_cells(opts.grid_m).len() as u64;
+    let pb = progress_bar(shard.len(units) * opts.trials, "monte carlo");
+    let cells = success_map_sharded(sim, opts, shard, &|d| pb.set_position(d));
+    pb.finish_and_clear();
+    cells
+}
+
+fn overall_pct(cells: &[CellResult]) -> f64 {
+    let total: u64 = cells.iter().map(|c| c.trials).sum();
+    let succ: u64 = cells.iter().map(|c| c.successes).sum();
+    100.0 * succ as f64 / total.max(1) as f64
+}
+
+/// Stages `yaw montecarlo`'s CSV and figure at `out` (the unsharded command and the
+/// merge of its shards); returns the figure's files.
+fn write_montecarlo(
+    sim: &WindowSim,
+    cells: &[CellResult],
+    opts: &SuccessMapOptions,
+    out: &Path,
+) -> Result<Vec<PathBuf>> {
+    write_text(out, &mc_csv(cells))?;
+    figure_4_5(sim, cells, opts.grid_m, opts.trials, &stem_of(out))
+}
+
+/// Merges the shards of `yaw montecarlo` into exactly the unsharded command's files.
+pub fn merge_montecarlo(set: &ShardSet, out: &Path) -> Result<()> {
+    crate::output::require_ext(out, "csv", "--out")?;
+    let scenario: WindowScenario = set.setting_as("scenario")?;
+    let sim = WindowSim::new(&scenario)?;
+    let opts = SuccessMapOptions {
+        grid_m: set.setting_as("grid_m")?,
+        trials: set.setting_as("trials")?,
+        seed: set.setting_as("seed")?,
+    };
+    let starts = sim.start_cells(opts.grid_m);
+    anyhow::ensure!(
+        starts.len() == set.rows.len(),
+        "the shards hold {} cells but their settings give {}",
+        set.rows.len(),
+        starts.len()
+    );
+    let mut cells = Vec::with_capacity(starts.len());
+    for (i, row) in set.rows.iter().enumerate() {
+        let f = row.fields();
+        let n = |k: usize, name: &str| crate::shard::int_field(row, &f, k, name);
+        let (trials, successes) = (n(2, "trials")?, n(3, "successes")?);
+        let (x_m, y_m) = starts[i];
+        let c = CellResult {
+            x_m,
+            y_m,
+            trials,
+            successes,
+            probability: successes as f64 / trials.max(1) as f64,
+            outcome_counts: [
+                successes,
+                n(5, "left_view")?,
+                n(6, "missed")?,
+                n(7, "wall")?,
+                n(8, "timeout")?,
+            ],
+        };
+        set.check_row(i, &mc_row(&c))?;
+        cells.push(c);
+    }
+    let files = write_montecarlo(&sim, &cells, &opts, out)?;
+    println!(
+        "merged {} shards of `yaw montecarlo`: {} cells x {} trials: overall success {:.1} %",
+        set.count,
+        cells.len(),
+        opts.trials,
+        overall_pct(&cells)
+    );
+    crate::output::commit()?;
+    println!("wrote {} and {}", out.display(), join_paths(&files));
     Ok(())
 }
 
