@@ -6,6 +6,7 @@ mod batch;
 pub mod engine;
 mod flight;
 mod model;
+mod shards;
 mod studies;
 
 use pyo3::prelude::*;
@@ -32,5 +33,10 @@ fn _ornithopter(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(studies::window_success_map, m)?)?;
     m.add_function(wrap_pyfunction!(studies::reachable_set, m)?)?;
     m.add_function(wrap_pyfunction!(studies::simulate3d, m)?)?;
+    // Shard entry points of the studies (ornithopter.distributed, docs/distributed.md).
+    m.add_function(wrap_pyfunction!(shards::window_scenario_from_toml, m)?)?;
+    m.add_function(wrap_pyfunction!(shards::window_cells, m)?)?;
+    m.add_function(wrap_pyfunction!(shards::window_success_map_shard, m)?)?;
+    m.add_function(wrap_pyfunction!(shards::reachable_set_shard, m)?)?;
     Ok(())
 }
