@@ -9,9 +9,10 @@ use anyhow::{bail, Result};
 #[derive(clap::Args, Debug)]
 pub struct MergeArgs {
     /// Output CSV: the unsharded command's `--out` (its figures and sidecar are written
-    /// beside it, as that command writes them).
+    /// beside it, as that command writes them). Not for `window3d protocols`, whose
+    /// merge prints the summary the unsharded command prints.
     #[arg(long)]
-    pub out: PathBuf,
+    pub out: Option<PathBuf>,
     /// The shard CSVs (each with its NAME.csv.json sidecar), all shards of one run, in
     /// any order.
     #[arg(required = true, value_name = "SHARD.csv")]
@@ -20,28 +21,41 @@ pub struct MergeArgs {
 
 /// Runs `merge-shards`.
 pub fn run(a: MergeArgs) -> Result<()> {
-    let out = std::path::absolute(&a.out).unwrap_or_else(|_| a.out.clone());
+    let set = crate::shard::read(&a.shards)?;
+    if set.study == crate::window3d_cmd::PROTOCOLS_STUDY {
+        if a.out.is_some() {
+            bail!("--out does nothing when merging `window3d protocols` (the unsharded command writes no file; the merge prints its summary); remove it");
+        }
+        return crate::window3d_cmd::merge_protocols(&set);
+    }
+    let Some(out_arg) = a.out else {
+        bail!(
+            "--out is needed: the CSV the unsharded `{}` would write",
+            set.study
+        );
+    };
+    let out = std::path::absolute(&out_arg).unwrap_or_else(|_| out_arg.clone());
     for s in &a.shards {
         let s_abs = std::path::absolute(s).unwrap_or_else(|_| s.clone());
         if s_abs == out || ornithopter::formats::io::sidecar_path(&s_abs) == out {
             bail!(
                 "--out {} is one of the shard files being merged; choose another output",
-                a.out.display()
+                out_arg.display()
             );
         }
     }
-    let set = crate::shard::read(&a.shards)?;
     match set.study.as_str() {
-        crate::yaw_cmd::MONTECARLO_STUDY => crate::yaw_cmd::merge_montecarlo(&set, &a.out),
-        crate::yaw_cmd::REACHABLE_STUDY => crate::yaw_cmd::merge_reachable(&set, &a.out),
+        crate::yaw_cmd::MONTECARLO_STUDY => crate::yaw_cmd::merge_montecarlo(&set, &out_arg),
+        crate::yaw_cmd::REACHABLE_STUDY => crate::yaw_cmd::merge_reachable(&set, &out_arg),
         crate::window3d_cmd::MONTECARLO_STUDY => {
-            crate::window3d_cmd::merge_montecarlo(&set, &a.out)
+            crate::window3d_cmd::merge_montecarlo(&set, &out_arg)
         }
         other => bail!(
-            "the shards are of `{other}`, which this version cannot merge (it merges `{}`, `{}`, `{}`)",
+            "the shards are of `{other}`, which this version cannot merge (it merges `{}`, `{}`, `{}`, `{}`)",
             crate::yaw_cmd::MONTECARLO_STUDY,
             crate::yaw_cmd::REACHABLE_STUDY,
-            crate::window3d_cmd::MONTECARLO_STUDY
+            crate::window3d_cmd::MONTECARLO_STUDY,
+            crate::window3d_cmd::PROTOCOLS_STUDY
         ),
     }
 }

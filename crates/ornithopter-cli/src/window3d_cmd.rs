@@ -41,8 +41,10 @@ use crate::shard::ShardSet;
 use crate::yaw_cmd::ScenarioArgs;
 use crate::ModelArg;
 use ornithopter::studies::shard::Shard;
+use ornithopter::studies::window::protocol_trials_selected;
 use ornithopter::studies::window::success_map_selected;
 use ornithopter::studies::window::WindowScenario;
+use ornithopter::studies::window3d::protocol_trials3d_selected;
 use ornithopter::studies::window3d::success_map3d_sharded;
 use ornithopter::studies::window3d::Window3dParams;
 
@@ -92,6 +94,13 @@ pub struct ProtocolsArgs {
     /// `reproduce` uses 42 and 43).
     #[arg(long, default_value_t = 42)]
     pub seed: u64,
+    /// Shard of the launches to fly (docs/distributed.md): writes the shard's launches
+    /// to `--out`; `merge-shards` prints the unsharded command's summary.
+    #[command(flatten)]
+    pub shard: ShardArg,
+    /// The shard's CSV (only with --shard: the unsharded command prints its summary).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
     /// Output format on standard output.
     #[arg(long, value_enum, default_value_t = crate::Format::Text)]
     pub format: crate::Format,
@@ -930,7 +939,53 @@ fn write_montecarlo(
 /// The report's flight-experiment success, front and edge protocols, percent.
 const REPORT_PCT: [f64; 2] = [80.0, 50.0];
 
+/// The study name of `window3d protocols` in shard sidecars.
+pub const PROTOCOLS_STUDY: &str = "window3d protocols";
+const PROTOCOLS_HEADER: &str = "protocol,batch,seed,outcome_3d,outcome_2d";
+const PROTOCOL_NAMES: [&str; 2] = ["front", "edge"];
+
+/// One batch of the protocol study: which protocol, which repeat, its seed, and the
+/// global index of its first launch.
+struct Batch {
+    protocol: usize,
+    repeat: u64,
+    seed: u64,
+    first: u64,
+}
+
+/// The batches in the order the unsharded command flies them: for every repeat the
+/// front batch (`front` launches) then the edge batch (`edge` launches).
+fn protocol_batches(seed: u64, repeats: u64, front: u64, edge: u64) -> Vec<Batch> {
+    let mut out = Vec::new();
+    for k in 0..repeats {
+        let first = k * (front + edge);
+        out.push(Batch {
+            protocol: 0,
+            repeat: k,
+            seed: seed + k,
+            first,
+        });
+        out.push(Batch {
+            protocol: 1,
+            repeat: k,
+            seed: seed + 1 + k,
+            first: first + front,
+        });
+    }
+    out
+}
+
 fn protocols(a: ProtocolsArgs) -> Result<()> {
+    let shard = a.shard.get()?;
+    anyhow::ensure!(
+        shard.is_some() || a.out.is_none(),
+        "--out does nothing without --shard (the command prints its summary); remove it"
+    );
+    if shard.is_some() {
+        anyhow::ensure!(a.out.is_some(), "--shard needs --out, the shard's CSV");
+        let out = a.out.as_deref().unwrap_or(Path::new(""));
+        crate::output::require_ext(out, "csv", "--out")?;
+    }
     anyhow::ensure!(
         (1..=100_000).contains(&a.front_launches),
         "--front-launches {}: expected 1 to 100000",
@@ -947,7 +1002,10 @@ fn protocols(a: ProtocolsArgs) -> Result<()> {
         a.seed,
         a.repeats
     );
-    let sim = load(&a.scenario, &a.model)?;
+    let (plane, w3) = split_window3d_overrides(&a.scenario.set);
+    let sc = load_scenario(a.scenario.scenario.as_deref(), &plane)?;
+    let params = parse_window3d_params(&w3)?;
+    let (sim, fingerprint) = build(&a.scenario, &a.model, &sc, &params)?;
     let launches = (a.front_launches as u64 + 60) * a.repeats;
     let steps = launches as f64 * steps_per_flight(&sim);
     anyhow::ensure!(
@@ -959,28 +1017,140 @@ fn protocols(a: ProtocolsArgs) -> Result<()> {
     let edge = edge_protocol_starts(&sim);
     let flat = |v: &[(f64, f64, f64)]| v.iter().map(|&(x, y, _)| (x, y)).collect::<Vec<_>>();
     let (front2, edge2) = (flat(&front), flat(&edge));
-    let mut counts = [[0u64; 10]; 2];
-    let mut succ2 = [0u64; 2];
-    let mut n = [0u64; 2];
-    for k in 0..a.repeats {
-        for (p, (starts3, starts2, seed)) in [
-            (&front, &front2, a.seed + k),
-            (&edge, &edge2, a.seed + 1 + k),
-        ]
-        .into_iter()
-        .enumerate()
-        {
-            for t in protocol_trials3d(&sim, starts3, seed) {
-                counts[p][t.outcome.index()] += 1;
-            }
-            let t2 = protocol_trials(&sim.plane, starts2, seed);
-            succ2[p] += t2.iter().filter(|t| t.outcome.is_success()).count() as u64;
-            n[p] += t2.len() as u64;
+    let batches = protocol_batches(a.seed, a.repeats, front.len() as u64, edge.len() as u64);
+    let units = a.repeats * (front.len() + edge.len()) as u64;
+    let sh = shard.unwrap_or(Shard::WHOLE);
+    if shard.is_some() {
+        crate::checks::shard_units(sh, units, "launches")?;
+    }
+    // Every launch of the shard: (global index, protocol, batch, seed, 3-D reason, 2-D reason).
+    let mut rows: Vec<(u64, String)> = Vec::new();
+    let mut tally = ProtocolTally::default();
+    for b in &batches {
+        let (starts3, starts2) = if b.protocol == 0 {
+            (&front, &front2)
+        } else {
+            (&edge, &edge2)
+        };
+        let keep = |i: usize| sh.owns(b.first + i as u64);
+        let t3 = protocol_trials3d_selected(&sim, starts3, b.seed, &keep);
+        let t2 = protocol_trials_selected(&sim.plane, starts2, b.seed, &keep);
+        for ((i, t3), (_, t2)) in t3.iter().zip(&t2) {
+            tally.add(b.protocol, t3.outcome.index(), t2.outcome.is_success());
+            rows.push((
+                b.first + *i as u64,
+                format!(
+                    "{},{},{},{},{}",
+                    PROTOCOL_NAMES[b.protocol],
+                    b.repeat,
+                    b.seed,
+                    t3.outcome.reason(),
+                    t2.outcome.reason()
+                ),
+            ));
         }
     }
+    let (Some(sh), Some(out)) = (shard, a.out.as_deref()) else {
+        return print_protocols(a.format, &tally);
+    };
+    let files = crate::shard::write(
+        out,
+        &ShardFile {
+            study: PROTOCOLS_STUDY,
+            settings: serde_json::json!({
+                "front_launches": a.front_launches,
+                "repeats": a.repeats,
+                "seed": a.seed,
+                "format": format!("{:?}", a.format).to_lowercase(),
+                "scenario_file": a.scenario.scenario,
+                "overrides": a.scenario.set,
+                "model": a.model.model,
+                "model_fingerprint": fingerprint,
+                "scenario": sim.plane.scenario,
+                "window3d": sim.params,
+                "edge_launches": edge.len(),
+            }),
+            shard: sh,
+            units,
+            unit: "launch",
+            header: PROTOCOLS_HEADER,
+            rows,
+        },
+    )?;
+    println!(
+        "shard {sh}: {} of {units} launches",
+        tally.n[0] + tally.n[1]
+    );
+    crate::output::commit()?;
+    println!("wrote {}", join_paths(&files));
+    Ok(())
+}
+
+/// Outcome counts of the protocol study.
+#[derive(Default)]
+struct ProtocolTally {
+    /// Per protocol, 3-D outcomes in [`OUTCOME3D_REASONS`] order.
+    counts: [[u64; 10]; 2],
+    /// Per protocol, 2-D successes.
+    succ2: [u64; 2],
+    /// Per protocol, launches.
+    n: [u64; 2],
+}
+
+impl ProtocolTally {
+    fn add(&mut self, protocol: usize, outcome3d: usize, success2d: bool) {
+        self.counts[protocol][outcome3d] += 1;
+        self.succ2[protocol] += u64::from(success2d);
+        self.n[protocol] += 1;
+    }
+}
+
+/// Merges the shards of `window3d protocols`: prints the unsharded command's summary.
+pub fn merge_protocols(set: &ShardSet) -> Result<()> {
+    let front: u64 = set.setting_as("front_launches")?;
+    let repeats: u64 = set.setting_as("repeats")?;
+    let seed: u64 = set.setting_as("seed")?;
+    let edge: u64 = set.setting_as("edge_launches")?;
+    let format = match set.setting_as::<String>("format")?.as_str() {
+        "json" => crate::Format::Json,
+        _ => crate::Format::Text,
+    };
+    anyhow::ensure!(
+        set.rows.len() as u64 == repeats * (front + edge),
+        "the shards hold {} launches but their settings give {}",
+        set.rows.len(),
+        repeats * (front + edge)
+    );
+    let mut tally = ProtocolTally::default();
+    for b in protocol_batches(seed, repeats, front, edge) {
+        let len = if b.protocol == 0 { front } else { edge };
+        for g in b.first..b.first + len {
+            let row = &set.rows[g as usize];
+            let f = row.fields();
+            let o3 = OUTCOME3D_REASONS.iter().position(|r| *r == f[3]);
+            let ok2 = ornithopter::studies::window::OUTCOME_REASONS.contains(&f[4]);
+            let (Some(o3), true) = (o3, ok2) else {
+                anyhow::bail!("{}: unknown outcome in `{}`", row.origin, row.text);
+            };
+            set.check_row(
+                g as usize,
+                &format!(
+                    "{},{},{},{},{}",
+                    PROTOCOL_NAMES[b.protocol], b.repeat, b.seed, f[3], f[4]
+                ),
+            )?;
+            tally.add(b.protocol, o3, f[4] == "success");
+        }
+    }
+    eprintln!("merged {} shards of `window3d protocols`", set.count);
+    print_protocols(format, &tally)
+}
+
+fn print_protocols(format: crate::Format, tally: &ProtocolTally) -> Result<()> {
+    let ProtocolTally { counts, succ2, n } = tally;
+    let names = PROTOCOL_NAMES;
     let pct = |x: u64, n: u64| 100.0 * x as f64 / n.max(1) as f64;
-    let names = ["front", "edge"];
-    match a.format {
+    match format {
         crate::Format::Json => {
             let mut j = serde_json::Map::new();
             for p in 0..2 {

@@ -307,3 +307,74 @@ fn regress_merge_refuses_shards_that_do_not_belong_together() {
     same_files(&d, "whole", "m", &[".csv", ".svg", ".png"]);
     let _ = std::fs::remove_dir_all(&d);
 }
+
+#[test]
+fn val_window3d_protocols_merged_shards_print_the_single_run_summary() {
+    let d = scratch("protocols");
+    let base = [
+        "window3d",
+        "protocols",
+        "--repeats",
+        "2",
+        "--front-launches",
+        "4",
+    ];
+    for format in ["text", "json"] {
+        let mut whole_args = base.to_vec();
+        whole_args.extend(["--format", format]);
+        let whole = ok(&d, &whole_args);
+        for n in 1..=3 {
+            let mut files = Vec::new();
+            for i in 0..n {
+                let spec = format!("{i}/{n}");
+                let out = format!("p{format}{n}_{i}.csv");
+                let mut a = whole_args.clone();
+                a.extend(["--shard", &spec, "--out", &out]);
+                ok(&d, &a);
+                files.push(out);
+            }
+            files.reverse();
+            let mut m = vec!["merge-shards"];
+            m.extend(files.iter().map(String::as_str));
+            assert_eq!(ok(&d, &m), whole, "{format}, {n} shards");
+        }
+    }
+    let mut a = base.to_vec();
+    a.extend(["--out", "x.csv"]);
+    assert!(refused(&d, &a).contains("--out does nothing without --shard"));
+    let mut a = base.to_vec();
+    a.extend(["--shard", "0/2"]);
+    assert!(refused(&d, &a).contains("--shard needs --out"));
+    let mut a = base.to_vec();
+    a.extend(["--shard", "0/500", "--out", "x.csv"]);
+    assert!(refused(&d, &a).contains("the study has only 128 launches"));
+    let e = refused(
+        &d,
+        &[
+            "merge-shards",
+            "--out",
+            "m.csv",
+            "ptext2_0.csv",
+            "ptext2_1.csv",
+        ],
+    );
+    assert!(e.contains("--out does nothing when merging"), "{e}");
+    ok(
+        &d,
+        &[
+            "yaw",
+            "montecarlo",
+            "--grid-m",
+            "0.5",
+            "--trials",
+            "1",
+            "--shard",
+            "0/1",
+            "--out",
+            "y.csv",
+        ],
+    );
+    let e = refused(&d, &["merge-shards", "y.csv"]);
+    assert!(e.contains("--out is needed"), "{e}");
+    let _ = std::fs::remove_dir_all(&d);
+}

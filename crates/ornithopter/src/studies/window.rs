@@ -1312,10 +1312,20 @@ pub fn protocol_trials_sharded(
     seed: u64,
     shard: Shard,
 ) -> Vec<(usize, ProtocolTrial)> {
-    crate::studies::montecarlo::run_monte_carlo_sharded(
+    protocol_trials_selected(sim, starts, seed, &|i| shard.owns(i as u64))
+}
+
+/// [`protocol_trials`] on the launches whose index `keep` accepts, each with its index (all
+/// launches are drawn).
+pub fn protocol_trials_selected(
+    sim: &WindowSim,
+    starts: &[(f64, f64)],
+    seed: u64,
+    keep: &(dyn Fn(usize) -> bool + Sync),
+) -> Vec<(usize, ProtocolTrial)> {
+    crate::studies::montecarlo::run_monte_carlo_selected(
         starts.len() as u64,
         seed,
-        shard,
         |i, rng| {
             let (x, y) = starts[i as usize];
             let launch = sim.perturb_launch(&sim.nominal_launch(x, y, 0.0), rng);
@@ -1329,6 +1339,7 @@ pub fn protocol_trials_sharded(
                 noise_seed,
             }
         },
+        &|i| keep(i as usize),
         &|_| {},
     )
     .into_iter()

@@ -1114,10 +1114,20 @@ pub fn protocol_trials3d_sharded(
     seed: u64,
     shard: Shard,
 ) -> Vec<(usize, Protocol3dTrial)> {
-    crate::studies::montecarlo::run_monte_carlo_sharded(
+    protocol_trials3d_selected(sim, starts, seed, &|i| shard.owns(i as u64))
+}
+
+/// [`protocol_trials3d`] on the launches whose index `keep` accepts, each with its index (all
+/// launches are drawn).
+pub fn protocol_trials3d_selected(
+    sim: &Window3dSim,
+    starts: &[(f64, f64, f64)],
+    seed: u64,
+    keep: &(dyn Fn(usize) -> bool + Sync),
+) -> Vec<(usize, Protocol3dTrial)> {
+    crate::studies::montecarlo::run_monte_carlo_selected(
         starts.len() as u64,
         seed,
-        shard,
         |i, rng| {
             let (x, y, z) = starts[i as usize];
             let launch = sim.perturb_launch(&sim.nominal_launch(x, y, z, 0.0), rng);
@@ -1131,6 +1141,7 @@ pub fn protocol_trials3d_sharded(
                 noise_seed,
             }
         },
+        &|i| keep(i as usize),
         &|_| {},
     )
     .into_iter()
