@@ -38,5 +38,7 @@ fn _ornithopter(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(shards::window_cells, m)?)?;
     m.add_function(wrap_pyfunction!(shards::window_success_map_shard, m)?)?;
     m.add_function(wrap_pyfunction!(shards::reachable_set_shard, m)?)?;
+    m.add_function(wrap_pyfunction!(shards::window3d_cells, m)?)?;
+    m.add_function(wrap_pyfunction!(shards::window3d_success_map_shard, m)?)?;
     Ok(())
 }

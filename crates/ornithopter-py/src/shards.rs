@@ -180,3 +180,153 @@ pub fn reachable_set_shard<'py>(
     )?;
     Ok(d)
 }
+
+/// The 3-D window simulation from the plane scenario's TOML text (None: the bundled
+/// one), overrides (`window3d.key=value` for the 3-D parameters, as the CLI's `--set`) and
+/// a model file (None: the bundled H2Bird).
+fn sim3d_of(
+    scenario_toml: Option<&str>,
+    overrides: &[String],
+    model: Option<std::path::PathBuf>,
+) -> PyResult<ornithopter::studies::window3d::Window3dSim> {
+    use ornithopter::studies::window3d_scenario::{
+        parse_window3d_params, split_window3d_overrides,
+    };
+    let (plane, w3) = split_window3d_overrides(overrides);
+    let text = scenario_toml
+        .unwrap_or(ornithopter::studies::window_scenario::BUNDLED_WINDOW_SCENARIO_TOML);
+    let sc = parse_scenario(text, "<scenario text>", &plane)
+        .map_err(|e| ModelError::new_err(chain("cannot load the scenario", &e)))?;
+    let params = parse_window3d_params(&w3)
+        .map_err(|e| ModelError::new_err(chain("cannot load the 3-D parameters", &e)))?;
+    let path = model.unwrap_or_else(|| ornithopter::formats::io::BUNDLED_MODEL.into());
+    let m = ornithopter::pipeline::load_model(&path)
+        .map_err(|e| ModelError::new_err(chain(&format!("cannot load {}", path.display()), &e)))?;
+    let vehicle = ornithopter::models::body3d::Vehicle3d::with_default_lateral(m.body, m.aero);
+    ornithopter::studies::window3d::Window3dSim::new(&sc, &params, &vehicle)
+        .map_err(|e| sim_err("invalid 3-D window scenario", &e))
+}
+
+fn cells3d(
+    sim: &ornithopter::studies::window3d::Window3dSim,
+    map: &str,
+    grid_m: Option<f64>,
+) -> PyResult<Vec<(f64, f64, f64)>> {
+    let grid = grid_m.unwrap_or(sim.plane.scenario.study.montecarlo_grid_m);
+    if !(grid.is_finite() && grid >= 0.01) {
+        return Err(bad_arg(
+            "grid_m",
+            format!("{grid}: expected a spacing of at least 0.01 m"),
+        ));
+    }
+    let cells = match map {
+        "position" => sim.position_cells(grid),
+        "height" => sim.height_cells(grid),
+        other => {
+            return Err(bad_arg(
+                "map",
+                format!("expected \"position\" or \"height\", got {other:?}"),
+            ))
+        }
+    };
+    if cells.is_empty() {
+        return Err(bad_arg(
+            "grid_m",
+            "no start cells: the grid has no point inside the view and the room",
+        ));
+    }
+    Ok(cells)
+}
+
+/// Number of start cells of the 3-D window map (`map` "position" or "height"): the units
+/// a sharded 3-D map splits.
+#[pyfunction]
+#[pyo3(signature = (scenario_toml=None, *, overrides=Vec::new(), model=None, map="position", grid_m=None))]
+pub fn window3d_cells(
+    scenario_toml: Option<&str>,
+    overrides: Vec<String>,
+    model: Option<std::path::PathBuf>,
+    map: &str,
+    grid_m: Option<f64>,
+) -> PyResult<u64> {
+    let sim = sim3d_of(scenario_toml, &overrides, model)?;
+    Ok(cells3d(&sim, map, grid_m)?.len() as u64)
+}
+
+/// Shard `shard_index` of `shard_count` of the 3-D window Monte Carlo map (the CLI's
+/// `window3d montecarlo --map MAP`, without its 2-D comparison): columns `cell_index`,
+/// `x_m`, `y_m`, `z_m`, `trials`, `successes`, `probability` and one count per failure
+/// outcome, named as the CLI's CSV. `shard_count=1` is the whole map.
+#[pyfunction]
+#[pyo3(signature = (shard_index, shard_count, scenario_toml=None, *, overrides=Vec::new(), model=None, map="position", grid_m=None, trials=None, seed=None))]
+#[allow(clippy::too_many_arguments)]
+pub fn window3d_success_map_shard<'py>(
+    py: Python<'py>,
+    shard_index: u64,
+    shard_count: u64,
+    scenario_toml: Option<&str>,
+    overrides: Vec<String>,
+    model: Option<std::path::PathBuf>,
+    map: &str,
+    grid_m: Option<f64>,
+    trials: Option<u64>,
+    seed: Option<u64>,
+) -> PyResult<Bound<'py, PyDict>> {
+    use ornithopter::limits::{MAX_BATCH_STEPS, MAX_WINDOW3D_FLIGHTS};
+    use ornithopter::studies::window3d::{
+        success_map3d_sharded, Cell3dResult, SuccessMap3dOptions, OUTCOME3D_REASONS,
+    };
+    let sim = sim3d_of(scenario_toml, &overrides, model)?;
+    let cells = cells3d(&sim, map, grid_m)?;
+    let st = &sim.plane.scenario.study;
+    let opts = SuccessMap3dOptions {
+        trials: trials.unwrap_or(st.trials),
+        seed: seed.unwrap_or(st.seed),
+    };
+    if !(1..=1_000_000).contains(&opts.trials) {
+        return Err(bad_arg(
+            "trials",
+            format!("{}: expected 1 to 1000000", opts.trials),
+        ));
+    }
+    let flights = cells.len() as u64 * opts.trials;
+    let sc = &sim.plane.scenario;
+    let steps = flights as f64
+        * (sc.study.max_flight_s * sc.vehicle.inner_loop_hz).round()
+        * f64::from(sim.params.rk4_steps_per_inner_step);
+    if flights > MAX_WINDOW3D_FLIGHTS || steps > MAX_BATCH_STEPS as f64 {
+        return Err(bad_arg(
+            "trials",
+            format!(
+                "{} cells x {} trials = {flights} flights ({steps} steps): above the limits of {MAX_WINDOW3D_FLIGHTS} flights and {MAX_BATCH_STEPS} steps (raise grid_m or lower trials)",
+                cells.len(),
+                opts.trials
+            ),
+        ));
+    }
+    let shard = shard_of(shard_index, shard_count, cells.len() as u64)?;
+    let r = py.detach(|| success_map3d_sharded(&sim, &cells, &opts, shard, &|_| {}));
+    let d = PyDict::new(py);
+    let col = |f: &dyn Fn(&Cell3dResult) -> f64| r.iter().map(|(_, c)| f(c)).collect::<Vec<f64>>();
+    let colu = |f: &dyn Fn(&Cell3dResult) -> u64| r.iter().map(|(_, c)| f(c)).collect::<Vec<u64>>();
+    d.set_item(
+        "cell_index",
+        PyArray1::from_vec(py, r.iter().map(|(i, _)| *i as u64).collect()),
+    )?;
+    d.set_item("x_m", PyArray1::from_vec(py, col(&|c| c.x_m)))?;
+    d.set_item("y_m", PyArray1::from_vec(py, col(&|c| c.y_m)))?;
+    d.set_item("z_m", PyArray1::from_vec(py, col(&|c| c.z_m)))?;
+    d.set_item("trials", PyArray1::from_vec(py, colu(&|c| c.trials)))?;
+    d.set_item("successes", PyArray1::from_vec(py, colu(&|c| c.successes)))?;
+    d.set_item(
+        "probability",
+        PyArray1::from_vec(py, col(&|c| c.probability)),
+    )?;
+    for (k, name) in OUTCOME3D_REASONS.iter().enumerate().skip(1) {
+        d.set_item(
+            *name,
+            PyArray1::from_vec(py, colu(&|c| c.outcome_counts[k])),
+        )?;
+    }
+    Ok(d)
+}

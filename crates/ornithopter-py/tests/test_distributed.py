@@ -38,6 +38,24 @@ def test_local_shards_merge_to_the_whole_reachable_set():
     assert_same(distributed.run_local("reachable_set", 3, grid_m=0.25), whole)
 
 
+MAP3D = dict(grid_m=0.6, trials=2, seed=5)
+
+
+def test_3d_map_shards_merge_to_the_whole_map_and_match_the_cli_columns():
+    whole = distributed.window3d_success_map(**MAP3D)
+    assert list(whole)[:6] == ["x_m", "y_m", "z_m", "trials", "successes", "probability"]
+    assert "left_view" in whole and "diverged" in whole
+    assert np.all(whole["trials"] == 2) and whole["x_m"].size > 3
+    for n in (2, 3):
+        assert_same(distributed.run_local("window3d_success_map", n, **MAP3D), whole)
+    height = distributed.window3d_success_map(map="height", **MAP3D)
+    assert_same(distributed.run_local("window3d_success_map", 2, map="height", **MAP3D), height)
+    other = distributed.window3d_success_map(overrides=["window3d.launch_height_m=1.2"], **MAP3D)
+    assert not np.array_equal(other["z_m"], whole["z_m"])
+    with pytest.raises(ValueError, match="map: expected"):
+        distributed.shard_tasks("window3d_success_map", 2, map="side", **MAP3D)
+
+
 def test_a_scenario_travels_as_toml_and_changes_the_result(whole_map):
     sc = ornithopter.window_scenario(overrides=["camera.hfov_deg=50"])
     merged = distributed.run_local("window_success_map", 2, sc, **MAP)
@@ -120,6 +138,8 @@ def test_ray_two_worker_cluster_equals_the_local_run(whole_map):
         assert_same(distributed.run_ray("window_success_map", 3, **MAP), whole_map)
         whole = ornithopter.reachable_set(grid_m=0.25)
         assert_same(distributed.run_ray("reachable_set", 2, grid_m=0.25), whole)
+        whole3 = distributed.window3d_success_map(**MAP3D)
+        assert_same(distributed.run_ray("window3d_success_map", 2, **MAP3D), whole3)
     finally:
         ray.shutdown()
         shutil.rmtree(tmp, ignore_errors=True)
@@ -137,6 +157,10 @@ def test_dask_two_worker_cluster_equals_the_local_run(whole_map):
             assert_same(
                 distributed.run_dask("window_success_map", 3, client=client, **MAP),
                 whole_map,
+            )
+            assert_same(
+                distributed.run_dask("window3d_success_map", 2, client=client, **MAP3D),
+                distributed.window3d_success_map(**MAP3D),
             )
         # The same call pointed at the scheduler's address, as at a real cluster.
         assert_same(

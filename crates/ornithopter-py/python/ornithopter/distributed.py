@@ -1,13 +1,14 @@
-"""Studies that outgrow one machine: the window Monte Carlo map and the reachable set split
-into deterministic shards and run by Ray or Dask (docs/distributed.md).
+"""Studies that outgrow one machine: the window Monte Carlo maps (2-D and 3-D) and the
+reachable set split into deterministic shards and run by Ray or Dask (docs/distributed.md).
 
 Shard ``i`` of ``n`` owns the grid cells ``c`` with ``c % n == i`` (strided, so every shard
 gets a sample of the whole grid and about the same work). Every shard draws all the
 study's random trials from the one seed, in order, and flies only its own cells, so a cell
 has the same trials in any split; each shard's rows carry their global ``cell_index`` and
 :func:`merge_shards` sorts them back. The merged result equals the single-machine call
-(``ornithopter.window_success_map``, ``ornithopter.reachable_set``) exactly, array for
-array, whatever the number of shards, workers or threads.
+(``ornithopter.window_success_map``, ``ornithopter.reachable_set``, and for the 3-D map
+:func:`window3d_success_map`) exactly, array for array, whatever the number of shards,
+workers or threads.
 
 The same call runs locally, on a local cluster, or on a real one::
 
@@ -33,6 +34,7 @@ from . import _ornithopter as _core
 __all__ = [
     "STUDIES",
     "merge_shards",
+    "window3d_success_map",
     "run_dask",
     "run_local",
     "run_ray",
@@ -44,6 +46,10 @@ __all__ = [
 STUDIES: Dict[str, Tuple[str, ...]] = {
     "window_success_map": ("grid_m", "trials", "seed"),
     "reachable_set": ("grid_m",),
+    # The CLI's `window3d montecarlo --map MAP` (without its 2-D comparison): `overrides`
+    # as `--set` (`window3d.key=value` for the 3-D parameters), `model` a model file path
+    # that every worker can read (None: the bundled H2Bird).
+    "window3d_success_map": ("map", "grid_m", "trials", "seed", "overrides", "model"),
 }
 
 #: One unit of work: ``(study, shard_index, shard_count, scenario_toml, options)``; plain
@@ -84,6 +90,19 @@ def shard_tasks(study: str, n_shards: int, scenario: Any = None, **options: Any)
         raise TypeError(f"n_shards: expected an integer, got {type(n_shards).__name__}")
     n = int(n_shards)
     text = _scenario_text(scenario)
+    if study == "window3d_success_map":
+        opts = dict(options)
+        if "overrides" in opts:
+            opts["overrides"] = list(opts["overrides"])
+        if opts.get("model") is not None:
+            opts["model"] = str(opts["model"])
+        cells = _core.window3d_cells(
+            text,
+            **{k: v for k, v in opts.items() if k in ("overrides", "model", "map", "grid_m")},
+        )
+        if n < 1 or n > cells:
+            raise ValueError(f"n_shards: expected 1 to {cells} (the study's cells), got {n}")
+        return [(study, i, n, text, dict(opts)) for i in range(n)]
     sc = None if text is None else _core.window_scenario_from_toml(text)
     grid = options.get("grid_m")
     if study == "reachable_set" and grid is None:
@@ -107,6 +126,8 @@ def run_shard(
     shard's cells, plus ``cell_index``. Releases the GIL while flying."""
     options = dict(options or {})
     _check_study(study, options)
+    if study == "window3d_success_map":
+        return _core.window3d_success_map_shard(shard_index, shard_count, scenario_toml, **options)
     sc = None if scenario_toml is None else _core.window_scenario_from_toml(scenario_toml)
     if study == "window_success_map":
         return _core.window_success_map_shard(shard_index, shard_count, sc, **options)
@@ -155,6 +176,12 @@ def merge_shards(parts: Sequence[Mapping[str, Any]]) -> Dict[str, Any]:
             flat = [v for c in cols for v in c]
             out[k] = [flat[int(i)] for i in order]
     return out
+
+
+def window3d_success_map(scenario: Any = None, **options: Any) -> Dict[str, Any]:
+    """The 3-D window Monte Carlo map in one call (one shard of one), the reference the
+    sharded runs equal; options as in :data:`STUDIES`."""
+    return run_local("window3d_success_map", 1, scenario, **options)
 
 
 def run_local(study: str, n_shards: int, scenario: Any = None, **options: Any) -> Dict[str, Any]:
