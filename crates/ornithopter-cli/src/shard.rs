@@ -325,8 +325,20 @@ pub fn read(paths: &[PathBuf]) -> Result<ShardSet> {
     let units = first.units;
     let header_line = format!("{}_index,{}", first.unit, first.header);
     let columns = first.header.split(',').count();
-    let mut rows: Vec<Option<Row>> = Vec::new();
-    rows.resize_with(units as usize, || None);
+    // Cheap consistency first; memory then grows only with the rows actually read (a
+    // sidecar's counts are not trusted with an allocation).
+    for s in &sides {
+        let shard = Shard::new(s.index, s.count).expect("checked in read_side");
+        if s.rows != shard.len(units) {
+            bail!(
+                "{}: says {} rows, but shard {shard} of {units} units holds {}",
+                s.path.display(),
+                s.rows,
+                shard.len(units)
+            );
+        }
+    }
+    let mut rows: Vec<(u64, Row)> = Vec::new();
     for s in &sides {
         let csv = &paths[by_index[&s.index]];
         let shard = Shard::new(s.index, s.count).expect("checked in read_side");
@@ -376,10 +388,13 @@ pub fn read(paths: &[PathBuf]) -> Result<ShardSet> {
                     first.header
                 );
             }
-            rows[i as usize] = Some(Row {
-                origin: format!("{}, line {lineno}", csv.display()),
-                text: rest.to_string(),
-            });
+            rows.push((
+                i,
+                Row {
+                    origin: format!("{}, line {lineno}", csv.display()),
+                    text: rest.to_string(),
+                },
+            ));
             n += 1;
         }
         if let Some(e) = expected.next() {
@@ -402,10 +417,13 @@ pub fn read(paths: &[PathBuf]) -> Result<ShardSet> {
         study: first.study.clone(),
         settings: first.settings.clone(),
         count: first.count,
-        rows: rows
-            .into_iter()
-            .map(|r| r.expect("every shard holds its units, all shards present"))
-            .collect(),
+        rows: {
+            // Every shard holds exactly its units and all shards are present, so the
+            // sorted indices are 0..units.
+            rows.sort_by_key(|(i, _)| *i);
+            debug_assert!(rows.iter().enumerate().all(|(k, (i, _))| k as u64 == *i));
+            rows.into_iter().map(|(_, r)| r).collect()
+        },
     })
 }
 

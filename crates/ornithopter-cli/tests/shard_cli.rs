@@ -283,7 +283,7 @@ fn regress_merge_refuses_shards_that_do_not_belong_together() {
         (
             a1.clone(),
             side.replace("\"rows\": 38", "\"rows\": 37"),
-            "its sidecar says 37",
+            "says 37 rows, but shard 1/2 of 77 units holds 38",
         ),
         (
             a1.clone(),
@@ -291,6 +291,12 @@ fn regress_merge_refuses_shards_that_do_not_belong_together() {
             "expected shard.format",
         ),
         (a1.clone(), "{".into(), "not valid JSON"),
+        (
+            a1.clone(),
+            side.replace("\"units\": 77", "\"units\": 18446744073709551615")
+                .replace("\"rows\": 38", "\"rows\": 9223372036854775808"),
+            "not of one split",
+        ),
     ];
     for (k, (csv, json, says)) in variants.into_iter().enumerate() {
         let name = format!("e{k}.csv");
@@ -299,6 +305,17 @@ fn regress_merge_refuses_shards_that_do_not_belong_together() {
         let e = merge(&["a0.csv", &name]);
         assert!(e.contains(says), "variant {k}: {e}");
     }
+    // A lone shard whose sidecar claims 1e18 cells: refused from the file, no allocation.
+    mc(&["--shard", "0/1", "--out", "one.csv"]);
+    let side = std::fs::read_to_string(d.join("one.csv.json")).unwrap();
+    std::fs::write(
+        d.join("one.csv.json"),
+        side.replace("\"units\": 77", "\"units\": 1000000000000000000")
+            .replace("\"rows\": 77", "\"rows\": 1000000000000000000"),
+    )
+    .unwrap();
+    let e = merge(&["one.csv"]);
+    assert!(e.contains("ends after 77 rows"), "{e}");
     let e = refused(&d, &["merge-shards", "--out", "a0.csv", "a0.csv", "a1.csv"]);
     assert!(e.contains("is one of the shard files"), "{e}");
     assert!(!d.join("m.csv").exists() && !d.join("m.svg").exists());
