@@ -8,6 +8,7 @@ mod flight;
 mod model;
 mod shards;
 mod studies;
+mod window_env;
 
 use pyo3::prelude::*;
 
@@ -28,6 +29,7 @@ fn _ornithopter(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(flight::_rust_simulate_time_s, m)?)?;
     m.add("FLIGHT3D_COLUMNS", studies::FLIGHT3D_COLUMNS.to_vec())?;
     m.add_class::<studies::WindowScenario>()?;
+    m.add_class::<window_env::WindowTask>()?;
     m.add_function(wrap_pyfunction!(studies::sysid, m)?)?;
     m.add_function(wrap_pyfunction!(studies::window_scenario, m)?)?;
     m.add_function(wrap_pyfunction!(studies::window_success_map, m)?)?;

@@ -156,7 +156,7 @@ def test_batch_matches_simulate_at_constant_duty():
     state = b.state  # allocated once, written in place
     for _ in range(100):  # 1 s
         b.step(np.full(3, 80.0))
-    assert b.state is not state or np.shares_memory(b.state, state)
+    assert b.state is state  # the same array, written in place
     for i in range(3):
         x, z, u, w, th, q = st[i]
         vx = u * np.cos(th) + w * np.sin(th)
@@ -214,3 +214,110 @@ def test_model_with_body():
     assert m.mass_kg == 0.015
     with pytest.raises(ValueError, match="body parameters"):
         o.load_model().with_body(mass_kg=-1.0)
+
+
+def test_batch_step_releases_the_gil():
+    import sys
+    import threading
+    import time
+
+    n = 1 << 15
+    b = o.Batch(o.load_model(), n)
+    b.set_states(np.arange(n, dtype=np.int64), _trim_states(n))
+    duty = np.full(n, 85.0)
+    in_step = threading.Event()
+    done = threading.Event()
+    step_s = []
+
+    def work():
+        in_step.set()
+        t0 = time.perf_counter()
+        b.step(duty)  # about 0.2 s of physics
+        step_s.append(time.perf_counter() - t0)
+        in_step.clear()
+        done.set()
+
+    old = sys.getswitchinterval()
+    sys.setswitchinterval(1e-5)
+    first = last = None
+    try:
+        t = threading.Thread(target=work)
+        t.start()
+        while not done.is_set():
+            if in_step.is_set():
+                now = time.perf_counter()
+                first = now if first is None else first
+                last = now
+        t.join()
+    finally:
+        sys.setswitchinterval(old)
+    # This thread ran Python during the call, not only at its edges: had step() held the
+    # GIL it could observe the call only before it started (a C call that holds the GIL,
+    # sum(range(3e7)), gives 0.013 s of a 1.1 s call here; time.sleep 0.31 of 0.32 s).
+    assert first is not None and last - first > 0.5 * step_s[0], (first, last, step_s)
+
+
+def test_dopri_and_ground_contact():
+    a = o.simulate(duty_pct=85.0, duration_s=1.0)
+    b = o.simulate(duty_pct=85.0, duration_s=1.0, integrator="dopri")
+    np.testing.assert_allclose(a["z_m"], b["z_m"], atol=1e-6)
+    with pytest.raises(ValueError, match="step_s: is not used with integrator='dopri'"):
+        o.simulate(duty_pct=85.0, integrator="dopri", step_s=0.001)
+    g = o.simulate(duty_pct=50.0, duration_s=15.0, z_m=0.5, ground_z_m=0.0)
+    assert g.meta["termination"] == "ground_contact"
+    assert 0 < g.meta["ground_contact_t_s"] < 15.0
+    assert g["z_m"][-1] < 0.0 <= g["z_m"][-2]
+
+
+GARBAGE = [None, "x", float("nan"), float("inf"), -1e308, 1e308, -1, 0, [], {}, object(),
+           np.array([]), np.zeros((3, 3)), np.array(["a"]), 2**70]
+
+
+@pytest.mark.parametrize("name", ["duty_pct", "duration_s", "x_m", "z_m", "vx_mps", "vz_mps", "pitch_deg",
+                                  "q_dps", "record_every_s", "ground_z_m", "step_s", "controller", "integrator"])
+def test_garbage_simulate_arguments_raise_not_crash(name):
+    for v in GARBAGE:
+        kw = {"duty_pct": 85.0, "duration_s": 0.05, name: v}
+        try:
+            o.simulate(**kw)
+        except (ValueError, TypeError, OverflowError, o.OrnithopterError):
+            pass
+
+
+def test_garbage_batch_inputs_raise_not_crash():
+    b = o.Batch(o.load_model(), 3)
+    for v in GARBAGE + [np.full(3, 80.0)[::-1], np.full(6, 80.0)[::2], np.full(3, 80.0, np.float32)]:
+        try:
+            b.step(v)
+        except (ValueError, TypeError):
+            pass
+        try:
+            b.set_states(np.array([0]), v)
+        except (ValueError, TypeError):
+            pass
+        try:
+            b.set_states(v, np.zeros((1, 6)))
+        except (ValueError, TypeError):
+            pass
+    for v in GARBAGE:
+        try:
+            o.sysid(v, v, v)
+        except (ValueError, TypeError, o.OrnithopterError):
+            pass
+
+
+def test_batch_results_do_not_depend_on_the_batch_size():
+    m = o.load_model()
+    st = _trim_states(5)
+    st[:, 1] = np.linspace(-0.2, 0.2, 5)
+    big = o.Batch(m, 5)
+    big.set_states(np.arange(5), st)
+    duties = np.linspace(60.0, 100.0, 5)
+    for _ in range(50):
+        big.step(duties)
+    for i in range(5):
+        one = o.Batch(m, 1)
+        one.set_states(np.array([0]), st[i : i + 1].copy())
+        for _ in range(50):
+            one.step(duties[i : i + 1].copy())
+        np.testing.assert_array_equal(one.state[0], big.state[i])

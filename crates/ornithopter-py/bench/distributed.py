@@ -1,6 +1,6 @@
 """Times the sharded 2-D window map locally, on a two-process Dask LocalCluster and on two
 local Ray workers, against the single call, and checks all four are equal (docs/distributed.md).
-Needs the [ray,dask] extras: python crates/ornithopter-py/benches/distributed.py"""
+Needs the [ray,dask] extras: python crates/ornithopter-py/bench/distributed.py"""
 import time, tempfile, shutil
 import numpy as np
 import ornithopter
