@@ -22,10 +22,12 @@ mod checks;
 mod commands;
 mod control_cmd;
 mod lab_cmd;
+mod merge_cmd;
 mod output;
 mod plot;
 mod report;
 mod reproduce;
+mod shard;
 mod shared;
 mod sim3d_cmd;
 mod study3d_cmd;
@@ -112,6 +114,9 @@ enum Command {
     /// bands of airspeed, angle of attack and pitch per duty, and the trim's stability
     /// probability (docs/uncertainty.md).
     Uncertainty(uncertainty_cmd::UncertaintyArgs),
+    /// Merge the shards of a study run with `--shard i/n` into exactly the files the
+    /// unsharded command writes (docs/distributed.md).
+    MergeShards(merge_cmd::MergeArgs),
 }
 
 /// `--model` flag shared by the commands.
@@ -199,5 +204,6 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Linearize(a) => control_cmd::linearize(a),
         Command::Control { command } => control_cmd::run(command),
         Command::Uncertainty(a) => uncertainty_cmd::run(a),
+        Command::MergeShards(a) => merge_cmd::run(a),
     }
 }

@@ -6,6 +6,7 @@ mod batch;
 pub mod engine;
 mod flight;
 mod model;
+mod shards;
 mod studies;
 mod window_env;
 
@@ -34,5 +35,12 @@ fn _ornithopter(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(studies::window_success_map, m)?)?;
     m.add_function(wrap_pyfunction!(studies::reachable_set, m)?)?;
     m.add_function(wrap_pyfunction!(studies::simulate3d, m)?)?;
+    // Shard entry points of the studies (ornithopter.distributed, docs/distributed.md).
+    m.add_function(wrap_pyfunction!(shards::window_scenario_from_toml, m)?)?;
+    m.add_function(wrap_pyfunction!(shards::window_cells, m)?)?;
+    m.add_function(wrap_pyfunction!(shards::window_success_map_shard, m)?)?;
+    m.add_function(wrap_pyfunction!(shards::reachable_set_shard, m)?)?;
+    m.add_function(wrap_pyfunction!(shards::window3d_cells, m)?)?;
+    m.add_function(wrap_pyfunction!(shards::window3d_success_map_shard, m)?)?;
     Ok(())
 }
