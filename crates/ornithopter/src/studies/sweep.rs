@@ -65,8 +65,14 @@ pub fn steady_state(samples: &[Sample], window_s: f64) -> Option<SteadyState> {
         flight_path_rad: mean(&|s| s.flight_path_rad()),
         airspeed_spread_mps,
         pitch_spread_rad,
-        settled: airspeed_spread_mps < 0.02 && pitch_spread_rad < 0.5f64.to_radians(),
+        settled: steady_settled(airspeed_spread_mps, pitch_spread_rad),
     })
+}
+
+/// A window has settled when its peak-to-peak airspeed is under 0.02 m/s and its pitch
+/// under 0.5 degrees.
+pub fn steady_settled(airspeed_spread_mps: f64, pitch_spread_rad: f64) -> bool {
+    airspeed_spread_mps < 0.02 && pitch_spread_rad < 0.5f64.to_radians()
 }
 
 /// One open-loop flight of a sweep.

@@ -30,15 +30,13 @@
 //! put back in job order, so the study gives the same bits on any number of threads
 //! and for any order of execution.
 
-use std::sync::atomic::{AtomicU64, Ordering};
-
 use rand::SeedableRng;
 use rayon::prelude::*;
 use serde::Serialize;
 use thiserror::Error;
 
 use crate::analysis::trim::solve_trim;
-use crate::control::ConstantDuty;
+use crate::integrate::Integrator;
 use crate::limits::human_count;
 use crate::limits::MAX_UNCERTAINTY_SAMPLES;
 use crate::limits::MAX_UNCERTAINTY_STEPS;
@@ -49,10 +47,14 @@ use crate::models::Vehicle;
 use crate::pipeline::uncertainty_files::TableUncertainty;
 use crate::pipeline::LoadedModel;
 use crate::random::gaussian;
-use crate::sim::simulate;
+use crate::sim::batch::BatchConfig;
+use crate::sim::batch::BatchMath;
+use crate::sim::batch::BatchVehicle;
+use crate::sim::batch::SagittalBatch;
+use crate::sim::batch::VehicleStatus;
 use crate::sim::SimConfig;
 use crate::studies::sweep::report_duties_pct;
-use crate::studies::sweep::steady_state;
+use crate::studies::sweep::steady_settled;
 use crate::studies::sweep::SteadyState;
 
 /// How the cells' errors are related.
@@ -125,6 +127,9 @@ pub struct UncertaintyOptions {
     pub sim: SimConfig,
     /// The steady state is the mean over this last part of each flight, s. Default 3.
     pub steady_window_s: f64,
+    /// The batch engine's arithmetic. Default [`BatchMath::Auto`] (the SIMD path where
+    /// the processor has it, within 1e-9 of the scalar loop; `Exact` is bit for bit).
+    pub math: BatchMath,
 }
 
 impl Default for UncertaintyOptions {
@@ -138,6 +143,7 @@ impl Default for UncertaintyOptions {
             initial: SagittalState::report_initial(),
             sim: SimConfig::default(),
             steady_window_s: 3.0,
+            math: BatchMath::Auto,
         }
     }
 }
@@ -313,56 +319,171 @@ pub struct FlightEnd {
 }
 
 /// Flies every job `(model index into models, duty_pct)` open loop from `initial` under
-/// `cfg` and returns how each ended, in job order. The one place this study flies: it
-/// runs the scalar [`simulate`] in parallel with rayon today (each flight a pure function
-/// of its job, so the results do not depend on the threads or the order); a batch engine
-/// can replace its body without touching the callers. `progress` receives the number
-/// of finished flights, from worker threads, about 200 times, and the total at the end.
+/// `cfg` and returns how each ended, in job order. The one place this study flies: the
+/// batch engine ([`crate::sim::batch::SagittalBatch`], one vehicle a job, each pointing
+/// at its perturbed model) with the arithmetic `math` (the default picks the SIMD path;
+/// [`BatchMath::Exact`] is bit for bit the scalar [`crate::sim::simulate`]). The steady
+/// state is accumulated over the last `steady_window_s` from the same samples
+/// `simulate` would record (every `cfg.record_every_s`, plus the final state), so no
+/// trajectory is kept. A vehicle's result does not depend on the others in the batch,
+/// the threads or the order of the jobs.
 pub fn fly_all(
     models: &[Vehicle],
     jobs: &[(usize, f64)],
     initial: SagittalState,
     cfg: &SimConfig,
     steady_window_s: f64,
+    math: BatchMath,
     progress: &(dyn Fn(u64) + Sync),
 ) -> Vec<FlightEnd> {
-    let n = jobs.len() as u64;
-    let every = (n / 200).max(1);
-    let done = AtomicU64::new(0);
-    let ends = jobs
-        .par_iter()
-        .map(|&(m, duty_pct)| {
-            let end = match simulate(&models[m], &mut ConstantDuty { duty_pct }, initial, cfg) {
-                Ok(o) => match steady_state(&o.samples, steady_window_s) {
-                    Some(s) => FlightEnd {
-                        steady: Some(s),
-                        final_state: o.samples.last().map(|s| s.state),
-                        out_of_grid_lookups: o.out_of_grid.total(),
-                        failure: None,
-                    },
-                    None => FlightEnd {
-                        steady: None,
-                        final_state: o.samples.last().map(|s| s.state),
-                        out_of_grid_lookups: o.out_of_grid.total(),
-                        failure: Some("the flight is shorter than the steady-state window".into()),
-                    },
-                },
-                Err(e) => FlightEnd {
-                    steady: None,
-                    final_state: None,
-                    out_of_grid_lookups: 0,
-                    failure: Some(e.to_string()),
-                },
-            };
-            let d = done.fetch_add(1, Ordering::Relaxed) + 1;
-            if d.is_multiple_of(every) && d != n {
-                progress(d);
-            }
-            end
-        })
+    let n = jobs.len();
+    let fail_all = |why: String| -> Vec<FlightEnd> {
+        progress(n as u64);
+        (0..n)
+            .map(|_| FlightEnd {
+                steady: None,
+                final_state: None,
+                out_of_grid_lookups: 0,
+                failure: Some(why.clone()),
+            })
+            .collect()
+    };
+    let Integrator::Rk4 { step_s: h } = cfg.integrator else {
+        return fail_all("the batch engine integrates with RK4 only".into());
+    };
+    if n == 0 {
+        return Vec::new();
+    }
+    let vehicles: Vec<BatchVehicle> = jobs
+        .iter()
+        .map(|&(m, duty_pct)| BatchVehicle::new(m, duty_pct, initial))
         .collect();
-    progress(n);
-    ends
+    let bcfg = BatchConfig {
+        duration_s: cfg.duration_s,
+        step_s: h,
+        threads: rayon::current_num_threads().clamp(1, crate::limits::MAX_THREADS),
+        math,
+        max_airspeed_mps: cfg.max_airspeed_mps,
+        max_pitch_rate_radps: cfg.max_pitch_rate_radps,
+        ..BatchConfig::default()
+    };
+    let mut batch = match SagittalBatch::new(models, &vehicles, &bcfg) {
+        Ok(b) => b,
+        Err(e) => return fail_all(e.to_string()),
+    };
+    // The samples `simulate` records: every `record` steps from 0, and the final state;
+    // their times computed as `simulate` computes them, so the window holds the same ones.
+    let n_steps = (cfg.duration_s / h).round() as u64;
+    let record = ((cfg.record_every_s / h).round() as u64).max(1);
+    let t_end = (n_steps - 1) as f64 * h + h;
+    let mut sample_steps: Vec<u64> = (0..n_steps)
+        .step_by(record as usize)
+        .filter(|&k| k as f64 * h >= t_end - steady_window_s)
+        .collect();
+    sample_steps.push(n_steps);
+    let mut acc = vec![Window::default(); n];
+    let mut done_steps = 0;
+    let every = (sample_steps.len() / 20).max(1);
+    for (j, &k) in sample_steps.iter().enumerate() {
+        if let Err(e) = batch.step(k - done_steps) {
+            return fail_all(e.to_string());
+        }
+        done_steps = k;
+        for (i, w) in acc.iter_mut().enumerate() {
+            w.add(&batch.state(i));
+        }
+        if j % every == 0 {
+            progress((n as f64 * k as f64 / n_steps as f64) as u64);
+        }
+    }
+    progress(n as u64);
+    let statuses = batch.statuses();
+    let oog = batch.out_of_grid_lookups();
+    (0..n)
+        .map(|i| match statuses[i] {
+            VehicleStatus::Ok => FlightEnd {
+                steady: acc[i].steady(),
+                final_state: Some(batch.state(i)),
+                out_of_grid_lookups: oog[i],
+                failure: if acc[i].count < 2 {
+                    Some("the flight is shorter than the steady-state window".into())
+                } else {
+                    None
+                },
+            },
+            ref st => FlightEnd {
+                steady: None,
+                final_state: None,
+                out_of_grid_lookups: oog[i],
+                failure: Some(format!(
+                    "{} at t = {:.3} s",
+                    st.as_str(),
+                    st.event_t_s().unwrap_or(f64::NAN)
+                )),
+            },
+        })
+        .collect()
+}
+
+/// Running sums of the steady-state window of one flight ([`steady_state`]'s means and
+/// spreads, without keeping the samples).
+#[derive(Debug, Clone, Copy)]
+struct Window {
+    count: u64,
+    airspeed: f64,
+    aoa: f64,
+    pitch: f64,
+    flight_path: f64,
+    airspeed_range: (f64, f64),
+    pitch_range: (f64, f64),
+}
+
+impl Default for Window {
+    fn default() -> Self {
+        Self {
+            count: 0,
+            airspeed: 0.0,
+            aoa: 0.0,
+            pitch: 0.0,
+            flight_path: 0.0,
+            airspeed_range: (f64::INFINITY, f64::NEG_INFINITY),
+            pitch_range: (f64::INFINITY, f64::NEG_INFINITY),
+        }
+    }
+}
+
+impl Window {
+    fn add(&mut self, s: &SagittalState) {
+        let v = s.airspeed_mps();
+        self.count += 1;
+        self.airspeed += v;
+        self.aoa += s.aoa_rad();
+        self.pitch += s.theta_rad;
+        self.flight_path += s.flight_path_rad();
+        self.airspeed_range = (self.airspeed_range.0.min(v), self.airspeed_range.1.max(v));
+        self.pitch_range = (
+            self.pitch_range.0.min(s.theta_rad),
+            self.pitch_range.1.max(s.theta_rad),
+        );
+    }
+
+    fn steady(&self) -> Option<SteadyState> {
+        if self.count < 2 {
+            return None;
+        }
+        let n = self.count as f64;
+        let airspeed_spread_mps = self.airspeed_range.1 - self.airspeed_range.0;
+        let pitch_spread_rad = self.pitch_range.1 - self.pitch_range.0;
+        Some(SteadyState {
+            airspeed_mps: self.airspeed / n,
+            aoa_rad: self.aoa / n,
+            pitch_rad: self.pitch / n,
+            flight_path_rad: self.flight_path / n,
+            airspeed_spread_mps,
+            pitch_spread_rad,
+            settled: steady_settled(airspeed_spread_mps, pitch_spread_rad),
+        })
+    }
 }
 
 /// Mean and 5 to 95 % band of one quantity at one duty, SI units (m/s or rad).
@@ -545,6 +666,7 @@ pub fn run_uncertainty(
         opts.initial,
         &opts.sim,
         opts.steady_window_s,
+        opts.math,
         progress,
     );
     let stable: Vec<Option<bool>> = jobs
@@ -671,9 +793,9 @@ mod tests {
             ..SimConfig::default()
         };
         let ini = SagittalState::report_initial();
-        let a = fly_all(&models, &jobs, ini, &cfg, 3.0, &|_| {});
+        let a = fly_all(&models, &jobs, ini, &cfg, 3.0, BatchMath::Auto, &|_| {});
         let rev: Vec<(usize, f64)> = jobs.iter().rev().copied().collect();
-        let mut b = fly_all(&models, &rev, ini, &cfg, 3.0, &|_| {});
+        let mut b = fly_all(&models, &rev, ini, &cfg, 3.0, BatchMath::Auto, &|_| {});
         b.reverse();
         assert_eq!(format!("{a:?}"), format!("{b:?}"));
         // The same model twice gives the same bits.
@@ -689,7 +811,11 @@ mod tests {
             }
         }
         let duties = vec![75.0, 90.0];
-        let opts = small(3, duties.clone());
+        // The exact arithmetic is the scalar loop's bit for bit.
+        let opts = UncertaintyOptions {
+            math: BatchMath::Exact,
+            ..small(3, duties.clone())
+        };
         let r = run_uncertainty(&m, &u, &opts, &|_| {}).unwrap();
         let nominal = Vehicle {
             body: m.body,
@@ -839,15 +965,15 @@ mod tests {
                 ..small(MAX_UNCERTAINTY_SAMPLES, vec![80.0])
             },
         ] {
-            let called = AtomicU64::new(0);
+            let called = std::sync::atomic::AtomicU64::new(0);
             let e = run_uncertainty(&m, &u, &opts, &|_| {
-                called.fetch_add(1, Ordering::Relaxed);
+                called.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
             });
             assert!(
                 matches!(e, Err(UncertaintyError::InvalidSetting(_))),
                 "{e:?}"
             );
-            assert_eq!(called.load(Ordering::Relaxed), 0);
+            assert_eq!(called.load(std::sync::atomic::Ordering::Relaxed), 0);
         }
     }
 }
