@@ -177,7 +177,8 @@ impl Batch {
         let (duty_lo, duty_hi) = model.duty_range_pct();
         let n = num_envs;
         Ok(Self {
-            engine: BatchEngine::new(&model.vehicle, n, step_s),
+            engine: BatchEngine::new(&model.vehicle, n, step_s)
+                .map_err(|e| pyo3::exceptions::PyValueError::new_err(e))?,
             substeps,
             duty_lo,
             duty_hi,

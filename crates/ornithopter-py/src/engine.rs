@@ -1,28 +1,24 @@
 //! The batch engine behind `ornithopter.Batch`: many sagittal vehicles sharing one
-//! aerodynamic model, each with its own body parameters, state and duty, stored as
-//! structure of arrays.
+//! aerodynamic model, each with its own body parameters, state and duty.
 //!
-//! This is the one Rust type the Python layer steps. Until the SIMD engine
-//! (`ornithopter::sim::batch`) lands it is a scalar loop over the library's right-hand
-//! side ([`AeroModel::forces`] + [`state_derivative`], the same equation 1.1 as
-//! `Vehicle::kernel()`) integrated with the library's RK4 ([`rk4_step`]). Swapping the
-//! engine means re-implementing this type's methods on top of the new one:
-//! [`BatchEngine::new`], [`BatchEngine::len`], [`BatchEngine::set_state`],
-//! [`BatchEngine::set_body`], [`BatchEngine::body`], [`BatchEngine::state`],
-//! [`BatchEngine::status`], [`BatchEngine::step`], [`BatchEngine::step_s`],
-//! [`BatchEngine::out_of_grid_lookups`]; nothing above this file knows how the vehicles
-//! are stepped (`batch.rs` reads states back per vehicle after each `step`). The
-//! contract the Python tests check: `step` equals the library's `simulate` at a constant
-//! duty to 1e-9 (tests/test_api.py::test_batch_matches_simulate_at_constant_duty), a
-//! vehicle that diverged or left an `error` grid axis is frozen with its [`Status`], and
-//! the results do not depend on the batch size.
+//! This is the one Rust type the Python layer steps: a thin wrapper over the library's
+//! SIMD batch engine ([`SagittalBatch`], docs/batch.md: structure of arrays, RK4 in
+//! blocks, polynomial trigonometry within 1 ulp of libm, AVX2+FMA or AVX-512 chosen at
+//! run time, one thread so a Python process uses one core). The contract the Python
+//! tests check: `step` equals the library's `simulate` at a constant duty to 1e-9
+//! (tests/test_api.py::test_batch_matches_simulate_at_constant_duty), a vehicle that
+//! diverged or left an `error` grid axis is frozen with its [`Status`], and the results
+//! do not depend on the batch size.
 
-use ornithopter::integrate::rk4_step;
 use ornithopter::models::aero::AeroModel;
-use ornithopter::models::sagittal::state_derivative;
 use ornithopter::models::sagittal::BodyParams;
+use ornithopter::models::sagittal::SagittalState;
 use ornithopter::models::Vehicle;
-use ornithopter::sim::SimConfig;
+use ornithopter::sim::batch::BatchConfig;
+use ornithopter::sim::batch::BatchVehicle;
+use ornithopter::sim::batch::Divergence;
+use ornithopter::sim::batch::SagittalBatch;
+use ornithopter::sim::batch::VehicleStatus;
 
 /// Why a vehicle of the batch stopped being stepped (it stays frozen until reset).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -38,46 +34,49 @@ pub enum Status {
     NonFinite = 3,
 }
 
-/// Many vehicles stepped together (structure of arrays).
-#[derive(Debug, Clone)]
+/// Many vehicles stepped together.
+#[derive(Debug)]
 pub struct BatchEngine {
+    batch: SagittalBatch,
     aero: AeroModel,
     body: Vec<BodyParams>,
-    /// State columns x_m, z_m, u_mps, w_mps, theta_rad, q_radps, one entry per vehicle.
-    cols: [Vec<f64>; 6],
-    status: Vec<Status>,
     /// Integration step, s.
     step_s: f64,
-    max_airspeed_mps: f64,
-    max_pitch_rate_radps: f64,
-    /// Table look-ups outside the grid (any axis, any RK4 stage) since construction.
-    out_of_grid_lookups: u64,
+    /// Out-of-grid look-ups of vehicles since reset (the engine restarts a vehicle's
+    /// count at its reset; the total since construction keeps them).
+    retired_out_of_grid: u64,
 }
 
 impl BatchEngine {
     /// `n` copies of `vehicle`, at rest at the origin, integrated with RK4 at `step_s`.
-    pub fn new(vehicle: &Vehicle, n: usize, step_s: f64) -> Self {
-        let d = SimConfig::default();
-        Self {
+    /// Fails for a batch the engine refuses (size, step, model).
+    pub fn new(vehicle: &Vehicle, n: usize, step_s: f64) -> Result<Self, String> {
+        let at_rest = SagittalState::from_array(&[0.0; 6]);
+        let vehicles = vec![BatchVehicle::new(0, 0.0, at_rest); n];
+        let cfg = BatchConfig {
+            step_s,
+            threads: 1,
+            ..BatchConfig::default()
+        };
+        let batch = SagittalBatch::new(std::slice::from_ref(vehicle), &vehicles, &cfg)
+            .map_err(|e| e.to_string())?;
+        Ok(Self {
+            batch,
             aero: vehicle.aero.clone(),
             body: vec![vehicle.body; n],
-            cols: std::array::from_fn(|_| vec![0.0; n]),
-            status: vec![Status::Ok; n],
             step_s,
-            max_airspeed_mps: d.max_airspeed_mps,
-            max_pitch_rate_radps: d.max_pitch_rate_radps,
-            out_of_grid_lookups: 0,
-        }
+            retired_out_of_grid: 0,
+        })
     }
 
     /// Number of vehicles.
     pub fn len(&self) -> usize {
-        self.status.len()
+        self.body.len()
     }
 
     /// True for an empty batch.
     pub fn is_empty(&self) -> bool {
-        self.status.is_empty()
+        self.body.is_empty()
     }
 
     /// The aerodynamic model shared by every vehicle.
@@ -91,16 +90,20 @@ impl BatchEngine {
     }
 
     /// Sets vehicle `i`'s state `[x_m, z_m, u_mps, w_mps, theta_rad, q_radps]` and
-    /// marks it flying.
+    /// marks it flying (the caller checked it finite).
     pub fn set_state(&mut self, i: usize, s: [f64; 6]) {
-        for (c, v) in self.cols.iter_mut().zip(s) {
-            c[i] = v;
-        }
-        self.status[i] = Status::Ok;
+        self.retired_out_of_grid += self.batch.out_of_grid_lookups()[i];
+        self.batch
+            .reset_vehicle(i, SagittalState::from_array(&s))
+            .expect("a finite state of a vehicle of the batch");
     }
 
-    /// Sets vehicle `i`'s body parameters (domain randomisation).
+    /// Sets vehicle `i`'s body parameters (domain randomisation; the caller drew them
+    /// inside the body's limits).
     pub fn set_body(&mut self, i: usize, b: BodyParams) {
+        self.batch
+            .set_body(i, &b)
+            .expect("a valid body of a vehicle of the batch");
         self.body[i] = b;
     }
 
@@ -112,65 +115,40 @@ impl BatchEngine {
     /// Vehicle `i`'s state.
     #[inline]
     pub fn state(&self, i: usize) -> [f64; 6] {
-        std::array::from_fn(|k| self.cols[k][i])
+        self.batch.state(i).to_array()
     }
 
     /// Vehicle `i`'s status.
     #[inline]
     pub fn status(&self, i: usize) -> Status {
-        self.status[i]
+        if self.batch.is_flying(i) {
+            return Status::Ok;
+        }
+        match self.batch.statuses()[i] {
+            VehicleStatus::Ok => Status::Ok,
+            VehicleStatus::Diverged {
+                reason: Divergence::NonFinite,
+                ..
+            } => Status::NonFinite,
+            VehicleStatus::Diverged { .. } => Status::Diverged,
+            VehicleStatus::OutOfGrid { .. } => Status::OutOfGrid,
+        }
     }
 
     /// Table look-ups that fell outside the model grid since construction.
     pub fn out_of_grid_lookups(&self) -> u64 {
-        self.out_of_grid_lookups
+        self.retired_out_of_grid + self.batch.out_of_grid_lookups().iter().sum::<u64>()
     }
 
     /// Advances every flying vehicle by `substeps` RK4 steps at its duty `duty_pct[i]`
     /// (percent, already checked finite and inside the duty range by the caller).
     pub fn step(&mut self, duty_pct: &[f64], substeps: u32) {
         assert_eq!(duty_pct.len(), self.len(), "one duty per vehicle");
-        let aero = &self.aero;
-        let mut outside_total = 0u64;
-        for (i, &duty) in duty_pct.iter().enumerate() {
-            if self.status[i] != Status::Ok {
-                continue;
-            }
-            let body = self.body[i];
-            let mut y: [f64; 6] = std::array::from_fn(|k| self.cols[k][i]);
-            let err = std::cell::Cell::new(0u8);
-            let mut f = |_t: f64, s: &[f64; 6]| {
-                let (forces, flags) =
-                    aero.forces(duty, s[3].atan2(s[2]), (s[2] * s[2] + s[3] * s[3]).sqrt());
-                if flags != 0 {
-                    outside_total += 1;
-                    err.set(err.get() | aero.error_axes(flags));
-                }
-                state_derivative(&body, s, &forces)
-            };
-            let mut status = Status::Ok;
-            for _ in 0..substeps {
-                y = rk4_step(&mut f, 0.0, &y, self.step_s);
-                if err.get() != 0 {
-                    status = Status::OutOfGrid;
-                    break;
-                }
-                if !y.iter().all(|v| v.is_finite()) {
-                    status = Status::NonFinite;
-                    break;
-                }
-                if y[2].hypot(y[3]) > self.max_airspeed_mps
-                    || y[5].abs() > self.max_pitch_rate_radps
-                {
-                    status = Status::Diverged;
-                    break;
-                }
-            }
-            self.status[i] = status;
-            for (c, v) in self.cols.iter_mut().zip(y) {
-                c[i] = v;
-            }
-        }
-        self.out_of_grid_lookups += outside_total;
+        self.batch
+            .set_duty(duty_pct)
+            .expect("duties checked by the caller");
+        self.batch
+            .step(u64::from(substeps))
+            .expect("a step within the batch limits");
     }
 }

@@ -865,6 +865,27 @@ impl SagittalBatch {
         Ok(())
     }
 
+    /// Gives vehicle `i` a new body (mass, inertia, gravity, damping): a vector
+    /// environment's domain randomisation at a reset. The body is checked as a model's is.
+    pub fn set_body(&mut self, i: usize, body: &crate::models::sagittal::BodyParams) -> Result<(), BatchError> {
+        if i >= self.len() {
+            return Err(BatchError::InvalidSetting(format!(
+                "set_body {i}: the batch has {} vehicles",
+                self.len()
+            )));
+        }
+        body.validate().map_err(|e| BatchError::Vehicle {
+            index: i,
+            what: e.into(),
+        })?;
+        let s = &mut self.soa;
+        s.inv_mass[i] = 1.0 / body.mass_kg;
+        s.inv_iyy[i] = 1.0 / body.iyy_kgm2;
+        s.gravity[i] = body.gravity_mps2;
+        s.damping[i] = body.pitch_damping_per_s;
+        Ok(())
+    }
+
     /// Advances every flying vehicle by `n_steps` RK4 steps (frozen ones stay).
     pub fn step(&mut self, n_steps: u64) -> Result<(), BatchError> {
         let work = n_steps as f64 * self.len() as f64;
