@@ -724,14 +724,6 @@ impl Window3dSim {
         let sc = &self.plane.scenario;
         let p = &self.params;
         let dt = self.plane.dt_s;
-        let sub = p.rk4_steps_per_inner_step.max(1);
-        let h = dt / sub as f64;
-        let plane_y = sc.window.plane_y_m;
-        let half_w = sc.window.usable_half_width_m();
-        let half_h = 0.5 * sc.window.height_m - p.vertical_clearance_m;
-        let (cx, cz) = (sc.window.center_x_m, p.window_center_height_m);
-        let (xmin, xmax, ymin) = (sc.room.x_min_m, sc.room.x_max_m, sc.room.y_min_m);
-        let ceiling = p.ceiling_height_m;
         let noise_px = sc.camera.pixel_noise_std_px;
         let cam = &self.plane.camera;
         let focal = cam.focal_px();
@@ -742,16 +734,8 @@ impl Window3dSim {
         altitude_law.reset();
 
         let calm = WindField::calm();
-        let mut st = Stepper::new(
-            &self.vehicle,
-            self.initial_state(launch).to_array(),
-            &calm,
-            Integrator::rk4_with_fixed_step_s(h),
-            MAX_AIRSPEED_MPS,
-            MAX_RATE_RADPS,
-        );
         let mut heading_ref = launch.heading_rad;
-        st.memory = heading_ref;
+        let mut st = self.stepper(&calm, self.initial_state(launch).to_array(), heading_ref);
         let mut input = Input3d {
             duty_pct: p.trim_duty_pct,
             heading_command_rad: launch.heading_rad / self.vehicle.heading.k,
@@ -843,78 +827,137 @@ impl Window3dSim {
             }
             let y0 = st.x;
             st.input = input;
-            for j in 0..sub {
-                if let Err(e) = st.step(t + j as f64 * h, h) {
-                    let time_s = match e {
-                        SimError::Diverged { t_s, .. } | SimError::OutOfGrid { t_s, .. } => t_s,
-                        _ => t + (j + 1) as f64 * h,
-                    };
-                    return Outcome3d::Diverged { time_s };
-                }
+            if let Err(o) = self.inner_step(&mut st, t) {
+                return o;
             }
             let y = st.x;
             heading_ref = st.memory;
-            let [x0, y0w, z0] = pos(&y0);
-            let [x1, y1, z1] = pos(&y);
-            let t1 = t + dt;
-            if y1 >= plane_y && y0w < plane_y {
-                let f = (plane_y - y0w) / (y1 - y0w);
-                let xc = x0 + f * (x1 - x0);
-                let zc = z0 + f * (z1 - z0);
-                let tc = t + f * dt;
-                let (time_s, cross_x_m, cross_z_m) = (tc, xc, zc);
-                return if (xc - cx).abs() > half_w {
-                    Outcome3d::Missed {
-                        time_s,
-                        cross_x_m,
-                        cross_z_m,
-                    }
-                } else if zc < cz - half_h {
-                    Outcome3d::Low {
-                        time_s,
-                        cross_x_m,
-                        cross_z_m,
-                    }
-                } else if zc > cz + half_h {
-                    Outcome3d::High {
-                        time_s,
-                        cross_x_m,
-                        cross_z_m,
-                    }
-                } else {
-                    Outcome3d::Success {
-                        time_s,
-                        cross_x_m,
-                        cross_z_m,
-                    }
-                };
-            }
-            if z1 <= 0.0 {
-                return Outcome3d::Floor {
-                    time_s: t1,
-                    x_m: x1,
-                    y_m: y1,
-                };
-            }
-            if z1 >= ceiling {
-                return Outcome3d::Ceiling {
-                    time_s: t1,
-                    x_m: x1,
-                    y_m: y1,
-                };
-            }
-            if x1 <= xmin || x1 >= xmax || y1 <= ymin {
-                return Outcome3d::Wall {
-                    time_s: t1,
-                    x_m: x1,
-                    y_m: y1,
-                    z_m: z1,
-                };
+            if let Some(o) = self.end_of_step(t, &y0, &y) {
+                return o;
             }
         }
         Outcome3d::Timeout {
             time_s: self.max_steps as f64 * dt,
         }
+    }
+
+    /// The body's stepper for one flight at `x`, its heading loop at `heading_ref_rad`.
+    pub(crate) fn stepper<'a>(
+        &'a self,
+        calm: &'a WindField,
+        x: [f64; STATE_LEN],
+        heading_ref_rad: f64,
+    ) -> Stepper<'a, STATE_LEN, Vehicle3d> {
+        let h = self.plane.dt_s / self.params.rk4_steps_per_inner_step.max(1) as f64;
+        let mut st = Stepper::new(
+            &self.vehicle,
+            x,
+            calm,
+            Integrator::rk4_with_fixed_step_s(h),
+            MAX_AIRSPEED_MPS,
+            MAX_RATE_RADPS,
+        );
+        st.memory = heading_ref_rad;
+        st
+    }
+
+    /// One inner-loop step from `t_s`: the RK4 steps of one inner period with the held
+    /// inputs, or how the flight ended in them (diverged).
+    pub(crate) fn inner_step(
+        &self,
+        st: &mut Stepper<'_, STATE_LEN, Vehicle3d>,
+        t_s: f64,
+    ) -> Result<(), Outcome3d> {
+        let sub = self.params.rk4_steps_per_inner_step.max(1);
+        let h = self.plane.dt_s / sub as f64;
+        for j in 0..sub {
+            if let Err(e) = st.step(t_s + j as f64 * h, h) {
+                let time_s = match e {
+                    SimError::Diverged { t_s, .. } | SimError::OutOfGrid { t_s, .. } => t_s,
+                    _ => t_s + (j + 1) as f64 * h,
+                };
+                return Err(Outcome3d::Diverged { time_s });
+            }
+        }
+        Ok(())
+    }
+
+    /// How the flight ends in the inner step from `y0` (at `t_s`) to `y1`, if it does:
+    /// through the window plane (inside the opening or not), on the floor or ceiling, or
+    /// at a wall.
+    pub(crate) fn end_of_step(
+        &self,
+        t_s: f64,
+        y0: &[f64; STATE_LEN],
+        y1: &[f64; STATE_LEN],
+    ) -> Option<Outcome3d> {
+        let sc = &self.plane.scenario;
+        let p = &self.params;
+        let dt = self.plane.dt_s;
+        let plane_y = sc.window.plane_y_m;
+        let half_w = sc.window.usable_half_width_m();
+        let half_h = 0.5 * sc.window.height_m - p.vertical_clearance_m;
+        let (cx, cz) = (sc.window.center_x_m, p.window_center_height_m);
+        let (xmin, xmax, ymin) = (sc.room.x_min_m, sc.room.x_max_m, sc.room.y_min_m);
+        // Scenario-frame position of the 3-D state.
+        let pos = |y: &[f64; STATE_LEN]| [-y[1], y[0], y[2]];
+        let [x0, y0w, z0] = pos(y0);
+        let [x1, y1w, z1] = pos(y1);
+        let t1 = t_s + dt;
+        if y1w >= plane_y && y0w < plane_y {
+            let f = (plane_y - y0w) / (y1w - y0w);
+            let xc = x0 + f * (x1 - x0);
+            let zc = z0 + f * (z1 - z0);
+            let (time_s, cross_x_m, cross_z_m) = (t_s + f * dt, xc, zc);
+            return Some(if (xc - cx).abs() > half_w {
+                Outcome3d::Missed {
+                    time_s,
+                    cross_x_m,
+                    cross_z_m,
+                }
+            } else if zc < cz - half_h {
+                Outcome3d::Low {
+                    time_s,
+                    cross_x_m,
+                    cross_z_m,
+                }
+            } else if zc > cz + half_h {
+                Outcome3d::High {
+                    time_s,
+                    cross_x_m,
+                    cross_z_m,
+                }
+            } else {
+                Outcome3d::Success {
+                    time_s,
+                    cross_x_m,
+                    cross_z_m,
+                }
+            });
+        }
+        if z1 <= 0.0 {
+            return Some(Outcome3d::Floor {
+                time_s: t1,
+                x_m: x1,
+                y_m: y1w,
+            });
+        }
+        if z1 >= p.ceiling_height_m {
+            return Some(Outcome3d::Ceiling {
+                time_s: t1,
+                x_m: x1,
+                y_m: y1w,
+            });
+        }
+        if x1 <= xmin || x1 >= xmax || y1w <= ymin {
+            return Some(Outcome3d::Wall {
+                time_s: t1,
+                x_m: x1,
+                y_m: y1w,
+                z_m: z1,
+            });
+        }
+        None
     }
 
     /// Start cells of the position map (Figure 4.5 in 3-D): the 2-D grid of

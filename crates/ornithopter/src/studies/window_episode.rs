@@ -14,10 +14,10 @@ use rand::SeedableRng;
 
 use crate::control::guidance::estimate_pose;
 use crate::control::guidance::PoseEstimate;
-use crate::integrate::rk4_step;
 use crate::models::body3d::Input3d;
 use crate::models::body3d::State3d;
 use crate::models::body3d::STATE_LEN;
+use crate::models::wind::WindField;
 use crate::models::yaw::HeadingModel;
 use crate::models::yaw::YawModel;
 use crate::models::yaw::YawState;
@@ -442,18 +442,8 @@ impl Window3dEpisode {
             self.commands
                 .push_back((self.k + self.sch.radio_latency_steps, h, d));
         }
-        let sc = &self.sim.plane.scenario;
-        let p = &self.sim.params;
         let dt = self.sch.dt_s;
-        let sub = p.rk4_steps_per_inner_step.max(1);
-        let h = dt / sub as f64;
-        let plane_y = sc.window.plane_y_m;
-        let half_w = sc.window.usable_half_width_m();
-        let half_h = 0.5 * sc.window.height_m - p.vertical_clearance_m;
-        let (cx, cz) = (sc.window.center_x_m, p.window_center_height_m);
-        let (xmin, xmax, ymin) = (sc.room.x_min_m, sc.room.x_max_m, sc.room.y_min_m);
-        let ceiling = p.ceiling_height_m;
-        let pos = |y: &[f64; STATE_LEN]| [-y[1], y[0], y[2]];
+        let calm = WindField::calm();
         loop {
             let k = self.k;
             let t = k as f64 * dt;
@@ -464,92 +454,13 @@ impl Window3dEpisode {
                 }
             }
             let y0 = self.y;
-            let mut y = self.y;
-            let mut heading_ref = self.heading_ref;
-            let input = self.input;
-            let mut end = None;
-            let vehicle = &self.sim.vehicle;
-            for j in 0..sub {
-                let mut f = |_t: f64, s: &[f64; STATE_LEN]| {
-                    vehicle.derivative(s, &input, [0.0; 3], heading_ref).0
-                };
-                y = rk4_step(&mut f, t + j as f64 * h, &y, h);
-                let n = (y[3] * y[3] + y[4] * y[4] + y[5] * y[5] + y[6] * y[6]).sqrt();
-                if !(n.is_finite() && n > 0.0)
-                    || y.iter().any(|v| !v.is_finite())
-                    || y[10..13].iter().any(|w| w.abs() > 200.0)
-                {
-                    end = Some(Outcome3d::Diverged { time_s: t + h });
-                    break;
-                }
-                for v in &mut y[3..7] {
-                    *v /= n;
-                }
-                let psi = State3d::from_array(&y).euler_rad().2;
-                heading_ref += (psi - heading_ref + std::f64::consts::PI)
-                    .rem_euclid(std::f64::consts::TAU)
-                    - std::f64::consts::PI;
-            }
-            self.y = y;
-            self.heading_ref = heading_ref;
+            let mut st = self.sim.stepper(&calm, self.y, self.heading_ref);
+            st.input = self.input;
+            let mut end = self.sim.inner_step(&mut st, t).err();
+            (self.y, self.heading_ref) = (st.x, st.memory);
             self.k += 1;
             if end.is_none() {
-                let [x0, y0w, z0] = pos(&y0);
-                let [x1, y1, z1] = pos(&y);
-                let t1 = t + dt;
-                end = if y1 >= plane_y && y0w < plane_y {
-                    let f = (plane_y - y0w) / (y1 - y0w);
-                    let xc = x0 + f * (x1 - x0);
-                    let zc = z0 + f * (z1 - z0);
-                    let time_s = t + f * dt;
-                    let (cross_x_m, cross_z_m) = (xc, zc);
-                    Some(if (xc - cx).abs() > half_w {
-                        Outcome3d::Missed {
-                            time_s,
-                            cross_x_m,
-                            cross_z_m,
-                        }
-                    } else if zc < cz - half_h {
-                        Outcome3d::Low {
-                            time_s,
-                            cross_x_m,
-                            cross_z_m,
-                        }
-                    } else if zc > cz + half_h {
-                        Outcome3d::High {
-                            time_s,
-                            cross_x_m,
-                            cross_z_m,
-                        }
-                    } else {
-                        Outcome3d::Success {
-                            time_s,
-                            cross_x_m,
-                            cross_z_m,
-                        }
-                    })
-                } else if z1 <= 0.0 {
-                    Some(Outcome3d::Floor {
-                        time_s: t1,
-                        x_m: x1,
-                        y_m: y1,
-                    })
-                } else if z1 >= ceiling {
-                    Some(Outcome3d::Ceiling {
-                        time_s: t1,
-                        x_m: x1,
-                        y_m: y1,
-                    })
-                } else if x1 <= xmin || x1 >= xmax || y1 <= ymin {
-                    Some(Outcome3d::Wall {
-                        time_s: t1,
-                        x_m: x1,
-                        y_m: y1,
-                        z_m: z1,
-                    })
-                } else {
-                    None
-                };
+                end = self.sim.end_of_step(t, &y0, &self.y);
             }
             if end.is_none() && self.k >= self.sch.max_steps {
                 end = Some(Outcome3d::Timeout {

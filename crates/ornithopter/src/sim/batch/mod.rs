@@ -867,7 +867,11 @@ impl SagittalBatch {
 
     /// Gives vehicle `i` a new body (mass, inertia, gravity, damping): a vector
     /// environment's domain randomisation at a reset. The body is checked as a model's is.
-    pub fn set_body(&mut self, i: usize, body: &crate::models::sagittal::BodyParams) -> Result<(), BatchError> {
+    pub fn set_body(
+        &mut self,
+        i: usize,
+        body: &crate::models::sagittal::BodyParams,
+    ) -> Result<(), BatchError> {
         if i >= self.len() {
             return Err(BatchError::InvalidSetting(format!(
                 "set_body {i}: the batch has {} vehicles",
