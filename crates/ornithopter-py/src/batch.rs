@@ -178,7 +178,7 @@ impl Batch {
         let n = num_envs;
         Ok(Self {
             engine: BatchEngine::new(&model.vehicle, n, step_s)
-                .map_err(|e| pyo3::exceptions::PyValueError::new_err(e))?,
+                .map_err(pyo3::exceptions::PyValueError::new_err)?,
             substeps,
             duty_lo,
             duty_hi,
