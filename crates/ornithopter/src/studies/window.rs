@@ -1023,10 +1023,6 @@ impl WindowSim {
         let r_s = v.r_s;
         let sat_gap = max_rate * r_s;
         let step_len = launch.speed_mps * dt;
-        let plane = sc.window.plane_y_m;
-        let half_w = sc.window.usable_half_width_m();
-        let cx = sc.window.center_x_m;
-        let (xmin, xmax, ymin) = (sc.room.x_min_m, sc.room.x_max_m, sc.room.y_min_m);
         let noise_px = sc.camera.pixel_noise_std_px;
         let mut guidance = self.guidance;
         guidance.reset();
@@ -1114,35 +1110,49 @@ impl WindowSim {
                 y_m: s.y_m + chord * cm,
                 heading_rad: th1,
             };
-            let t1 = t + dt;
-            if n.y_m >= plane && s.y_m < plane {
-                let f = (plane - s.y_m) / (n.y_m - s.y_m);
-                let xc = s.x_m + f * (n.x_m - s.x_m);
-                let tc = t + f * dt;
-                return if (xc - cx).abs() <= half_w {
-                    Outcome::Success {
-                        time_s: tc,
-                        cross_x_m: xc,
-                    }
-                } else {
-                    Outcome::Missed {
-                        time_s: tc,
-                        cross_x_m: xc,
-                    }
-                };
-            }
-            if n.x_m <= xmin || n.x_m >= xmax || n.y_m <= ymin {
-                return Outcome::Wall {
-                    time_s: t1,
-                    x_m: n.x_m,
-                    y_m: n.y_m,
-                };
+            if let Some(o) = self.end_of_step(t, &s, &n) {
+                return o;
             }
             s = n;
         }
         Outcome::Timeout {
             time_s: self.max_steps as f64 * dt,
         }
+    }
+
+    /// How the flight ends in the inner step from `s` (at `t_s`) to `n`, if it does:
+    /// through the window plane (inside the opening or not), or at a wall.
+    pub(crate) fn end_of_step(&self, t_s: f64, s: &YawState, n: &YawState) -> Option<Outcome> {
+        let sc = &self.scenario;
+        let dt = self.dt_s;
+        let plane = sc.window.plane_y_m;
+        let half_w = sc.window.usable_half_width_m();
+        let cx = sc.window.center_x_m;
+        let (xmin, xmax, ymin) = (sc.room.x_min_m, sc.room.x_max_m, sc.room.y_min_m);
+        if n.y_m >= plane && s.y_m < plane {
+            let f = (plane - s.y_m) / (n.y_m - s.y_m);
+            let xc = s.x_m + f * (n.x_m - s.x_m);
+            let tc = t_s + f * dt;
+            return Some(if (xc - cx).abs() <= half_w {
+                Outcome::Success {
+                    time_s: tc,
+                    cross_x_m: xc,
+                }
+            } else {
+                Outcome::Missed {
+                    time_s: tc,
+                    cross_x_m: xc,
+                }
+            });
+        }
+        if n.x_m <= xmin || n.x_m >= xmax || n.y_m <= ymin {
+            return Some(Outcome::Wall {
+                time_s: t_s + dt,
+                x_m: n.x_m,
+                y_m: n.y_m,
+            });
+        }
+        None
     }
 }
 

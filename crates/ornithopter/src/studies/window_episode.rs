@@ -226,11 +226,6 @@ impl WindowEpisode {
             self.commands
                 .push_back((self.k + self.sch.radio_latency_steps, c));
         }
-        let sc = &self.sim.scenario;
-        let plane = sc.window.plane_y_m;
-        let half_w = sc.window.usable_half_width_m();
-        let cx = sc.window.center_x_m;
-        let (xmin, xmax, ymin) = (sc.room.x_min_m, sc.room.x_max_m, sc.room.y_min_m);
         let dt = self.sch.dt_s;
         loop {
             let k = self.k;
@@ -242,30 +237,7 @@ impl WindowEpisode {
             let s = self.s;
             let n = self.model.step(&s, self.command_rad, dt);
             let t = k as f64 * dt;
-            let end = if n.y_m >= plane && s.y_m < plane {
-                let f = (plane - s.y_m) / (n.y_m - s.y_m);
-                let xc = s.x_m + f * (n.x_m - s.x_m);
-                let tc = t + f * dt;
-                Some(if (xc - cx).abs() <= half_w {
-                    Outcome::Success {
-                        time_s: tc,
-                        cross_x_m: xc,
-                    }
-                } else {
-                    Outcome::Missed {
-                        time_s: tc,
-                        cross_x_m: xc,
-                    }
-                })
-            } else if n.x_m <= xmin || n.x_m >= xmax || n.y_m <= ymin {
-                Some(Outcome::Wall {
-                    time_s: t + dt,
-                    x_m: n.x_m,
-                    y_m: n.y_m,
-                })
-            } else {
-                None
-            };
+            let end = self.sim.end_of_step(t, &s, &n);
             self.s = n;
             self.k += 1;
             if end.is_none() && self.k >= self.sch.max_steps {
