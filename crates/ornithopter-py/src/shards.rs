@@ -8,7 +8,7 @@ use numpy::PyArray1;
 use ornithopter::studies::reachability::reachable_set_sharded;
 use ornithopter::studies::shard::Shard;
 use ornithopter::studies::window::{
-    batch_size, success_map_sharded, CellResult, SuccessMapOptions, WindowSim, OUTCOME_REASONS,
+    batch_size, success_map_sharded, CellResult, SuccessMapOptions, WindowSim,
 };
 use ornithopter::studies::window_scenario::parse_scenario;
 use pyo3::prelude::*;
@@ -63,28 +63,12 @@ pub fn window_cells(scenario: Option<&WindowScenario>, grid_m: Option<f64>) -> P
 
 fn cells_dict<'py>(py: Python<'py>, cells: &[(usize, CellResult)]) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
-    let col =
-        |f: &dyn Fn(&CellResult) -> f64| cells.iter().map(|(_, c)| f(c)).collect::<Vec<f64>>();
-    let colu =
-        |f: &dyn Fn(&CellResult) -> u64| cells.iter().map(|(_, c)| f(c)).collect::<Vec<u64>>();
     d.set_item(
         "cell_index",
         PyArray1::from_vec(py, cells.iter().map(|(i, _)| *i as u64).collect()),
     )?;
-    d.set_item("x_m", PyArray1::from_vec(py, col(&|c| c.x_m)))?;
-    d.set_item("y_m", PyArray1::from_vec(py, col(&|c| c.y_m)))?;
-    d.set_item("trials", PyArray1::from_vec(py, colu(&|c| c.trials)))?;
-    d.set_item("successes", PyArray1::from_vec(py, colu(&|c| c.successes)))?;
-    d.set_item(
-        "probability",
-        PyArray1::from_vec(py, col(&|c| c.probability)),
-    )?;
-    for (k, name) in OUTCOME_REASONS.iter().enumerate().skip(1) {
-        d.set_item(
-            *name,
-            PyArray1::from_vec(py, colu(&|c| c.outcome_counts[k])),
-        )?;
-    }
+    let refs: Vec<&CellResult> = cells.iter().map(|(_, c)| c).collect();
+    crate::studies::cell_columns(py, &d, &refs)?;
     Ok(d)
 }
 

@@ -191,11 +191,24 @@ pub fn window_success_map<'py>(
     }
     let cells = py.detach(|| lib_success_map(&sim, &opts, &|_| {}));
     let d = PyDict::new(py);
+    let refs: Vec<&ornithopter::studies::window::CellResult> = cells.iter().collect();
+    cell_columns(py, &d, &refs)?;
+    Ok(d)
+}
+
+/// The success map's columns of `cells` (`x_m`, `y_m`, `trials`, `successes`,
+/// `probability` and one count per failure reason) into `d`: the one layout of a map for
+/// the whole call and for its shards.
+pub(crate) fn cell_columns(
+    py: Python<'_>,
+    d: &Bound<'_, PyDict>,
+    cells: &[&ornithopter::studies::window::CellResult],
+) -> PyResult<()> {
     let col = |f: &dyn Fn(&ornithopter::studies::window::CellResult) -> f64| {
-        cells.iter().map(f).collect::<Vec<f64>>()
+        cells.iter().map(|c| f(c)).collect::<Vec<f64>>()
     };
     let colu = |f: &dyn Fn(&ornithopter::studies::window::CellResult) -> u64| {
-        cells.iter().map(f).collect::<Vec<u64>>()
+        cells.iter().map(|c| f(c)).collect::<Vec<u64>>()
     };
     d.set_item("x_m", PyArray1::from_vec(py, col(&|c| c.x_m)))?;
     d.set_item("y_m", PyArray1::from_vec(py, col(&|c| c.y_m)))?;
@@ -211,7 +224,7 @@ pub fn window_success_map<'py>(
             PyArray1::from_vec(py, colu(&|c| c.outcome_counts[k])),
         )?;
     }
-    Ok(d)
+    Ok(())
 }
 
 /// The geometric and closed-loop reachable sets (Figure 4.4); see `__init__.pyi`.

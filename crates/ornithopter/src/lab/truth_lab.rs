@@ -18,7 +18,6 @@
 //! the logs do not depend on the thread count.
 
 use nalgebra::Vector3;
-use rand::SeedableRng;
 use rand_pcg::Pcg64;
 use rayon::prelude::*;
 
@@ -27,6 +26,7 @@ use crate::pipeline::mocap::FlightLog;
 use crate::integrate::rk4_step;
 use crate::lab::reconstruct::H2BirdReconstruction;
 use crate::lab::virtual_lab::capture;
+use crate::lab::virtual_lab::fmt_node;
 use crate::lab::virtual_lab::LabOutput;
 use crate::lab::virtual_lab::MocapRig;
 use crate::lab::virtual_lab::SyntheticFlight;
@@ -90,15 +90,10 @@ impl TruthLab {
     }
 }
 
+/// The virtual lab's streams, in domains of their own (16 on) so the two labs never
+/// share one.
 fn stream(seed: u64, domain: u64, index: u64) -> Pcg64 {
-    Pcg64::seed_from_u64(
-        seed ^ (domain + 16).wrapping_mul(0x9E37_79B9_7F4A_7C15)
-            ^ index.wrapping_mul(0xD1B5_4A32_D192_ED03),
-    )
-}
-
-fn fmt_node(x: f64) -> String {
-    crate::formats::csv_table::fmt_axis(x)
+    crate::lab::virtual_lab::stream(seed, domain + 16, index)
 }
 
 /// Runs both campaigns.

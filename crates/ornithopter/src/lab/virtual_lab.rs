@@ -354,15 +354,16 @@ pub struct LabOutput {
     pub flights: Vec<SyntheticFlight>,
 }
 
-fn stream(seed: u64, domain: u64, index: u64) -> Pcg64 {
-    // Distinct, reproducible streams per (domain, index).
+/// A generator of its own for each (domain, index) of a lab, from the lab's seed:
+/// distinct, reproducible streams that do not depend on the order of the work.
+pub(crate) fn stream(seed: u64, domain: u64, index: u64) -> Pcg64 {
     Pcg64::seed_from_u64(
         seed ^ domain.wrapping_mul(0x9E37_79B9_7F4A_7C15)
             ^ index.wrapping_mul(0xD1B5_4A32_D192_ED03),
     )
 }
 
-fn fmt_node(x: f64) -> String {
+pub(crate) fn fmt_node(x: f64) -> String {
     crate::formats::csv_table::fmt_axis(x)
 }
 
