@@ -121,10 +121,7 @@ impl BatchEngine {
     /// Vehicle `i`'s status.
     #[inline]
     pub fn status(&self, i: usize) -> Status {
-        if self.batch.is_flying(i) {
-            return Status::Ok;
-        }
-        match self.batch.statuses()[i] {
+        match self.batch.status(i) {
             VehicleStatus::Ok => Status::Ok,
             VehicleStatus::Diverged {
                 reason: Divergence::NonFinite,

@@ -397,10 +397,9 @@ pub fn fly_all(
         }
     }
     progress(n as u64);
-    let statuses = batch.statuses();
     let oog = batch.out_of_grid_lookups();
     (0..n)
-        .map(|i| match statuses[i] {
+        .map(|i| match batch.status(i) {
             VehicleStatus::Ok => FlightEnd {
                 steady: acc[i].steady(),
                 final_state: Some(batch.state(i)),

@@ -980,12 +980,12 @@ impl SagittalBatch {
 
     /// Every vehicle's status.
     pub fn statuses(&self) -> Vec<VehicleStatus> {
-        self.soa
-            .status
-            .iter()
-            .zip(&self.soa.event_t)
-            .map(|(&c, &t)| VehicleStatus::from_code(c, t))
-            .collect()
+        (0..self.len()).map(|i| self.status(i)).collect()
+    }
+
+    /// Vehicle `i`'s status (panics for an index outside the batch, as a slice does).
+    pub fn status(&self, i: usize) -> VehicleStatus {
+        VehicleStatus::from_code(self.soa.status[i], self.soa.event_t[i])
     }
 }
 
