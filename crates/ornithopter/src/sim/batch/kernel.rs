@@ -50,6 +50,9 @@ pub(crate) const ST_OUT_OF_GRID: u8 = 4;
 #[repr(C, align(64))]
 pub(crate) struct Cell(pub [[f64; 4]; 8]);
 
+/// The low 51 bits of `k + SHIFTER`'s representation: `k` for a whole number 0 <= k < 2^51.
+const INDEX_BITS: u64 = (1 << 51) - 1;
+
 /// Bytes of one [`Cell`].
 pub(crate) const CELL_BYTES: f64 = 256.0;
 
@@ -369,6 +372,8 @@ fn run_block<const B: usize, const FMA: bool, const EXACT: bool>(
     let mut status = [0u8; B];
     let mut event_t = [0.0; B];
     let mut oog = [0u64; B];
+    // 1 for a flying lane, 0 for a frozen one (the width of the checks' vectors).
+    let mut alive = [0u64; B];
     for i in 0..B {
         let j = src(i);
         c.duty[i] = l.duty[j];
@@ -398,7 +403,9 @@ fn run_block<const B: usize, const FMA: bool, const EXACT: bool>(
         status[i] = l.status[j];
         event_t[i] = l.event_t[j];
         oog[i] = l.oog[j];
+        alive[i] = (status[i] == ST_OK) as u64;
     }
+    let mut frozen = alive.iter().filter(|&&a| a == 0).count();
     let h = s.h_s;
     let half = 0.5 * h;
     let sixth = h / 6.0;
@@ -413,22 +420,28 @@ fn run_block<const B: usize, const FMA: bool, const EXACT: bool>(
         Lookup::Cells(t) => t.error_mask,
         Lookup::Models(_, m) => m,
     };
+    // The look-up flags and counts of the step, cleared only after a step that set them
+    // (out-of-grid look-ups are rare).
+    let mut flagged = false;
     for step in 0..s.n_steps {
-        err.fill(0);
-        cnt.fill(0);
-        derivative::<B, FMA, EXACT>(lk, &c, &y, &mut k1, &mut sc, &mut err, &mut cnt);
+        if flagged {
+            err.fill(0);
+            cnt.fill(0);
+            flagged = false;
+        }
+        flagged |= derivative::<B, FMA, EXACT>(lk, &c, &y, &mut k1, &mut sc, &mut err, &mut cnt);
         for n in 0..6 {
             for i in 0..B {
                 tmp[n][i] = fmadd::<FMA>(half, k1[n][i], y[n][i]);
             }
         }
-        derivative::<B, FMA, EXACT>(lk, &c, &tmp, &mut k2, &mut sc, &mut err, &mut cnt);
+        flagged |= derivative::<B, FMA, EXACT>(lk, &c, &tmp, &mut k2, &mut sc, &mut err, &mut cnt);
         for n in 0..6 {
             for i in 0..B {
                 tmp[n][i] = fmadd::<FMA>(half, k2[n][i], y[n][i]);
             }
         }
-        derivative::<B, FMA, EXACT>(lk, &c, &tmp, &mut kk, &mut sc, &mut err, &mut cnt);
+        flagged |= derivative::<B, FMA, EXACT>(lk, &c, &tmp, &mut kk, &mut sc, &mut err, &mut cnt);
         for n in 0..6 {
             for i in 0..B {
                 tmp[n][i] = fmadd::<FMA>(h, kk[n][i], y[n][i]);
@@ -436,7 +449,7 @@ fn run_block<const B: usize, const FMA: bool, const EXACT: bool>(
                 k1[n][i] += 2.0 * (k2[n][i] + kk[n][i]);
             }
         }
-        derivative::<B, FMA, EXACT>(lk, &c, &tmp, &mut kk, &mut sc, &mut err, &mut cnt);
+        flagged |= derivative::<B, FMA, EXACT>(lk, &c, &tmp, &mut kk, &mut sc, &mut err, &mut cnt);
         for n in 0..6 {
             for i in 0..B {
                 tmp[n][i] = fmadd::<FMA>(sixth, k1[n][i] + kk[n][i], y[n][i]);
@@ -444,23 +457,32 @@ fn run_block<const B: usize, const FMA: bool, const EXACT: bool>(
         }
         // Look-ups count for the lanes that flew this step (a frozen lane's stages are
         // computed with the others but discarded).
-        for i in 0..B {
-            oog[i] += if status[i] == ST_OK { cnt[i] } else { 0 };
+        if flagged {
+            for i in 0..B {
+                oog[i] += if status[i] == ST_OK { cnt[i] } else { 0 };
+            }
         }
         // Checks in the single-vehicle loop's order; a lane that fails keeps the state
-        // of its last good step and is not advanced again.
-        let mut any_new = false;
+        // of its last good step and is not advanced again. First a branch-free pass
+        // over all lanes (vector code); the rare step with a new failure is then
+        // classified lane by lane.
+        let mut any_new = 0u64;
         for i in 0..B {
             let (u, w, q) = (tmp[2][i], tmp[3][i], tmp[5][i]);
-            let finite = tmp.iter().all(|a| a[i].is_finite());
+            // NaN exactly when a component is infinite or NaN.
+            let z =
+                tmp[0][i] * 0.0 + tmp[1][i] * 0.0 + u * 0.0 + w * 0.0 + tmp[4][i] * 0.0 + q * 0.0;
             let airspeed = fmadd::<FMA>(u, u, w * w).sqrt();
-            let bad = !finite
-                || err[i] & error_mask != 0
-                || airspeed > s.max_airspeed_mps
-                || q.abs() > s.max_pitch_rate_radps;
-            any_new |= bad & (status[i] == ST_OK);
+            let bad =
+                (z != 0.0) | (airspeed > s.max_airspeed_mps) | (q.abs() > s.max_pitch_rate_radps);
+            any_new |= (bad as u64) & alive[i];
         }
-        if any_new {
+        if flagged {
+            for i in 0..B {
+                any_new |= ((err[i] & error_mask != 0) as u64) & alive[i];
+            }
+        }
+        if any_new != 0 {
             let t = (s.first_step + step) as f64 * h;
             let t_next = t + h;
             for i in 0..B {
@@ -483,15 +505,19 @@ fn run_block<const B: usize, const FMA: bool, const EXACT: bool>(
                 };
                 status[i] = code;
                 event_t[i] = at;
+                if code != ST_OK {
+                    alive[i] = 0;
+                    frozen += 1;
+                }
             }
         }
-        for n in 0..6 {
-            for i in 0..B {
-                y[n][i] = if status[i] == ST_OK {
-                    tmp[n][i]
-                } else {
-                    y[n][i]
-                };
+        if frozen == 0 {
+            y = tmp;
+        } else {
+            for n in 0..6 {
+                for i in 0..B {
+                    y[n][i] = if alive[i] != 0 { tmp[n][i] } else { y[n][i] };
+                }
             }
         }
     }
@@ -538,6 +564,17 @@ fn interpolate<const FMA: bool>(r: &Cell, t0: f64, t1: f64, t2: f64) -> [f64; 4]
 #[inline(always)]
 unsafe fn interpolate_avx(r: &Cell, t0: f64, t1: f64, t2: f64) -> [f64; 4] {
     use std::arch::x86_64::*;
+    let out = corner_lerp_avx(r, t0, t1, t2);
+    let mut o = [0.0; 4];
+    _mm256_storeu_pd(o.as_mut_ptr(), out);
+    o
+}
+
+/// [`interpolate`]'s seven lerps in AVX registers: `[thrust, lift, moment, 0]`.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn corner_lerp_avx(r: &Cell, t0: f64, t1: f64, t2: f64) -> std::arch::x86_64::__m256d {
+    use std::arch::x86_64::*;
     let p = r.0.as_ptr() as *const f64;
     let lerp = |a: __m256d, b: __m256d, t: __m256d| _mm256_fmadd_pd(_mm256_sub_pd(b, a), t, a);
     let (v0, v1, v2) = (_mm256_set1_pd(t0), _mm256_set1_pd(t1), _mm256_set1_pd(t2));
@@ -546,10 +583,99 @@ unsafe fn interpolate_avx(r: &Cell, t0: f64, t1: f64, t2: f64) -> [f64; 4] {
     let a01 = lerp(ld(1), ld(5), v2);
     let a10 = lerp(ld(2), ld(6), v2);
     let a11 = lerp(ld(3), ld(7), v2);
-    let out = lerp(lerp(a00, a01, v1), lerp(a10, a11, v1), v0);
-    let mut o = [0.0; 4];
-    _mm256_storeu_pd(o.as_mut_ptr(), out);
-    o
+    lerp(lerp(a00, a01, v1), lerp(a10, a11, v1), v0)
+}
+
+/// The forces of every lane from its cell (`sc.cell`) and fractions, into `sc.f3`
+/// (thrust, lift, moment arrays, lanes = vehicles, for the vector right-hand side).
+#[inline(always)]
+fn interpolate_block<const B: usize, const FMA: bool>(
+    t: &CellTable,
+    c: &Consts<B>,
+    sc: &mut Scratch<B>,
+) {
+    #[cfg(target_arch = "x86_64")]
+    if FMA {
+        // SAFETY: `FMA` is true only inside the AVX2 + FMA (or AVX-512) functions, which
+        // run only where the processor has the features; every load reads a cell of
+        // `t.cells` (indexing checked) or a lane of the block's arrays.
+        unsafe { interpolate_block_avx::<B>(t, c, sc) };
+        return;
+    }
+    for i in 0..B {
+        let f = interpolate::<FMA>(
+            &t.cells[sc.cell[i] as usize],
+            c.duty_frac[i],
+            sc.fa[i],
+            sc.fv[i],
+        );
+        sc.f3[0][i] = f[0];
+        sc.f3[1][i] = f[1];
+        sc.f3[2][i] = f[2];
+    }
+}
+
+/// Four lanes at a time: each lane's seven lerps in one register (lanes = channels),
+/// then a 4x4 transpose of the four results into thrust, lift and moment registers
+/// (lanes = vehicles). The same operations on the same values as [`interpolate`], so
+/// the same bits.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn interpolate_block_avx<const B: usize>(t: &CellTable, c: &Consts<B>, sc: &mut Scratch<B>) {
+    use std::arch::x86_64::*;
+    let mut i = 0;
+    while i + 4 <= B {
+        let r0 = corner_lerp_avx(
+            &t.cells[sc.cell[i] as usize],
+            c.duty_frac[i],
+            sc.fa[i],
+            sc.fv[i],
+        );
+        let r1 = corner_lerp_avx(
+            &t.cells[sc.cell[i + 1] as usize],
+            c.duty_frac[i + 1],
+            sc.fa[i + 1],
+            sc.fv[i + 1],
+        );
+        let r2 = corner_lerp_avx(
+            &t.cells[sc.cell[i + 2] as usize],
+            c.duty_frac[i + 2],
+            sc.fa[i + 2],
+            sc.fv[i + 2],
+        );
+        let r3 = corner_lerp_avx(
+            &t.cells[sc.cell[i + 3] as usize],
+            c.duty_frac[i + 3],
+            sc.fa[i + 3],
+            sc.fv[i + 3],
+        );
+        // [T0 T1 M0 M1], [L0 L1 00 01], [T2 T3 M2 M3], [L2 L3 02 03].
+        let lo01 = _mm256_unpacklo_pd(r0, r1);
+        let hi01 = _mm256_unpackhi_pd(r0, r1);
+        let lo23 = _mm256_unpacklo_pd(r2, r3);
+        let hi23 = _mm256_unpackhi_pd(r2, r3);
+        let thrust = _mm256_permute2f128_pd(lo01, lo23, 0x20);
+        let moment = _mm256_permute2f128_pd(lo01, lo23, 0x31);
+        let lift = _mm256_permute2f128_pd(hi01, hi23, 0x20);
+        _mm256_storeu_pd(sc.f3[0].as_mut_ptr().add(i), thrust);
+        _mm256_storeu_pd(sc.f3[1].as_mut_ptr().add(i), lift);
+        _mm256_storeu_pd(sc.f3[2].as_mut_ptr().add(i), moment);
+        i += 4;
+    }
+    while i < B {
+        let mut o = [0.0; 4];
+        let r = corner_lerp_avx(
+            &t.cells[sc.cell[i] as usize],
+            c.duty_frac[i],
+            sc.fa[i],
+            sc.fv[i],
+        );
+        _mm256_storeu_pd(o.as_mut_ptr(), r);
+        sc.f3[0][i] = o[0];
+        sc.f3[1][i] = o[1];
+        sc.f3[2][i] = o[2];
+        i += 1;
+    }
 }
 
 /// Per-stage temporaries of a block.
@@ -558,11 +684,14 @@ struct Scratch<const B: usize> {
     ct: [f64; B],
     aoa: [f64; B],
     v: [f64; B],
-    f4: [[f64; 4]; B],
-    cell: [f64; B],
+    /// Thrust, lift and moment from the table (before the scale factors).
+    f3: [[f64; B]; 3],
+    /// Flat cell index.
+    cell: [u64; B],
     fa: [f64; B],
     fv: [f64; B],
-    flags: [f64; B],
+    /// Look-up flag bits of the stage.
+    flags: [u64; B],
 }
 
 impl<const B: usize> Scratch<B> {
@@ -572,18 +701,19 @@ impl<const B: usize> Scratch<B> {
             ct: [0.0; B],
             aoa: [0.0; B],
             v: [0.0; B],
-            f4: [[0.0; 4]; B],
-            cell: [0.0; B],
+            f3: [[0.0; B]; 3],
+            cell: [0; B],
             fa: [0.0; B],
             fv: [0.0; B],
-            flags: [0.0; B],
+            flags: [0; B],
         }
     }
 }
 
 /// Equation 1.1 for every lane of the block: trigonometry and airspeed (vector), the
-/// look-up (lane by lane), the right-hand side (vector). Look-up flags of the stage are
-/// OR-ed into `err` and counted in `oog`.
+/// look-up (located in vector code, each lane's cell read and interpolated, four lanes
+/// transposed into vectors), the right-hand side (vector). Look-up flags of the stage
+/// are OR-ed into `err` and counted in `oog`; returns whether any lane had a flag.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn derivative<const B: usize, const FMA: bool, const EXACT: bool>(
@@ -594,7 +724,8 @@ fn derivative<const B: usize, const FMA: bool, const EXACT: bool>(
     sc: &mut Scratch<B>,
     err: &mut [u8; B],
     oog: &mut [u64; B],
-) {
+) -> bool {
+    let mut any_flag = false;
     // Vector phase: trigonometry, the air-relative velocity, angle of attack, airspeed.
     // Branch-free; the rare lanes the polynomials do not cover are redone below.
     for i in 0..B {
@@ -638,22 +769,33 @@ fn derivative<const B: usize, const FMA: bool, const EXACT: bool>(
         Lookup::Cells(t) => {
             if let Some([ua, uv]) = t.uniform {
                 // Vector phase: both cells and fractions, the flat cell index as a double.
+                // The flat index and the flag bits leave the doubles through the
+                // 1.5 * 2^52 shift (exact for these small whole numbers), which
+                // vectorises where a float-to-integer conversion does not.
                 let (n1c, n2c) = (t.n1c as f64, t.n2c as f64);
+                let mut any = 0u64;
                 for i in 0..B {
                     let (ia, fa, oa) = ua.locate(sc.aoa[i]);
                     let (iv, fv, ov) = uv.locate(sc.v[i]);
-                    sc.cell[i] = c.cell_base_f[i] + (c.duty_idx_f[i] * n1c + ia) * n2c + iv;
+                    let cell = c.cell_base_f[i] + (c.duty_idx_f[i] * n1c + ia) * n2c + iv;
+                    // A NaN index (a diverging lane on an extrapolating axis) reads
+                    // cell 0, as `NaN as usize` did; its result is NaN all the same.
+                    let cell = if cell >= 0.0 { cell } else { 0.0 };
+                    sc.cell[i] = (cell + SHIFTER).to_bits() & INDEX_BITS;
                     sc.fa[i] = fa;
                     sc.fv[i] = fv;
-                    sc.flags[i] = c.duty_out_f[i] + 2.0 * oa + 4.0 * ov;
+                    let flags = (c.duty_out_f[i] + 2.0 * oa + 4.0 * ov + SHIFTER).to_bits() & 7;
+                    sc.flags[i] = flags;
+                    any |= flags;
                 }
-                for i in 0..B {
-                    let flags = sc.flags[i] as u8;
-                    err[i] |= flags;
-                    oog[i] += (flags != 0) as u64;
-                    let r = &t.cells[sc.cell[i] as usize];
-                    sc.f4[i] = interpolate::<FMA>(r, c.duty_frac[i], sc.fa[i], sc.fv[i]);
+                if any != 0 {
+                    any_flag = true;
+                    for i in 0..B {
+                        err[i] |= sc.flags[i] as u8;
+                        oog[i] += (sc.flags[i] != 0) as u64;
+                    }
                 }
+                interpolate_block::<B, FMA>(t, c, sc);
             } else {
                 for i in 0..B {
                     let la = t.axes[1].locate(sc.aoa[i]);
@@ -662,9 +804,13 @@ fn derivative<const B: usize, const FMA: bool, const EXACT: bool>(
                         c.duty_out[i] | ((la.outside as u8) << 1) | ((lv.outside as u8) << 2);
                     err[i] |= flags;
                     oog[i] += (flags != 0) as u64;
+                    any_flag |= flags != 0;
                     let cell =
                         c.cell_base[i] + (c.duty_idx[i] * t.n1c + la.index) * t.n2c + lv.index;
-                    sc.f4[i] = interpolate::<FMA>(&t.cells[cell], c.duty_frac[i], la.frac, lv.frac);
+                    let f = interpolate::<FMA>(&t.cells[cell], c.duty_frac[i], la.frac, lv.frac);
+                    sc.f3[0][i] = f[0];
+                    sc.f3[1][i] = f[1];
+                    sc.f3[2][i] = f[2];
                 }
             }
         }
@@ -673,7 +819,10 @@ fn derivative<const B: usize, const FMA: bool, const EXACT: bool>(
                 let (f, flags) = models[c.model[i]].forces(c.duty[i], sc.aoa[i], sc.v[i]);
                 err[i] |= flags;
                 oog[i] += (flags != 0) as u64;
-                sc.f4[i] = [f.thrust_n, f.lift_n, f.moment_nm, 0.0];
+                any_flag |= flags != 0;
+                sc.f3[0][i] = f.thrust_n;
+                sc.f3[1][i] = f.lift_n;
+                sc.f3[2][i] = f.moment_nm;
             }
         }
     }
@@ -681,9 +830,9 @@ fn derivative<const B: usize, const FMA: bool, const EXACT: bool>(
         let (u, w, q) = (y[2][i], y[3][i], y[5][i]);
         let (st, ct) = (sc.st[i], sc.ct[i]);
         let g = c.gravity[i];
-        let thrust = sc.f4[i][0] * c.scale[0][i];
-        let lift = sc.f4[i][1] * c.scale[1][i];
-        let moment = sc.f4[i][2] * c.scale[2][i];
+        let thrust = sc.f3[0][i] * c.scale[0][i];
+        let lift = sc.f3[1][i] * c.scale[1][i];
+        let moment = sc.f3[2][i] * c.scale[2][i];
         d[0][i] = fmadd::<FMA>(u, ct, w * st);
         d[1][i] = fmadd::<FMA>(u, st, -(w * ct));
         d[2][i] = fmadd::<FMA>(thrust, c.inv_mass[i], -w * q) - g * st;
@@ -691,4 +840,5 @@ fn derivative<const B: usize, const FMA: bool, const EXACT: bool>(
         d[4][i] = q;
         d[5][i] = fmadd::<FMA>(moment, c.inv_iyy[i], -(c.damping[i] * q));
     }
+    any_flag
 }
