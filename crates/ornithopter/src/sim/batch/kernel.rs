@@ -30,6 +30,8 @@ use crate::sim::batch::vmath::SHIFTER;
 /// Lanes of the wide block (the engine's working set: about 40 arrays of 64 doubles,
 /// 20 KB, in L1).
 pub(crate) const WIDE: usize = 64;
+/// Lanes of the middle block, for batches and chunk tails of 16 to 63 vehicles.
+pub(crate) const MID: usize = 16;
 /// Lanes of the narrow block used for the tail of a chunk and for a single vehicle.
 pub(crate) const NARROW: usize = 4;
 
@@ -244,6 +246,10 @@ pub(crate) fn run_chunk(path: Path, lk: Lookup<'_>, s: &StepSettings, lanes: &mu
         run_block_dispatch::<WIDE>(path, lk, s, lanes, off, WIDE);
         off += WIDE;
     }
+    while n - off >= MID {
+        run_block_dispatch::<MID>(path, lk, s, lanes, off, MID);
+        off += MID;
+    }
     while off < n {
         let len = (n - off).min(NARROW);
         if len == 1 {
@@ -423,25 +429,52 @@ fn run_block<const B: usize, const FMA: bool, const EXACT: bool>(
     // The look-up flags and counts of the step, cleared only after a step that set them
     // (out-of-grid look-ups are rare).
     let mut flagged = false;
+    let mut trig: [Trig<B>; 4] = [[[0.0; B]; 2]; 4];
+    let mut th = [0.0; B];
     for step in 0..s.n_steps {
         if flagged {
             err.fill(0);
             cnt.fill(0);
             flagged = false;
         }
-        flagged |= derivative::<B, FMA, EXACT>(lk, &c, &y, &mut k1, &mut sc, &mut err, &mut cnt);
+        // Each stage's pitch angle is known one stage early (theta' = q, and a stage's
+        // q is the previous stage's state), so its sine and cosine are computed a stage
+        // ahead: for a single vehicle two independent trigonometry chains overlap,
+        // shortening the step's latency; the values (and bits) are the same as computed
+        // in place. Stage 2's theta is y + h/2 q (k1's theta component is q itself).
+        sin_cos_lanes::<B, FMA, EXACT>(&y[4], &mut trig[0]);
+        for i in 0..B {
+            th[i] = fmadd::<FMA>(half, y[5][i], y[4][i]);
+        }
+        sin_cos_lanes::<B, FMA, EXACT>(&th, &mut trig[1]);
+        flagged |=
+            derivative::<B, FMA, EXACT>(lk, &c, &y, &trig[0], &mut k1, &mut sc, &mut err, &mut cnt);
         for n in 0..6 {
             for i in 0..B {
                 tmp[n][i] = fmadd::<FMA>(half, k1[n][i], y[n][i]);
             }
         }
-        flagged |= derivative::<B, FMA, EXACT>(lk, &c, &tmp, &mut k2, &mut sc, &mut err, &mut cnt);
+        // Stage 3's theta: y + h/2 k2's theta component, which is stage 2's q.
+        for i in 0..B {
+            th[i] = fmadd::<FMA>(half, tmp[5][i], y[4][i]);
+        }
+        sin_cos_lanes::<B, FMA, EXACT>(&th, &mut trig[2]);
+        flagged |= derivative::<B, FMA, EXACT>(
+            lk, &c, &tmp, &trig[1], &mut k2, &mut sc, &mut err, &mut cnt,
+        );
         for n in 0..6 {
             for i in 0..B {
                 tmp[n][i] = fmadd::<FMA>(half, k2[n][i], y[n][i]);
             }
         }
-        flagged |= derivative::<B, FMA, EXACT>(lk, &c, &tmp, &mut kk, &mut sc, &mut err, &mut cnt);
+        // Stage 4's theta: y + h k3's theta component, stage 3's q.
+        for i in 0..B {
+            th[i] = fmadd::<FMA>(h, tmp[5][i], y[4][i]);
+        }
+        sin_cos_lanes::<B, FMA, EXACT>(&th, &mut trig[3]);
+        flagged |= derivative::<B, FMA, EXACT>(
+            lk, &c, &tmp, &trig[2], &mut kk, &mut sc, &mut err, &mut cnt,
+        );
         for n in 0..6 {
             for i in 0..B {
                 tmp[n][i] = fmadd::<FMA>(h, kk[n][i], y[n][i]);
@@ -449,7 +482,9 @@ fn run_block<const B: usize, const FMA: bool, const EXACT: bool>(
                 k1[n][i] += 2.0 * (k2[n][i] + kk[n][i]);
             }
         }
-        flagged |= derivative::<B, FMA, EXACT>(lk, &c, &tmp, &mut kk, &mut sc, &mut err, &mut cnt);
+        flagged |= derivative::<B, FMA, EXACT>(
+            lk, &c, &tmp, &trig[3], &mut kk, &mut sc, &mut err, &mut cnt,
+        );
         for n in 0..6 {
             for i in 0..B {
                 tmp[n][i] = fmadd::<FMA>(sixth, k1[n][i] + kk[n][i], y[n][i]);
@@ -678,10 +713,42 @@ unsafe fn interpolate_block_avx<const B: usize>(t: &CellTable, c: &Consts<B>, sc
     }
 }
 
+/// Sine and cosine of a stage's pitch angle, per lane.
+type Trig<const B: usize> = [[f64; B]; 2];
+
+/// `(sin, cos)` of every lane's `theta`: the polynomials (branch-free, vector code), the
+/// rare lanes they do not cover redone with libm.
+#[inline(always)]
+fn sin_cos_lanes<const B: usize, const FMA: bool, const EXACT: bool>(
+    theta: &[f64; B],
+    out: &mut Trig<B>,
+) {
+    for i in 0..B {
+        let (st, ct) = if EXACT {
+            theta[i].sin_cos()
+        } else {
+            sin_cos_poly::<FMA>(theta[i])
+        };
+        out[0][i] = st;
+        out[1][i] = ct;
+    }
+    if !EXACT {
+        let mut all_in = true;
+        for i in 0..B {
+            all_in &= sin_cos_in_range(theta[i]);
+        }
+        if !all_in {
+            for i in 0..B {
+                if !sin_cos_in_range(theta[i]) {
+                    (out[0][i], out[1][i]) = theta[i].sin_cos();
+                }
+            }
+        }
+    }
+}
+
 /// Per-stage temporaries of a block.
 struct Scratch<const B: usize> {
-    st: [f64; B],
-    ct: [f64; B],
     aoa: [f64; B],
     v: [f64; B],
     /// Thrust, lift and moment from the table (before the scale factors).
@@ -697,8 +764,6 @@ struct Scratch<const B: usize> {
 impl<const B: usize> Scratch<B> {
     fn new() -> Self {
         Self {
-            st: [0.0; B],
-            ct: [0.0; B],
             aoa: [0.0; B],
             v: [0.0; B],
             f3: [[0.0; B]; 3],
@@ -720,38 +785,17 @@ fn derivative<const B: usize, const FMA: bool, const EXACT: bool>(
     lk: Lookup<'_>,
     c: &Consts<B>,
     y: &Vec6<B>,
+    trig: &Trig<B>,
     d: &mut Vec6<B>,
     sc: &mut Scratch<B>,
     err: &mut [u8; B],
     oog: &mut [u64; B],
 ) -> bool {
     let mut any_flag = false;
-    // Vector phase: trigonometry, the air-relative velocity, angle of attack, airspeed.
-    // Branch-free; the rare lanes the polynomials do not cover are redone below.
+    // Vector phase: the air-relative velocity, angle of attack, airspeed (the stage's
+    // trigonometry `trig` was computed ahead, see `run_block`).
     for i in 0..B {
-        let (st, ct) = if EXACT {
-            y[4][i].sin_cos()
-        } else {
-            sin_cos_poly::<FMA>(y[4][i])
-        };
-        sc.st[i] = st;
-        sc.ct[i] = ct;
-    }
-    if !EXACT {
-        let mut all_in = true;
-        for i in 0..B {
-            all_in &= sin_cos_in_range(y[4][i]);
-        }
-        if !all_in {
-            for i in 0..B {
-                if !sin_cos_in_range(y[4][i]) {
-                    (sc.st[i], sc.ct[i]) = y[4][i].sin_cos();
-                }
-            }
-        }
-    }
-    for i in 0..B {
-        let (st, ct) = (sc.st[i], sc.ct[i]);
+        let (st, ct) = (trig[0][i], trig[1][i]);
         // The steady wind seen in the body frame, subtracted from the body velocity.
         let (wx, wz) = (c.wind_x[i], c.wind_z[i]);
         let ua = y[2][i] - fmadd::<FMA>(wx, ct, wz * st);
@@ -828,7 +872,7 @@ fn derivative<const B: usize, const FMA: bool, const EXACT: bool>(
     }
     for i in 0..B {
         let (u, w, q) = (y[2][i], y[3][i], y[5][i]);
-        let (st, ct) = (sc.st[i], sc.ct[i]);
+        let (st, ct) = (trig[0][i], trig[1][i]);
         let g = c.gravity[i];
         let thrust = sc.f3[0][i] * c.scale[0][i];
         let lift = sc.f3[1][i] * c.scale[1][i];
