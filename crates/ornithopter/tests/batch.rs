@@ -89,6 +89,32 @@ fn val_batch_ends_within_1e9_of_the_single_vehicle_after_15_s() {
     }
 }
 
+/// The fast single vehicle: a batch of one (the one-lane kernel, each stage's sine and
+/// cosine a stage ahead) at every duty against `simulate`.
+#[test]
+fn val_a_single_vehicle_batch_ends_within_1e9_of_the_single_vehicle_after_15_s() {
+    let v = model();
+    let init = SagittalState::report_initial();
+    for &d in &DUTIES {
+        let want = single(&v, d, init, 15.0);
+        for math in maths() {
+            let cfg = BatchConfig {
+                math,
+                ..BatchConfig::default()
+            };
+            let one = [BatchVehicle::new(0, d, init)];
+            let run = fly_sagittal_batch(std::slice::from_ref(&v), &one, &cfg).unwrap();
+            assert_eq!(run.status[0], VehicleStatus::Ok);
+            if math == BatchMath::Exact {
+                assert_eq!(run.final_states[0], want, "exact path alone at {d} %");
+            } else {
+                rel_close(&run.final_states[0], &want, 1e-9)
+                    .unwrap_or_else(|e| panic!("{math:?} alone at {d} %: {e}"));
+            }
+        }
+    }
+}
+
 /// Vehicles of varied duty and start, so that lanes differ.
 fn varied(n: usize) -> Vec<BatchVehicle> {
     (0..n)
@@ -122,7 +148,17 @@ fn val_results_are_identical_for_any_thread_count_and_chunk_size() {
             ..BatchConfig::default()
         };
         let reference = fly_sagittal_batch(&v, &vehicles, &base).unwrap();
-        for (threads, chunk) in [(1, 1), (1, 5), (2, 3), (2, 64), (2, 67), (3, 1000)] {
+        // Chunks of 20 and 40 run 16-lane blocks with 4-lane and single tails.
+        for (threads, chunk) in [
+            (1, 1),
+            (1, 5),
+            (2, 3),
+            (1, 20),
+            (2, 40),
+            (2, 64),
+            (2, 67),
+            (3, 1000),
+        ] {
             let cfg = BatchConfig {
                 threads,
                 chunk_size: chunk,
