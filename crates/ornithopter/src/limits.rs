@@ -130,6 +130,12 @@ pub const MAX_BATCH_TABLE_BYTES: f64 = 1e9;
 /// batch; factors are between 0 and this.
 pub const MAX_TABLE_SCALE: f64 = 10.0;
 
+/// Largest heading command of a 3-D batch vehicle (`sim::batch::Batch3d`), rad, either
+/// sign: about 1,600 turns, far past any flight, and small enough that the kernel's
+/// heading unwrap (a floor by the 1.5 * 2^52 shift) stays exact. The 3-D batch keeps
+/// about 380 bytes of arrays a vehicle, so `MAX_BATCH_VEHICLES` of them are about 380 MB.
+pub const MAX_BATCH3D_HEADING_RAD: f64 = 1e4;
+
 /// What a sagittal flight implies: steps and recorded rows.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SimBudget {

@@ -103,7 +103,7 @@ impl Uniform {
 
     /// `(cell index, fraction, outside)` as doubles, branch-free.
     #[inline(always)]
-    fn locate(&self, x: f64) -> (f64, f64, f64) {
+    pub(crate) fn locate(&self, x: f64) -> (f64, f64, f64) {
         let outside = !(x >= self.lo && x <= self.hi);
         let xc = if outside && !self.extrapolate {
             if x > self.hi {
@@ -512,7 +512,7 @@ fn run_block<const B: usize, const FMA: bool, const EXACT: bool>(
 /// Trilinear interpolation in one [`Cell`], in the order of operations of `Table3`'s
 /// own (airspeed, then angle of attack, then duty); `[thrust, lift, moment, 0]`.
 #[inline(always)]
-fn interpolate<const FMA: bool>(r: &Cell, t0: f64, t1: f64, t2: f64) -> [f64; 4] {
+pub(crate) fn interpolate<const FMA: bool>(r: &Cell, t0: f64, t1: f64, t2: f64) -> [f64; 4] {
     #[cfg(target_arch = "x86_64")]
     if FMA {
         // SAFETY: `FMA` is true only inside `block_avx2_fma`, which runs only where the

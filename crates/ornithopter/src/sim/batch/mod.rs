@@ -24,7 +24,13 @@
 //! on the thread count or the chunk size. See `docs/batch.md`.
 
 mod kernel;
+mod kernel3d;
+pub mod three_d;
 pub mod vmath;
+
+pub use three_d::{
+    fly_batch3d, Batch3d, Batch3dConfig, Batch3dResult, Batch3dVehicle, Vehicle3dParams,
+};
 
 use rayon::prelude::*;
 use serde::Serialize;
@@ -160,6 +166,8 @@ pub enum Divergence {
     Airspeed,
     /// The pitch rate exceeded [`BatchConfig::max_pitch_rate_radps`].
     PitchRate,
+    /// The 3-D body's largest body rate exceeded [`Batch3dConfig::max_rate_radps`].
+    BodyRate,
 }
 
 /// A look-up axis.
@@ -199,7 +207,7 @@ pub enum VehicleStatus {
 
 impl VehicleStatus {
     /// Short name for files: `ok`, `diverged_non_finite`, `diverged_airspeed`,
-    /// `diverged_pitch_rate`, `out_of_grid_duty`, `out_of_grid_aoa`,
+    /// `diverged_pitch_rate`, `diverged_body_rate`, `out_of_grid_duty`, `out_of_grid_aoa`,
     /// `out_of_grid_airspeed`.
     pub fn as_str(&self) -> &'static str {
         match self {
@@ -208,6 +216,7 @@ impl VehicleStatus {
                 Divergence::NonFinite => "diverged_non_finite",
                 Divergence::Airspeed => "diverged_airspeed",
                 Divergence::PitchRate => "diverged_pitch_rate",
+                Divergence::BodyRate => "diverged_body_rate",
             },
             VehicleStatus::OutOfGrid { axis, .. } => match axis {
                 GridAxis::Duty => "out_of_grid_duty",
@@ -239,6 +248,10 @@ impl VehicleStatus {
             kernel::ST_PITCH_RATE => VehicleStatus::Diverged {
                 t_s,
                 reason: Divergence::PitchRate,
+            },
+            kernel3d::ST_BODY_RATE => VehicleStatus::Diverged {
+                t_s,
+                reason: Divergence::BodyRate,
             },
             c => VehicleStatus::OutOfGrid {
                 t_s,

@@ -1,0 +1,742 @@
+//! The 3-D body's inner loop: RK4 steps of [`Vehicle3d::derivative`] over a block of
+//! vehicles held in stack arrays (one array a state component, input or parameter), with
+//! the step's end (quaternion renormalisation, the heading loop's memory, divergence
+//! checks) as `VehicleModel::after_step` and `Stepper::step` do it.
+//!
+//! Like the sagittal kernel, the source is compiled for AVX-512, AVX2 + FMA and baseline
+//! x86-64 (run-time dispatch on [`Path`]), and as the exact reference. The exact path
+//! evaluates each lane with the single-vehicle code's own operations, in its order:
+//! nalgebra's quaternion normalisation, rotation matrix and Euler angles, libm's `atan2`,
+//! `asin`, `sin_cos` and `cos`, the model's own `Table3` look-up, and `rk4_step`'s
+//! combination, so it is bit for bit `Stepper<Vehicle3d>`. The fast paths are branch-free
+//! phases over the block (vector instructions) around a lane-by-lane look-up in the
+//! [`CellTable`]:
+//! - the rotation matrix from the normalised quaternion (nalgebra's formula);
+//! - the angle of attack and the heading by [`atan2_poly`];
+//! - no `asin`, `sin` or `cos` at all: the right-hand side needs the roll angle only
+//!   through `sin(phi)`, `cos(phi)` and the pitch only through `cos(theta)`, and with
+//!   `R` the body-to-level matrix, `cos(theta) = sqrt(R21^2 + R22^2)`,
+//!   `sin(phi) = R21 / cos(theta)`, `cos(phi) = R22 / cos(theta)`. (Where an angle is
+//!   wanted, `asin(x) = atan2(x, sqrt(1 - x^2))`: the pitch is
+//!   `atan2(-R20, sqrt(R21^2 + R22^2))` and the sideslip `asin(va / V)` is
+//!   `atan2(va, sqrt(ua^2 + wa^2))`, so no asin polynomial is needed; the kernel needs
+//!   neither.)
+//!
+//! Every lane's arithmetic is independent of the other lanes and of its position, so the
+//! results do not depend on block, chunk or thread.
+//!
+//! [`Vehicle3d::derivative`]: crate::models::body3d::Vehicle3d::derivative
+
+// The block's arrays are parallel (one a state component); indexing them by lane is the
+// point, and what the compiler vectorises.
+#![allow(clippy::needless_range_loop)]
+
+use nalgebra::Matrix3;
+use nalgebra::Quaternion;
+use nalgebra::UnitQuaternion;
+use nalgebra::Vector3;
+
+use crate::models::aero::AeroModel;
+use crate::models::body3d::heading_and_airspeed;
+use crate::sim::batch::kernel::interpolate;
+use crate::sim::batch::kernel::Lookup;
+use crate::sim::batch::kernel::Path;
+use crate::sim::batch::kernel::NARROW;
+use crate::sim::batch::kernel::ST_AIRSPEED;
+use crate::sim::batch::kernel::ST_NON_FINITE;
+use crate::sim::batch::kernel::ST_OK;
+use crate::sim::batch::kernel::ST_OUT_OF_GRID;
+use crate::sim::batch::vmath::atan2_poly;
+use crate::sim::batch::vmath::fmadd;
+use crate::sim::batch::vmath::SHIFTER;
+
+/// Lanes of the wide 3-D block: about 75 arrays of 32 doubles (19 KB) stay in L1.
+pub(crate) const WIDE3: usize = 32;
+
+/// Status code: the largest body rate exceeded its bound.
+pub(crate) const ST_BODY_RATE: u8 = 7;
+/// Bit of a lane's status set when the caller retired the vehicle (it is not stepped
+/// again; its status otherwise stays as it was).
+pub(crate) const RETIRED: u8 = 0x80;
+
+/// Indices of the per-lane parameter arrays.
+pub(crate) const P_DUTY: usize = 0;
+pub(crate) const P_DUTY_FRAC: usize = 1;
+pub(crate) const P_DUTY_IDX: usize = 2;
+pub(crate) const P_DUTY_OUT: usize = 3;
+pub(crate) const P_CELL_BASE: usize = 4;
+pub(crate) const P_MASS: usize = 5;
+pub(crate) const P_INV_MASS: usize = 6;
+pub(crate) const P_IXX: usize = 7;
+pub(crate) const P_IYY: usize = 8;
+pub(crate) const P_IZZ: usize = 9;
+pub(crate) const P_G: usize = 10;
+pub(crate) const P_CQ: usize = 11;
+pub(crate) const P_CP: usize = 12;
+pub(crate) const P_CR: usize = 13;
+pub(crate) const P_CV: usize = 14;
+pub(crate) const P_LV: usize = 15;
+pub(crate) const P_WH: usize = 16;
+/// Largest tail moment, N m (infinite for none).
+pub(crate) const P_MAX_TAIL: usize = 17;
+pub(crate) const P_KE: usize = 18;
+pub(crate) const P_HK: usize = 19;
+pub(crate) const P_HR: usize = 20;
+pub(crate) const P_ST: usize = 21;
+pub(crate) const P_SL: usize = 22;
+pub(crate) const P_SM: usize = 23;
+pub(crate) const P_WX: usize = 24;
+pub(crate) const P_WY: usize = 25;
+pub(crate) const P_WZ: usize = 26;
+pub(crate) const P_CMD: usize = 27;
+pub(crate) const P_ELEV: usize = 28;
+/// Number of per-lane parameter arrays.
+pub(crate) const NP: usize = 29;
+
+/// Index of the heading memory among the lane arrays (after the 13 states).
+pub(crate) const HREF: usize = 13;
+
+/// Settings of one call, shared by all lanes.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Settings3 {
+    pub h_s: f64,
+    /// Time at the first step, s (for the event times).
+    pub t0_s: f64,
+    pub n_steps: u64,
+    pub max_airspeed_mps: f64,
+    pub max_rate_radps: f64,
+    /// Axes whose policy is `error`, as look-up flag bits.
+    pub error_mask: u8,
+}
+
+/// One chunk's slices of the engine's arrays (all of the same length).
+pub(crate) struct Lanes3<'a> {
+    /// The 13 states, then the heading memory.
+    pub y: [&'a mut [f64]; 14],
+    pub status: &'a mut [u8],
+    pub event_t: &'a mut [f64],
+    pub oog: &'a mut [u64],
+    pub p: [&'a [f64]; NP],
+    pub model: &'a [usize],
+}
+
+/// Steps every lane of `lanes` by `s.n_steps`, block by block.
+pub(crate) fn run_chunk3(path: Path, lk: Lookup<'_>, s: &Settings3, lanes: &mut Lanes3<'_>) {
+    let n = lanes.status.len();
+    let mut off = 0;
+    while n - off >= WIDE3 {
+        dispatch::<WIDE3>(path, lk, s, lanes, off, WIDE3);
+        off += WIDE3;
+    }
+    while off < n {
+        let len = (n - off).min(NARROW);
+        if len == 1 {
+            dispatch::<1>(path, lk, s, lanes, off, 1);
+        } else {
+            dispatch::<NARROW>(path, lk, s, lanes, off, len);
+        }
+        off += len;
+    }
+}
+
+fn dispatch<const B: usize>(
+    path: Path,
+    lk: Lookup<'_>,
+    s: &Settings3,
+    lanes: &mut Lanes3<'_>,
+    off: usize,
+    len: usize,
+) {
+    // A block with no flying lane costs one pass over its status bytes.
+    if lanes.status[off..off + len].iter().all(|&c| c != ST_OK) {
+        return;
+    }
+    match path {
+        #[cfg(target_arch = "x86_64")]
+        Path::Avx2Fma => {
+            debug_assert!(
+                std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma")
+            );
+            // SAFETY: the parent module selects this path only after
+            // `is_x86_feature_detected!` reported AVX2 and FMA.
+            unsafe { block_avx2_fma::<B>(lk, s, lanes, off, len) }
+        }
+        #[cfg(target_arch = "x86_64")]
+        Path::Avx512 => {
+            debug_assert!(std::is_x86_feature_detected!("avx512f"));
+            // SAFETY: selected only where AVX-512 F/DQ/VL, AVX2 and FMA were detected.
+            unsafe { block_avx512::<B>(lk, s, lanes, off, len) }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        Path::Avx2Fma | Path::Avx512 => run_block::<B, false, false>(lk, s, lanes, off, len),
+        Path::Baseline => run_block::<B, false, false>(lk, s, lanes, off, len),
+        Path::Exact => run_block::<B, false, true>(lk, s, lanes, off, len),
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn block_avx2_fma<const B: usize>(
+    lk: Lookup<'_>,
+    s: &Settings3,
+    lanes: &mut Lanes3<'_>,
+    off: usize,
+    len: usize,
+) {
+    run_block::<B, true, false>(lk, s, lanes, off, len)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,fma")]
+unsafe fn block_avx512<const B: usize>(
+    lk: Lookup<'_>,
+    s: &Settings3,
+    lanes: &mut Lanes3<'_>,
+    off: usize,
+    len: usize,
+) {
+    run_block::<B, true, false>(lk, s, lanes, off, len)
+}
+
+type Vec13<const B: usize> = [[f64; B]; 13];
+
+/// Per-stage temporaries of the fast paths.
+struct Scratch<const B: usize> {
+    r: [[f64; B]; 9],
+    ua: [f64; B],
+    va: [f64; B],
+    wa: [f64; B],
+    v: [f64; B],
+    aoa: [f64; B],
+    yaw: [f64; B],
+    ct: [f64; B],
+    sphi: [f64; B],
+    cphi: [f64; B],
+    f4: [[f64; 4]; B],
+    cell: [f64; B],
+    fa: [f64; B],
+    fv: [f64; B],
+    flags: [f64; B],
+}
+
+impl<const B: usize> Scratch<B> {
+    fn new() -> Self {
+        Self {
+            r: [[0.0; B]; 9],
+            ua: [0.0; B],
+            va: [0.0; B],
+            wa: [0.0; B],
+            v: [0.0; B],
+            aoa: [0.0; B],
+            yaw: [0.0; B],
+            ct: [0.0; B],
+            sphi: [0.0; B],
+            cphi: [0.0; B],
+            f4: [[0.0; 4]; B],
+            cell: [0.0; B],
+            fa: [0.0; B],
+            fv: [0.0; B],
+            flags: [0.0; B],
+        }
+    }
+}
+
+#[inline(always)]
+fn run_block<const B: usize, const FMA: bool, const EXACT: bool>(
+    lk: Lookup<'_>,
+    s: &Settings3,
+    l: &mut Lanes3<'_>,
+    off: usize,
+    len: usize,
+) {
+    // Padding lanes repeat the block's first vehicle and are discarded.
+    let src = |i: usize| off + if i < len { i } else { 0 };
+    let mut c = [[0.0; B]; NP];
+    let mut model = [0usize; B];
+    let mut y: [[f64; B]; 14] = [[0.0; B]; 14];
+    let mut status = [0u8; B];
+    let mut event_t = [0.0; B];
+    let mut oog = [0u64; B];
+    for i in 0..B {
+        let j = src(i);
+        for k in 0..NP {
+            c[k][i] = l.p[k][j];
+        }
+        for k in 0..14 {
+            y[k][i] = l.y[k][j];
+        }
+        model[i] = l.model[j];
+        // A padding lane never flies, so it never holds the block's step loop open.
+        status[i] = if i < len { l.status[j] } else { RETIRED };
+        event_t[i] = l.event_t[j];
+        oog[i] = l.oog[j];
+    }
+    let h = s.h_s;
+    let half = 0.5 * h;
+    let sixth = h / 6.0;
+    let mut k1: Vec13<B> = [[0.0; B]; 13];
+    let mut k2: Vec13<B> = [[0.0; B]; 13];
+    let mut kk: Vec13<B> = [[0.0; B]; 13];
+    let mut tmp: Vec13<B> = [[0.0; B]; 13];
+    let mut err = [0u8; B];
+    let mut cnt = [0u64; B];
+    let mut sc = Scratch::<B>::new();
+    let href = y[HREF];
+    let mut href = href;
+    let mut new_href = [0.0; B];
+    let mut airspeed = [0.0; B];
+    let mut rate = [0.0; B];
+    let mut valid = [false; B];
+    let mut finite = [false; B];
+    for step in 0..s.n_steps {
+        if status.iter().all(|&c| c != ST_OK) {
+            // Every lane is frozen or retired: nothing changes any more.
+            break;
+        }
+        err.fill(0);
+        cnt.fill(0);
+        let ys: &Vec13<B> = (&y[..13]).try_into().expect("13 state arrays");
+        deriv::<B, FMA, EXACT>(
+            lk, &c, &model, ys, &href, &mut k1, &mut sc, &mut err, &mut cnt,
+        );
+        for n in 0..13 {
+            for i in 0..B {
+                tmp[n][i] = fmadd::<FMA>(half, k1[n][i], ys[n][i]);
+            }
+        }
+        deriv::<B, FMA, EXACT>(
+            lk, &c, &model, &tmp, &href, &mut k2, &mut sc, &mut err, &mut cnt,
+        );
+        for n in 0..13 {
+            for i in 0..B {
+                tmp[n][i] = fmadd::<FMA>(half, k2[n][i], ys[n][i]);
+            }
+        }
+        deriv::<B, FMA, EXACT>(
+            lk, &c, &model, &tmp, &href, &mut kk, &mut sc, &mut err, &mut cnt,
+        );
+        for n in 0..13 {
+            for i in 0..B {
+                tmp[n][i] = fmadd::<FMA>(h, kk[n][i], ys[n][i]);
+                // k1 + 2 (k2 + k3), in rk4_step's order.
+                k1[n][i] += 2.0 * (k2[n][i] + kk[n][i]);
+            }
+        }
+        deriv::<B, FMA, EXACT>(
+            lk, &c, &model, &tmp, &href, &mut kk, &mut sc, &mut err, &mut cnt,
+        );
+        for n in 0..13 {
+            for i in 0..B {
+                tmp[n][i] = fmadd::<FMA>(sixth, k1[n][i] + kk[n][i], ys[n][i]);
+            }
+        }
+        for i in 0..B {
+            oog[i] += if status[i] == ST_OK { cnt[i] } else { 0 };
+            // The integrator's own check, before the step's end renormalises.
+            finite[i] = tmp.iter().all(|a| a[i].is_finite());
+        }
+        after_step::<B, FMA, EXACT>(
+            &c,
+            &mut tmp,
+            &href,
+            &mut new_href,
+            &mut airspeed,
+            &mut rate,
+            &mut valid,
+        );
+        // Checks in `Stepper::step`'s order; a lane that fails keeps the state of its
+        // last good step and is not advanced again.
+        let t = s.t0_s + step as f64 * h;
+        let t_next = t + h;
+        for i in 0..B {
+            if status[i] != ST_OK {
+                continue;
+            }
+            let e = err[i] & s.error_mask;
+            let (code, at) = if !finite[i] {
+                (ST_NON_FINITE, t_next)
+            } else if e != 0 {
+                (ST_OUT_OF_GRID + e.trailing_zeros() as u8, t)
+            } else if !valid[i] {
+                (ST_NON_FINITE, t_next)
+            } else if airspeed[i] > s.max_airspeed_mps {
+                (ST_AIRSPEED, t_next)
+            } else if rate[i] > s.max_rate_radps {
+                (ST_BODY_RATE, t_next)
+            } else {
+                (ST_OK, 0.0)
+            };
+            if code != ST_OK {
+                status[i] = code;
+                event_t[i] = at;
+            }
+        }
+        for i in 0..B {
+            let ok = status[i] == ST_OK;
+            for n in 0..13 {
+                y[n][i] = if ok { tmp[n][i] } else { y[n][i] };
+            }
+            href[i] = if ok { new_href[i] } else { href[i] };
+        }
+    }
+    y[HREF] = href;
+    for i in 0..len {
+        let j = off + i;
+        for k in 0..14 {
+            l.y[k][j] = y[k][i];
+        }
+        l.status[j] = status[i];
+        l.event_t[j] = event_t[i];
+        l.oog[j] = oog[i];
+    }
+}
+
+/// `angle_rad` plus the multiple of 2 pi that brings it nearest `reference_rad`: the
+/// single-vehicle code's `unwrap_near`, operation for operation.
+#[inline(always)]
+fn unwrap_exact(angle_rad: f64, reference_rad: f64) -> f64 {
+    reference_rad
+        + (angle_rad - reference_rad + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
+        - std::f64::consts::PI
+}
+
+/// [`unwrap_exact`] without libm's `fmod`: the floor by the 1.5 * 2^52 shift (the
+/// argument is within a few turns of zero). Where the remainder needs no reduction (the
+/// usual case: the heading moved by much less than pi since the reference), it is the
+/// same double.
+#[inline(always)]
+fn unwrap_fast<const FMA: bool>(angle_rad: f64, reference_rad: f64) -> f64 {
+    use std::f64::consts::{PI, TAU};
+    let d = angle_rad - reference_rad + PI;
+    let qf = d * (1.0 / TAU);
+    let rounded = (qf + SHIFTER) - SHIFTER;
+    let k = if rounded > qf { rounded - 1.0 } else { rounded };
+    reference_rad + fmadd::<FMA>(-k, TAU, d) - PI
+}
+
+/// The exact derivative of one lane: `Vehicle3d::derivative` with the lane's parameters,
+/// operation for operation. Returns the derivative and the look-up's flags.
+#[inline(always)]
+fn derivative_exact<const B: usize>(
+    aero: &AeroModel,
+    c: &[[f64; B]; NP],
+    i: usize,
+    x: &[f64; 13],
+    heading_ref_rad: f64,
+) -> ([f64; 13], u8) {
+    let q = UnitQuaternion::from_quaternion(Quaternion::new(x[3], x[4], x[5], x[6]));
+    let r_lb: Matrix3<f64> = q.to_rotation_matrix().into_inner();
+    let v_b = Vector3::new(x[7], x[8], x[9]);
+    let w_b = Vector3::new(x[10], x[11], x[12]);
+    let (p, qr, r) = (w_b.x, w_b.y, w_b.z);
+    let wind_level = Vector3::new(c[P_WX][i], -c[P_WY][i], -c[P_WZ][i]);
+    let v_air = v_b - r_lb.transpose() * wind_level;
+    let (ua, va, wa) = (v_air.x, v_air.y, v_air.z);
+    let airspeed = (ua * ua + va * va + wa * wa).sqrt();
+    let aoa = wa.atan2(ua);
+    let (f, outside) = aero.forces(c[P_DUTY][i], aoa, airspeed);
+    // A scale of 1 multiplies exactly: the default vehicle is the model's.
+    let thrust = f.thrust_n * c[P_ST][i];
+    let lift = f.lift_n * c[P_SL][i];
+    let table_moment = f.moment_nm * c[P_SM][i];
+    let m = c[P_MASS][i];
+    let g_body = r_lb.transpose() * Vector3::new(0.0, 0.0, c[P_G][i]);
+    let fx = thrust / m;
+    let fy = -c[P_CV][i] * va;
+    let fz = -lift / m;
+    let acc = Vector3::new(fx, fy, fz) + g_body - w_b.cross(&v_b);
+    let (phi, theta, psi_wrapped) = q.euler_angles();
+    let psi = unwrap_exact(psi_wrapped, heading_ref_rad);
+    let psi_dot_des = (c[P_HK][i] * c[P_CMD][i] - psi) / c[P_HR][i];
+    let (sphi, cphi) = phi.sin_cos();
+    let ctheta = theta.cos();
+    let r_des = if cphi.abs() > 1e-6 {
+        (psi_dot_des * ctheta - qr * sphi) / cphi
+    } else {
+        r
+    };
+    let (ixx, iyy, izz) = (c[P_IXX][i], c[P_IYY][i], c[P_IZZ][i]);
+    let iw = Vector3::new(ixx * p, iyy * qr, izz * r);
+    let gyro = w_b.cross(&iw);
+    let mut n_tail = izz * c[P_WH][i] * (r_des - r) + izz * c[P_CR][i] * r + gyro.z;
+    let max = c[P_MAX_TAIL][i];
+    if n_tail.abs() > max {
+        n_tail = max.copysign(n_tail);
+    }
+    let moment = Vector3::new(
+        c[P_LV][i] * va - ixx * c[P_CP][i] * p,
+        table_moment + c[P_KE][i] * airspeed * airspeed * c[P_ELEV][i] - iyy * c[P_CQ][i] * qr,
+        n_tail - izz * c[P_CR][i] * r,
+    );
+    let wdot = Vector3::new(
+        (moment.x - gyro.x) / ixx,
+        (moment.y - gyro.y) / iyy,
+        (moment.z - gyro.z) / izz,
+    );
+    let v_level = r_lb * v_b;
+    let qa = [x[3], x[4], x[5], x[6]];
+    let norm_err = 1.0 - (qa[0] * qa[0] + qa[1] * qa[1] + qa[2] * qa[2] + qa[3] * qa[3]);
+    let k_norm = 1.0;
+    let qdot = [
+        0.5 * (-qa[1] * p - qa[2] * qr - qa[3] * r) + k_norm * norm_err * qa[0],
+        0.5 * (qa[0] * p + qa[2] * r - qa[3] * qr) + k_norm * norm_err * qa[1],
+        0.5 * (qa[0] * qr - qa[1] * r + qa[3] * p) + k_norm * norm_err * qa[2],
+        0.5 * (qa[0] * r + qa[1] * qr - qa[2] * p) + k_norm * norm_err * qa[3],
+    ];
+    (
+        [
+            v_level.x, -v_level.y, -v_level.z, qdot[0], qdot[1], qdot[2], qdot[3], acc.x, acc.y,
+            acc.z, wdot.x, wdot.y, wdot.z,
+        ],
+        outside,
+    )
+}
+
+/// The body-to-level rotation matrix of a normalised quaternion `[w, x, y, z]`, row
+/// major, in nalgebra's formula.
+#[inline(always)]
+fn rotation(w: f64, i: f64, j: f64, k: f64) -> [f64; 9] {
+    let (ww, ii, jj, kk) = (w * w, i * i, j * j, k * k);
+    let ij = i * j * 2.0;
+    let wk = w * k * 2.0;
+    let wj = w * j * 2.0;
+    let ik = i * k * 2.0;
+    let jk = j * k * 2.0;
+    let wi = w * i * 2.0;
+    [
+        ww + ii - jj - kk,
+        ij - wk,
+        wj + ik,
+        wk + ij,
+        ww - ii + jj - kk,
+        jk - wi,
+        ik - wj,
+        wi + jk,
+        ww - ii - jj + kk,
+    ]
+}
+
+/// The 3-D right-hand side for every lane of the block. Look-up flags of the stage are
+/// OR-ed into `err` and counted in `oog`.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn deriv<const B: usize, const FMA: bool, const EXACT: bool>(
+    lk: Lookup<'_>,
+    c: &[[f64; B]; NP],
+    model: &[usize; B],
+    y: &Vec13<B>,
+    href: &[f64; B],
+    d: &mut Vec13<B>,
+    sc: &mut Scratch<B>,
+    err: &mut [u8; B],
+    oog: &mut [u64; B],
+) {
+    if EXACT {
+        let Lookup::Models(models, _) = lk else {
+            unreachable!("the exact path reads the models")
+        };
+        for i in 0..B {
+            let x: [f64; 13] = std::array::from_fn(|n| y[n][i]);
+            let (dx, flags) = derivative_exact::<B>(&models[model[i]], c, i, &x, href[i]);
+            err[i] |= flags;
+            oog[i] += (flags != 0) as u64;
+            for n in 0..13 {
+                d[n][i] = dx[n];
+            }
+        }
+        return;
+    }
+    // Vector phase: attitude, the air-relative velocity, angle of attack, airspeed, the
+    // heading and the roll and pitch terms the heading loop needs.
+    for i in 0..B {
+        let (qw, qx, qy, qz) = (y[3][i], y[4][i], y[5][i], y[6][i]);
+        let n2 = fmadd::<FMA>(qw, qw, fmadd::<FMA>(qx, qx, fmadd::<FMA>(qy, qy, qz * qz)));
+        let inv = 1.0 / n2.sqrt();
+        let r = rotation(qw * inv, qx * inv, qy * inv, qz * inv);
+        for k in 0..9 {
+            sc.r[k][i] = r[k];
+        }
+        let (wl0, wl1, wl2) = (c[P_WX][i], -c[P_WY][i], -c[P_WZ][i]);
+        // v_air = v_b - R^T wind_level.
+        let ua = y[7][i] - fmadd::<FMA>(r[0], wl0, fmadd::<FMA>(r[3], wl1, r[6] * wl2));
+        let va = y[8][i] - fmadd::<FMA>(r[1], wl0, fmadd::<FMA>(r[4], wl1, r[7] * wl2));
+        let wa = y[9][i] - fmadd::<FMA>(r[2], wl0, fmadd::<FMA>(r[5], wl1, r[8] * wl2));
+        sc.ua[i] = ua;
+        sc.va[i] = va;
+        sc.wa[i] = wa;
+        sc.v[i] = fmadd::<FMA>(ua, ua, fmadd::<FMA>(va, va, wa * wa)).sqrt();
+        sc.aoa[i] = atan2_poly::<FMA>(wa, ua);
+        sc.yaw[i] = atan2_poly::<FMA>(r[3], r[0]);
+        let ct = fmadd::<FMA>(r[7], r[7], r[8] * r[8]).sqrt();
+        // At pitch +-90 degrees (cos theta = 0, roll undefined) the heading loop's
+        // `cphi` test below falls back to the held yaw rate, as the exact path's does
+        // for |cos phi| <= 1e-6.
+        let gimbal = ct == 0.0;
+        sc.ct[i] = ct;
+        sc.sphi[i] = if gimbal { 0.0 } else { r[7] / ct };
+        sc.cphi[i] = if gimbal { 0.0 } else { r[8] / ct };
+    }
+    let Lookup::Cells(t) = lk else {
+        unreachable!("the fast paths read the cell table")
+    };
+    if let Some([ua, uv]) = t.uniform {
+        let (n1c, n2c) = (t.n1c as f64, t.n2c as f64);
+        for i in 0..B {
+            let (ia, fa, oa) = ua.locate(sc.aoa[i]);
+            let (iv, fv, ov) = uv.locate(sc.v[i]);
+            sc.cell[i] = c[P_CELL_BASE][i] + (c[P_DUTY_IDX][i] * n1c + ia) * n2c + iv;
+            sc.fa[i] = fa;
+            sc.fv[i] = fv;
+            sc.flags[i] = c[P_DUTY_OUT][i] + 2.0 * oa + 4.0 * ov;
+        }
+        for i in 0..B {
+            let flags = sc.flags[i] as u8;
+            err[i] |= flags;
+            oog[i] += (flags != 0) as u64;
+            let r = &t.cells[sc.cell[i] as usize];
+            sc.f4[i] = interpolate::<FMA>(r, c[P_DUTY_FRAC][i], sc.fa[i], sc.fv[i]);
+        }
+    } else {
+        for i in 0..B {
+            let la = t.axes[1].locate(sc.aoa[i]);
+            let lv = t.axes[2].locate(sc.v[i]);
+            let flags =
+                c[P_DUTY_OUT][i] as u8 | ((la.outside as u8) << 1) | ((lv.outside as u8) << 2);
+            err[i] |= flags;
+            oog[i] += (flags != 0) as u64;
+            let cell = c[P_CELL_BASE][i] as usize
+                + (c[P_DUTY_IDX][i] as usize * t.n1c + la.index) * t.n2c
+                + lv.index;
+            sc.f4[i] = interpolate::<FMA>(&t.cells[cell], c[P_DUTY_FRAC][i], la.frac, lv.frac);
+        }
+    }
+    // Vector phase: forces, moments, the heading loop, kinematics.
+    for i in 0..B {
+        let r = |k: usize| sc.r[k][i];
+        let (u, v, w) = (y[7][i], y[8][i], y[9][i]);
+        let (p, q, rr) = (y[10][i], y[11][i], y[12][i]);
+        let (va, vair) = (sc.va[i], sc.v[i]);
+        let g = c[P_G][i];
+        let inv_m = c[P_INV_MASS][i];
+        let thrust = sc.f4[i][0] * c[P_ST][i];
+        let lift = sc.f4[i][1] * c[P_SL][i];
+        let table_moment = sc.f4[i][2] * c[P_SM][i];
+        // Body acceleration: forces per unit mass + R^T (0, 0, g) - w x v.
+        d[7][i] = fmadd::<FMA>(thrust, inv_m, r(6) * g) - fmadd::<FMA>(q, w, -(rr * v));
+        d[8][i] = fmadd::<FMA>(-c[P_CV][i], va, r(7) * g) - fmadd::<FMA>(rr, u, -(p * w));
+        d[9][i] = fmadd::<FMA>(-lift, inv_m, r(8) * g) - fmadd::<FMA>(p, v, -(q * u));
+        // The heading loop.
+        let psi = unwrap_fast::<FMA>(sc.yaw[i], href[i]);
+        let psi_dot_des = fmadd::<FMA>(c[P_HK][i], c[P_CMD][i], -psi) / c[P_HR][i];
+        let (sphi, cphi) = (sc.sphi[i], sc.cphi[i]);
+        let r_des = if cphi.abs() > 1e-6 {
+            fmadd::<FMA>(psi_dot_des, sc.ct[i], -(q * sphi)) / cphi
+        } else {
+            rr
+        };
+        let (ixx, iyy, izz) = (c[P_IXX][i], c[P_IYY][i], c[P_IZZ][i]);
+        let (iwx, iwy, iwz) = (ixx * p, iyy * q, izz * rr);
+        let gx = fmadd::<FMA>(q, iwz, -(rr * iwy));
+        let gy = fmadd::<FMA>(rr, iwx, -(p * iwz));
+        let gz = fmadd::<FMA>(p, iwy, -(q * iwx));
+        let izz_cr = izz * c[P_CR][i];
+        let n_tail = fmadd::<FMA>(izz * c[P_WH][i], r_des - rr, fmadd::<FMA>(izz_cr, rr, gz));
+        let max = c[P_MAX_TAIL][i];
+        let n_tail = if n_tail.abs() > max {
+            max.copysign(n_tail)
+        } else {
+            n_tail
+        };
+        let mx = fmadd::<FMA>(c[P_LV][i], va, -(ixx * c[P_CP][i] * p));
+        let my = fmadd::<FMA>(
+            c[P_KE][i] * vair * vair,
+            c[P_ELEV][i],
+            fmadd::<FMA>(-(iyy * c[P_CQ][i]), q, table_moment),
+        );
+        let mz = fmadd::<FMA>(-izz_cr, rr, n_tail);
+        d[10][i] = (mx - gx) / ixx;
+        d[11][i] = (my - gy) / iyy;
+        d[12][i] = (mz - gz) / izz;
+        // Position: the level-frame velocity R v_b, to the world's y left, z up.
+        d[0][i] = fmadd::<FMA>(r(0), u, fmadd::<FMA>(r(1), v, r(2) * w));
+        d[1][i] = -fmadd::<FMA>(r(3), u, fmadd::<FMA>(r(4), v, r(5) * w));
+        d[2][i] = -fmadd::<FMA>(r(6), u, fmadd::<FMA>(r(7), v, r(8) * w));
+        // Quaternion kinematics with the norm-restoring term (k_norm = 1).
+        let (q0, q1, q2, q3) = (y[3][i], y[4][i], y[5][i], y[6][i]);
+        let ne = 1.0 - fmadd::<FMA>(q0, q0, fmadd::<FMA>(q1, q1, fmadd::<FMA>(q2, q2, q3 * q3)));
+        d[3][i] = fmadd::<FMA>(
+            0.5,
+            fmadd::<FMA>(-q1, p, fmadd::<FMA>(-q2, q, -(q3 * rr))),
+            ne * q0,
+        );
+        d[4][i] = fmadd::<FMA>(
+            0.5,
+            fmadd::<FMA>(q0, p, fmadd::<FMA>(q2, rr, -(q3 * q))),
+            ne * q1,
+        );
+        d[5][i] = fmadd::<FMA>(
+            0.5,
+            fmadd::<FMA>(q0, q, fmadd::<FMA>(-q1, rr, q3 * p)),
+            ne * q2,
+        );
+        d[6][i] = fmadd::<FMA>(
+            0.5,
+            fmadd::<FMA>(q0, rr, fmadd::<FMA>(q1, q, -(q2 * p))),
+            ne * q3,
+        );
+    }
+}
+
+/// The step's end for every lane (`Vehicle3d::after_step`): renormalise the quaternion,
+/// the unwrapped heading for the memory, the airspeed and the largest body rate for the
+/// checks. `valid` is false where the state is no longer usable.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn after_step<const B: usize, const FMA: bool, const EXACT: bool>(
+    c: &[[f64; B]; NP],
+    x: &mut Vec13<B>,
+    href: &[f64; B],
+    new_href: &mut [f64; B],
+    airspeed: &mut [f64; B],
+    rate: &mut [f64; B],
+    valid: &mut [bool; B],
+) {
+    if EXACT {
+        for i in 0..B {
+            let mut a: [f64; 13] = std::array::from_fn(|n| x[n][i]);
+            let n = (a[3] * a[3] + a[4] * a[4] + a[5] * a[5] + a[6] * a[6]).sqrt();
+            if !(n.is_finite() && n > 0.0) || a.iter().any(|v| !v.is_finite()) {
+                valid[i] = false;
+                continue;
+            }
+            for v in &mut a[3..7] {
+                *v /= n;
+            }
+            let wind = [c[P_WX][i], c[P_WY][i], c[P_WZ][i]];
+            let (heading, v) = heading_and_airspeed(&a, wind, href[i]);
+            new_href[i] = heading;
+            airspeed[i] = v;
+            rate[i] = a[10..13].iter().fold(0.0_f64, |m, w| m.max(w.abs()));
+            valid[i] = true;
+            for k in 3..7 {
+                x[k][i] = a[k];
+            }
+        }
+        return;
+    }
+    for i in 0..B {
+        let (q0, q1, q2, q3) = (x[3][i], x[4][i], x[5][i], x[6][i]);
+        let n = fmadd::<FMA>(q0, q0, fmadd::<FMA>(q1, q1, fmadd::<FMA>(q2, q2, q3 * q3))).sqrt();
+        valid[i] = n.is_finite() && n > 0.0 && x.iter().all(|a| a[i].is_finite());
+        let (q0, q1, q2, q3) = (q0 / n, q1 / n, q2 / n, q3 / n);
+        (x[3][i], x[4][i], x[5][i], x[6][i]) = (q0, q1, q2, q3);
+        let r = rotation(q0, q1, q2, q3);
+        let (wl0, wl1, wl2) = (c[P_WX][i], -c[P_WY][i], -c[P_WZ][i]);
+        let ua = x[7][i] - fmadd::<FMA>(r[0], wl0, fmadd::<FMA>(r[3], wl1, r[6] * wl2));
+        let va = x[8][i] - fmadd::<FMA>(r[1], wl0, fmadd::<FMA>(r[4], wl1, r[7] * wl2));
+        let wa = x[9][i] - fmadd::<FMA>(r[2], wl0, fmadd::<FMA>(r[5], wl1, r[8] * wl2));
+        airspeed[i] = fmadd::<FMA>(ua, ua, fmadd::<FMA>(va, va, wa * wa)).sqrt();
+        new_href[i] = unwrap_fast::<FMA>(atan2_poly::<FMA>(r[3], r[0]), href[i]);
+        rate[i] = x[10][i].abs().max(x[11][i].abs()).max(x[12][i].abs());
+    }
+}
