@@ -39,9 +39,22 @@ pub enum MathArg {
     Exact,
 }
 
+/// The body the batch flies.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum BodyArg {
+    /// The sagittal body of equation 1.1 (6 states).
+    Sagittal,
+    /// The 3-D body (13 states, heading loop and elevator; docs/batch.md).
+    #[value(name = "3d")]
+    ThreeD,
+}
+
 /// Arguments of `batch`.
 #[derive(Args, Debug)]
 pub struct BatchArgs {
+    /// The body: `sagittal` or `3d` (whose --spec columns are simulate3d's; docs/batch.md).
+    #[arg(long, value_enum, default_value_t = BodyArg::Sagittal)]
+    pub body: BodyArg,
     /// Number of identical vehicles (from the initial-condition flags), 1 to 1,000,000.
     /// Not with `--spec`.
     #[arg(long, value_name = "N")]
@@ -117,11 +130,11 @@ const SPEC_COLUMNS: [&str; 15] = [
 ];
 
 /// Initial conditions: `(x_m, z_m, vx_mps, vz_mps, pitch_deg, q_dps)`.
-type Initial = [f64; 6];
-const INITIAL_DEFAULT: Initial = [0.0, 0.0, 0.85, 0.0, 40.0, 0.0];
+pub(crate) type Initial = [f64; 6];
+pub(crate) const INITIAL_DEFAULT: Initial = [0.0, 0.0, 0.85, 0.0, 40.0, 0.0];
 
 /// Checks an initial condition as `simulate` does; `name(k)` names the value in errors.
-fn check_initial(ic: &Initial, name: &dyn Fn(usize) -> String) -> Result<()> {
+pub(crate) fn check_initial(ic: &Initial, name: &dyn Fn(usize) -> String) -> Result<()> {
     let max_speed = SimConfig::default().max_airspeed_mps;
     let max_q = SimConfig::default().max_pitch_rate_radps.to_degrees();
     let limits = [
@@ -153,7 +166,7 @@ fn check_initial(ic: &Initial, name: &dyn Fn(usize) -> String) -> Result<()> {
     Ok(())
 }
 
-fn initial_state(ic: &Initial) -> SagittalState {
+pub(crate) fn initial_state(ic: &Initial) -> SagittalState {
     SagittalState::from_world_velocity(
         ic[0],
         ic[1],
@@ -307,6 +320,9 @@ fn read_spec(path: &Path, duty: (f64, f64)) -> Result<Vec<BatchVehicle>> {
 
 /// `ornithopter batch`.
 pub fn run(a: BatchArgs) -> Result<()> {
+    if a.body == BodyArg::ThreeD {
+        return crate::batch3d_cmd::run(a);
+    }
     let spec = a.spec.is_some();
     checks::unused(
         "vehicles",

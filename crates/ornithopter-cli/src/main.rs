@@ -17,6 +17,7 @@ macro_rules! eprintln {
     ($($t:tt)*) => { $crate::output::print_stderr(format_args!("{}\n", format_args!($($t)*))) };
 }
 
+mod batch3d_cmd;
 mod batch_cmd;
 mod checks;
 mod commands;

@@ -1,0 +1,458 @@
+//! `ornithopter batch --body 3d`: many 3-D vehicles at once on the batch engine
+//! (`ornithopter::sim::batch::Batch3d`), from flags (N identical vehicles from the
+//! sagittal initial-condition flags, wings level at heading 0) or from a spec file with
+//! one row a vehicle in `simulate3d`'s column names. Writes one row a vehicle: its
+//! final state in `simulate3d`'s columns, with the vehicle, its status and event time.
+
+use std::io::Write as _;
+use std::path::Path;
+
+use anyhow::{bail, Context, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+use ornithopter::formats::io::{read_text_limited, MAX_TABLE_BYTES};
+use ornithopter::limits::{
+    fmt_value, human_count, MAX_BATCH3D_HEADING_RAD, MAX_BATCH_VEHICLES, MAX_BATCH_VEHICLE_STEPS,
+    MAX_POSITION_M,
+};
+use ornithopter::models::body3d::{Input3d, State3d, Vehicle3d};
+use ornithopter::models::sagittal::SagittalState;
+use ornithopter::sim::batch::{
+    Batch3d, Batch3dConfig, Batch3dVehicle, BatchMath, Vehicle3dParams, VehicleStatus,
+};
+use ornithopter::sim::three_d::{Sample3d, Sim3dConfig};
+
+use crate::batch_cmd::{BatchArgs, MathArg};
+use crate::checks;
+use crate::shared::load;
+use crate::sim3d_cmd::{flight3d_csv_row, FLIGHT3D_CSV_HEADER};
+
+/// The columns a 3-D spec file may have: the duty (required), `simulate3d`'s state
+/// columns as the initial condition, the two other inputs, and the parameters.
+const SPEC3D_COLUMNS: [&str; 26] = [
+    "duty_pct",
+    "x_m",
+    "y_m",
+    "z_m",
+    "roll_deg",
+    "pitch_deg",
+    "heading_deg",
+    "u_mps",
+    "v_mps",
+    "w_mps",
+    "p_dps",
+    "q_dps",
+    "r_dps",
+    "heading_command_deg",
+    "elevator_deg",
+    "mass_kg",
+    "ixx_kgm2",
+    "iyy_kgm2",
+    "izz_kgm2",
+    "pitch_damping_per_s",
+    "thrust_scale",
+    "lift_scale",
+    "moment_scale",
+    "wind_x_mps",
+    "wind_y_mps",
+    "wind_z_mps",
+];
+
+/// First parameter column.
+const PARAM0: usize = 15;
+
+/// The initial-condition columns' defaults: `simulate3d`'s initial state (the report's
+/// 0.85 m/s forward at 40 degrees pitch, wings level at heading 0), built from the same
+/// numbers, so a row with only inputs starts exactly where `simulate3d` does.
+fn defaults() -> [f64; 13] {
+    let pitch_deg = crate::batch_cmd::INITIAL_DEFAULT[4];
+    let s = SagittalState::from_world_velocity(
+        0.0,
+        0.0,
+        crate::batch_cmd::INITIAL_DEFAULT[2],
+        0.0,
+        pitch_deg.to_radians(),
+        0.0,
+    );
+    [
+        0.0, 0.0, 0.0, 0.0, 0.0, pitch_deg, 0.0, s.u_mps, 0.0, s.w_mps, 0.0, 0.0, 0.0,
+    ]
+}
+
+/// The range of each initial-condition and input column (1 to 14), with its unit.
+fn column_range(k: usize) -> (f64, f64, &'static str) {
+    let cfg = Sim3dConfig::default();
+    let v = cfg.max_airspeed_mps;
+    let w = cfg.max_rate_radps.to_degrees();
+    match k {
+        1..=3 => (-MAX_POSITION_M, MAX_POSITION_M, "m"),
+        4..=6 => (-360.0, 360.0, "degrees"),
+        7..=9 => (-v, v, "m/s (the divergence bound)"),
+        10..=12 => (-w, w, "degrees/s (the divergence bound)"),
+        13 => {
+            let m = MAX_BATCH3D_HEADING_RAD.to_degrees();
+            (-m, m, "degrees (limits::MAX_BATCH3D_HEADING_RAD)")
+        }
+        _ => (-90.0, 90.0, "degrees"),
+    }
+}
+
+fn vehicle_of(v: &[f64; 26], given: &[bool; 26]) -> Batch3dVehicle {
+    let opt = |k: usize| given[k].then_some(v[k]);
+    let wind = (23..26)
+        .any(|k| given[k])
+        .then(|| [23, 24, 25].map(|k| opt(k).unwrap_or(0.0)));
+    let r = |k: usize| v[k].to_radians();
+    Batch3dVehicle {
+        model: 0,
+        input: Input3d {
+            duty_pct: v[0],
+            heading_command_rad: r(13),
+            elevator_rad: r(14),
+        },
+        initial: State3d::from_euler(
+            [v[1], v[2], v[3]],
+            r(4),
+            r(5),
+            r(6),
+            [v[7], v[8], v[9]],
+            [r(10), r(11), r(12)],
+        ),
+        params: Vehicle3dParams {
+            mass_kg: opt(15),
+            ixx_kgm2: opt(16),
+            iyy_kgm2: opt(17),
+            izz_kgm2: opt(18),
+            pitch_damping_per_s: opt(19),
+            thrust_scale: opt(20),
+            lift_scale: opt(21),
+            moment_scale: opt(22),
+            wind_world_mps: wind,
+        },
+    }
+}
+
+/// Reads a 3-D spec file: header from [`SPEC3D_COLUMNS`] (with `duty_pct`), one vehicle
+/// a row; every value is checked and a bad one named by file, line and column.
+fn read_spec3d(path: &Path, duty: (f64, f64), models: &[Vehicle3d]) -> Result<Vec<Batch3dVehicle>> {
+    let text = read_text_limited(path, MAX_TABLE_BYTES)
+        .with_context(|| format!("cannot read --spec {}", path.display()))?;
+    let mut rdr = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .flexible(true)
+        .from_reader(text.as_bytes());
+    let header: Vec<String> = rdr
+        .headers()
+        .with_context(|| format!("{}, line 1: cannot read the header", path.display()))?
+        .iter()
+        .map(str::to_owned)
+        .collect();
+    let mut col = [usize::MAX; SPEC3D_COLUMNS.len()];
+    for (i, h) in header.iter().enumerate() {
+        let Some(k) = SPEC3D_COLUMNS.iter().position(|c| c == h) else {
+            bail!(
+                "{}, line 1, column {}: unknown column `{h}` for --body 3d; the columns are {} (docs/batch.md)",
+                path.display(),
+                i + 1,
+                SPEC3D_COLUMNS.join(", ")
+            );
+        };
+        if col[k] != usize::MAX {
+            bail!(
+                "{}, line 1, column {}: column `{h}` appears twice",
+                path.display(),
+                i + 1
+            );
+        }
+        col[k] = i;
+    }
+    if col[0] == usize::MAX {
+        bail!(
+            "{}, line 1: the required column `duty_pct` is missing (found `{}`)",
+            path.display(),
+            header.join(",")
+        );
+    }
+    let base = defaults();
+    let mut out = Vec::new();
+    for rec in rdr.records() {
+        let rec = rec.with_context(|| format!("{}: malformed record", path.display()))?;
+        let line = rec.position().map_or(0, |p| p.line());
+        if rec.len() != header.len() {
+            bail!(
+                "{}, line {line}: {} fields, the header has {}",
+                path.display(),
+                rec.len(),
+                header.len()
+            );
+        }
+        if out.len() >= MAX_BATCH_VEHICLES {
+            bail!(
+                "{}, line {line}: more than {MAX_BATCH_VEHICLES} vehicles (limits::MAX_BATCH_VEHICLES)",
+                path.display()
+            );
+        }
+        let mut v = [0.0; SPEC3D_COLUMNS.len()];
+        v[..13].copy_from_slice(&base);
+        let mut given = [false; SPEC3D_COLUMNS.len()];
+        for (k, &c) in col.iter().enumerate() {
+            if c == usize::MAX {
+                continue;
+            }
+            let field = &rec[c];
+            let x: f64 = field.parse().map_err(|_| {
+                anyhow::anyhow!(
+                    "{}, line {line}, column {} `{}`: `{field}` is not a number",
+                    path.display(),
+                    c + 1,
+                    SPEC3D_COLUMNS[k]
+                )
+            })?;
+            if !x.is_finite() {
+                bail!(
+                    "{}, line {line}, column {} `{}`: {field} is not a finite number",
+                    path.display(),
+                    c + 1,
+                    SPEC3D_COLUMNS[k]
+                );
+            }
+            v[k] = x;
+            given[k] = true;
+        }
+        let at = |k: usize| {
+            format!(
+                "{}, line {line}, column {} `{}`",
+                path.display(),
+                col[k] + 1,
+                SPEC3D_COLUMNS[k]
+            )
+        };
+        if !(v[0] >= duty.0 && v[0] <= duty.1) {
+            bail!(
+                "{}: duty {} % is outside the model's duty grid, {} to {} % (outside it the tables only repeat their edge values)",
+                at(0),
+                v[0],
+                duty.0,
+                duty.1
+            );
+        }
+        for k in 1..PARAM0 {
+            let (lo, hi, unit) = column_range(k);
+            if given[k] && !(v[k] >= lo && v[k] <= hi) {
+                bail!(
+                    "{}: must be between {} and {} {unit}, got {}",
+                    at(k),
+                    fmt_value(lo),
+                    fmt_value(hi),
+                    fmt_value(v[k])
+                );
+            }
+        }
+        let bv = vehicle_of(&v, &given);
+        // The engine's own range checks, reported at this row's column.
+        if let Err(e) = Batch3d::check_vehicle(0, &bv, models) {
+            let what = e.to_string();
+            let k = (PARAM0..SPEC3D_COLUMNS.len())
+                .find(|&k| given[k] && what.contains(SPEC3D_COLUMNS[k]))
+                .unwrap_or(0);
+            let what = what.trim_start_matches("vehicle 0: ");
+            bail!("{}: {what}", at(k));
+        }
+        out.push(bv);
+    }
+    if out.is_empty() {
+        bail!("{}: no vehicles (only a header)", path.display());
+    }
+    Ok(out)
+}
+
+/// `ornithopter batch --body 3d`.
+pub fn run(a: BatchArgs) -> Result<()> {
+    let spec = a.spec.is_some();
+    checks::unused(
+        "record-every-s",
+        a.record_every_s.is_some(),
+        "with --body 3d (trajectories are recorded for the sagittal body only)",
+    )?;
+    checks::unused(
+        "trajectories",
+        a.trajectories.is_some(),
+        "with --body 3d (trajectories are recorded for the sagittal body only)",
+    )?;
+    checks::unused(
+        "vehicles",
+        a.vehicles.is_some() && spec,
+        "with --spec (one vehicle a row)",
+    )?;
+    checks::unused(
+        "duty-pct",
+        a.duty_pct.is_some() && spec,
+        "with --spec (it has a duty_pct column)",
+    )?;
+    for (flag, v) in [
+        ("x-m", a.x_m),
+        ("z-m", a.z_m),
+        ("vx-mps", a.vx_mps),
+        ("vz-mps", a.vz_mps),
+        ("pitch-deg", a.pitch_deg),
+        ("q-dps", a.q_dps),
+    ] {
+        checks::unused(
+            flag,
+            v.is_some() && spec,
+            "with --spec (its columns give the initial conditions)",
+        )?;
+    }
+    crate::output::require_ext(&a.out, "csv", "out")?;
+    checks::positive("duration-s", a.duration_s)?;
+    let h = Batch3dConfig::default().step_s;
+    if a.duration_s < h {
+        bail!(
+            "--duration-s {} is shorter than the step, {h} s",
+            a.duration_s
+        );
+    }
+    let threads = checks::threads(a.threads)?;
+    let n_steps = (a.duration_s / h).round();
+    if let Some(n) = a.vehicles {
+        if n == 0 || n > MAX_BATCH_VEHICLES {
+            bail!("--vehicles must be 1 to {MAX_BATCH_VEHICLES} (limits::MAX_BATCH_VEHICLES), got {n}");
+        }
+    } else if !spec {
+        bail!("give --vehicles N with --duty-pct P, or --spec FILE.csv");
+    }
+    let m = load(&a.model)?;
+    let duty = checks::duty_range(&m);
+    let models = [Vehicle3d::with_default_lateral(m.body, m.aero.clone())];
+    let vehicles = match &a.spec {
+        Some(p) => read_spec3d(p, duty, &models)?,
+        None => {
+            let Some(d) = a.duty_pct else {
+                bail!("--duty-pct is required with --vehicles");
+            };
+            checks::duty_in_grid(&format!("--duty-pct {d}"), d, &m)?;
+            let ic = [
+                a.x_m.unwrap_or(crate::batch_cmd::INITIAL_DEFAULT[0]),
+                a.z_m.unwrap_or(crate::batch_cmd::INITIAL_DEFAULT[1]),
+                a.vx_mps.unwrap_or(crate::batch_cmd::INITIAL_DEFAULT[2]),
+                a.vz_mps.unwrap_or(crate::batch_cmd::INITIAL_DEFAULT[3]),
+                a.pitch_deg.unwrap_or(crate::batch_cmd::INITIAL_DEFAULT[4]),
+                a.q_dps.unwrap_or(crate::batch_cmd::INITIAL_DEFAULT[5]),
+            ];
+            let flags = ["x-m", "z-m", "vx-mps", "vz-mps", "pitch-deg", "q-dps"];
+            crate::batch_cmd::check_initial(&ic, &|k| format!("--{}", flags[k]))?;
+            let init = State3d::from_sagittal(&crate::batch_cmd::initial_state(&ic));
+            let input = Input3d {
+                duty_pct: d,
+                heading_command_rad: 0.0,
+                elevator_rad: 0.0,
+            };
+            vec![Batch3dVehicle::new(0, input, init); a.vehicles.unwrap_or(1)]
+        }
+    };
+    let n = vehicles.len();
+    let work = n_steps * n as f64;
+    if work > MAX_BATCH_VEHICLE_STEPS {
+        bail!(
+            "{n} vehicles for --duration-s {} are {} vehicle-steps at {h} s; the limit is {} (limits::MAX_BATCH_VEHICLE_STEPS, docs/limits.md)",
+            fmt_value(a.duration_s),
+            human_count(work),
+            human_count(MAX_BATCH_VEHICLE_STEPS)
+        );
+    }
+    let cfg = Batch3dConfig {
+        threads,
+        math: match a.math {
+            MathArg::Auto => BatchMath::Auto,
+            MathArg::Avx512 => BatchMath::Avx512,
+            MathArg::Avx2Fma => BatchMath::Avx2Fma,
+            MathArg::Baseline => BatchMath::Baseline,
+            MathArg::Exact => BatchMath::Exact,
+        },
+        ..Batch3dConfig::default()
+    };
+    let mut batch = Batch3d::new(&models, &vehicles, &cfg).context("batch")?;
+    let n_steps = n_steps as u64;
+    let started = std::time::Instant::now();
+    let pb = ProgressBar::new(n_steps);
+    pb.set_style(
+        ProgressStyle::with_template("batch 3d [{bar:30}] {pos}/{len} steps {elapsed_precise}")
+            .expect("static template"),
+    );
+    // Pieces of 250 steps: the bar moves, and the flight is the same however it is cut
+    // (the engine's tests check it).
+    let mut done = 0u64;
+    while done < n_steps {
+        let k = 250.min(n_steps - done);
+        batch.step(k, done as f64 * h).context("batch")?;
+        done += k;
+        pb.set_position(done);
+    }
+    pb.finish_and_clear();
+    let elapsed = started.elapsed().as_secs_f64();
+
+    let t_end = n_steps as f64 * h;
+    let mut file = crate::output::stream(&a.out)?;
+    let mut body = String::with_capacity(256 * n.min(100_000));
+    body.push_str(&final3d_header());
+    let write_err =
+        |e: std::io::Error, p: &Path| anyhow::anyhow!("cannot write {}: {e}", p.display());
+    let mut frozen = 0;
+    for (i, v) in vehicles.iter().enumerate() {
+        let st = batch.status(i);
+        frozen += usize::from(st != VehicleStatus::Ok);
+        let t = match st {
+            VehicleStatus::Ok => t_end,
+            VehicleStatus::Diverged { t_s, .. } => t_s - h,
+            VehicleStatus::OutOfGrid { t_s, .. } => t_s,
+        };
+        let x = batch.state(i);
+        let input = batch.input(i);
+        let wind = v.params.wind_world_mps.unwrap_or([0.0; 3]);
+        // Airspeed, angles and heading of the final state in the vehicle's own air.
+        let (_, aux) = models[0].derivative(&x, &input, wind, batch.heading_ref_rad(i));
+        let sample = Sample3d {
+            t_s: t,
+            state: State3d::from_array(&x),
+            input,
+            aux,
+        };
+        let mut r = String::new();
+        flight3d_csv_row(&mut r, &sample);
+        let event = st.event_t_s().map_or(String::new(), |t| format!("{t:.4}"));
+        use std::fmt::Write as _;
+        let _ = writeln!(
+            body,
+            "{i},{},{event},{},{}",
+            st.as_str(),
+            r.trim_end(),
+            batch.out_of_grid_lookups()[i]
+        );
+        if body.len() > 1 << 20 {
+            file.write_all(body.as_bytes())
+                .map_err(|e| write_err(e, &a.out))?;
+            body.clear();
+        }
+    }
+    file.write_all(body.as_bytes())
+        .map_err(|e| write_err(e, &a.out))?;
+    file.finish()?;
+    crate::output::commit()?;
+    println!(
+        "flew {n} 3-D vehicles for {} s ({} vehicle-steps, {} path, {threads} thread{}) in {elapsed:.3} s: {:.1} ns a vehicle-step; {frozen} frozen",
+        fmt_value(a.duration_s),
+        human_count(work),
+        batch.path(),
+        if threads == 1 { "" } else { "s" },
+        elapsed * 1e9 / work
+    );
+    println!("wrote {}", a.out.display());
+    Ok(())
+}
+
+/// `vehicle,status,event_t_s`, `simulate3d`'s columns, `out_of_grid_lookups`.
+fn final3d_header() -> String {
+    format!(
+        "vehicle,status,event_t_s,{},out_of_grid_lookups\n",
+        FLIGHT3D_CSV_HEADER.trim_end()
+    )
+}
