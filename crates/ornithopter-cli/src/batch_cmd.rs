@@ -320,8 +320,9 @@ fn read_spec(path: &Path, duty: (f64, f64)) -> Result<Vec<BatchVehicle>> {
 
 /// `ornithopter batch`.
 pub fn run(a: BatchArgs) -> Result<()> {
-    if a.body == BodyArg::ThreeD {
-        return crate::batch3d_cmd::run(a);
+    // `--body 3d` is dispatched to batch3d_cmd by main.rs.
+    if a.body != BodyArg::Sagittal {
+        bail!("internal: batch_cmd::run flies the sagittal body only");
     }
     let spec = a.spec.is_some();
     checks::unused(

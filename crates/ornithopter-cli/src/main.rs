@@ -192,6 +192,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Reproduce(a) => reproduce::run(a),
         Command::Simulate(a) => commands::simulate(a),
+        Command::Batch(a) if a.body == batch_cmd::BodyArg::ThreeD => batch3d_cmd::run(a),
         Command::Batch(a) => batch_cmd::run(a),
         Command::Simulate3d(a) => sim3d_cmd::simulate3d(a),
         Command::Trim(a) => commands::trim(a),
