@@ -212,6 +212,51 @@ pub fn solve_trim(v: &Vehicle, duty_pct: f64) -> Result<TrimPoint, TrimError> {
         })
 }
 
+/// [`solve_trim`] warm-started: Newton's method (the same iteration and convergence
+/// criteria as the cold solver's, residual below 1e-12, or 1e-9 where no step improves
+/// it) from each of `starts`, `(angle of attack rad, airspeed m/s)` pairs, typically the
+/// equilibria ([`find_equilibria`]) of a nearby model such as the unperturbed one,
+/// instead of the 161 x 60 scan of the grid that costs about 10,000 look-ups.
+///
+/// If a passively stable equilibrium is found this way it is returned (the fastest
+/// stable one found, as the cold solver orders them); otherwise the answer is the cold
+/// [`solve_trim`]'s, so a warm start never reports "no trim" or "unstable" on its own.
+/// When the stable equilibria of `v` are the continuations of the starts this is the
+/// cold solver's equilibrium to its tolerance (the last digits may differ, as Newton
+/// converges from a different point); the uncertainty study's test checks that on
+/// perturbed tables. It can differ from the cold answer only when the cold scan finds a
+/// second, faster stable equilibrium that no start leads to; its `passively_stable`
+/// then still agrees with the cold answer's.
+pub fn solve_trim_warm(
+    v: &Vehicle,
+    duty_pct: f64,
+    starts: &[(f64, f64)],
+) -> Result<TrimPoint, TrimError> {
+    let duty_axis = &v.aero.table().axes()[0];
+    let inside = duty_pct >= duty_axis.min() && duty_pct <= duty_axis.max();
+    if inside {
+        let mut found: Vec<TrimPoint> = Vec::new();
+        for &(a0, s0) in starts {
+            if let Some((a, s)) = newton(v, duty_pct, a0, s0) {
+                let dup = found
+                    .iter()
+                    .any(|p| (p.aoa_rad - a).abs() < 1e-6 && (p.airspeed_mps - s).abs() < 1e-6);
+                if !dup {
+                    found.push(build_point(v, duty_pct, a, s));
+                }
+            }
+        }
+        if let Some(best) = found
+            .into_iter()
+            .filter(|p| p.passively_stable)
+            .max_by(|a, b| a.airspeed_mps.total_cmp(&b.airspeed_mps))
+        {
+            return Ok(best);
+        }
+    }
+    solve_trim(v, duty_pct)
+}
+
 fn newton(v: &Vehicle, duty: f64, mut a: f64, mut s: f64) -> Option<(f64, f64)> {
     let axes = v.aero.table().axes();
     let inside = |a: f64, s: f64| {

@@ -19,8 +19,11 @@
 //!    report's initial condition for 15 s through [`fly_all`], the only function that
 //!    flies, and take the steady state as the mean of the last 3 s
 //!    ([`crate::studies::sweep::steady_state`], as `reproduce` does).
-//! 4. **Trim** every model at every duty ([`solve_trim`]) and count the passively stable
-//!    trims.
+//! 4. **Trim** every model at every duty and count the passively stable trims: the
+//!    nominal model by [`solve_trim`] (a scan of the grid, then Newton), the perturbed
+//!    ones warm-started from the nominal's equilibria at the same duty
+//!    ([`solve_trim_warm`]: the same Newton iteration and tolerance, falling back to the
+//!    cold scan when no stable equilibrium is found that way).
 //! 5. **Summarise** per duty: mean and 5 and 95 % quantiles of the steady airspeed,
 //!    angle of attack and pitch over the flights that finished, settled and stayed in
 //!    the grid; the flights that failed, did not settle or looked up outside the grid
@@ -35,7 +38,9 @@ use rayon::prelude::*;
 use serde::Serialize;
 use thiserror::Error;
 
+use crate::analysis::trim::find_equilibria;
 use crate::analysis::trim::solve_trim;
+use crate::analysis::trim::solve_trim_warm;
 use crate::integrate::Integrator;
 use crate::limits::human_count;
 use crate::limits::MAX_UNCERTAINTY_SAMPLES;
@@ -358,10 +363,12 @@ pub fn fly_all(
         .iter()
         .map(|&(m, duty_pct)| BatchVehicle::new(m, duty_pct, initial))
         .collect();
+    let threads = rayon::current_num_threads().clamp(1, crate::limits::MAX_THREADS);
     let bcfg = BatchConfig {
         duration_s: cfg.duration_s,
         step_s: h,
-        threads: rayon::current_num_threads().clamp(1, crate::limits::MAX_THREADS),
+        threads,
+        chunk_size: balanced_chunk(n, threads),
         math,
         max_airspeed_mps: cfg.max_airspeed_mps,
         max_pitch_rate_radps: cfg.max_pitch_rate_radps,
@@ -420,6 +427,47 @@ pub fn fly_all(
                     st.event_t_s().unwrap_or(f64::NAN)
                 )),
             },
+        })
+        .collect()
+}
+
+/// A chunk size for `n` vehicles on `threads` threads: about eight chunks a thread, a
+/// whole number of the kernel's 64-vehicle blocks, so the threads finish together (the
+/// engine's default of 1,024 cuts the study's 7,007 vehicles into seven chunks, four on
+/// one thread and three on the other). The engine's results do not depend on it.
+fn balanced_chunk(n: usize, threads: usize) -> usize {
+    let per = n.div_ceil(threads * 8).max(1);
+    (per.div_ceil(64) * 64).min(crate::limits::MAX_BATCH_VEHICLES)
+}
+
+/// The passive stability of every model's trim at every duty, model-major (as the
+/// study's jobs): `None` where there is no trim. Model 0 (the nominal) is trimmed cold
+/// ([`solve_trim`], a scan of the grid); every other model is warm-started from the
+/// nominal's equilibria at the same duty ([`solve_trim_warm`], which falls back to the
+/// cold scan when it finds no stable equilibrium), about 300 times fewer look-ups. Each
+/// result is a pure function of (model, duty, nominal), so it is the same on any number
+/// of threads.
+fn trim_stability(vehicles: &[Vehicle], duties: &[f64]) -> Vec<Option<bool>> {
+    let starts: Vec<Vec<(f64, f64)>> = duties
+        .par_iter()
+        .map(|&d| {
+            find_equilibria(&vehicles[0], d)
+                .iter()
+                .map(|p| (p.aoa_rad, p.airspeed_mps))
+                .collect()
+        })
+        .collect();
+    let nd = duties.len();
+    (0..vehicles.len() * nd)
+        .into_par_iter()
+        .map(|j| {
+            let (m, k) = (j / nd, j % nd);
+            let t = if m == 0 {
+                solve_trim(&vehicles[0], duties[k])
+            } else {
+                solve_trim_warm(&vehicles[m], duties[k], &starts[k])
+            };
+            t.ok().map(|t| t.passively_stable)
         })
         .collect()
 }
@@ -668,10 +716,7 @@ pub fn run_uncertainty(
         opts.math,
         progress,
     );
-    let stable: Vec<Option<bool>> = jobs
-        .par_iter()
-        .map(|&(m, d)| solve_trim(&vehicles[m], d).ok().map(|t| t.passively_stable))
-        .collect();
+    let stable = trim_stability(&vehicles, duties);
     let nd = duties.len();
     let nominal_ends: Vec<FlightEnd> = ends[..nd].to_vec();
 
@@ -776,6 +821,70 @@ mod tests {
         assert_eq!(format!("{a:?}"), format!("{b:?}"));
         assert!(a.duties.iter().all(|d| d.in_band == 5), "{:?}", a.duties);
         assert_eq!(a.flights.len(), 10);
+    }
+
+    #[test]
+    fn val_warm_trims_are_the_cold_trims_on_perturbed_tables() {
+        let (m, u) = bundled();
+        let raw = m.raw.as_ref().unwrap();
+        let nominal = Vehicle {
+            body: m.body,
+            aero: m.aero.clone(),
+        };
+        let duties = report_duties_pct();
+        let starts: Vec<Vec<(f64, f64)>> = duties
+            .iter()
+            .map(|&d| {
+                find_equilibria(&nominal, d)
+                    .iter()
+                    .map(|p| (p.aoa_rad, p.airspeed_mps))
+                    .collect()
+            })
+            .collect();
+        assert!(starts.iter().all(|s| !s.is_empty()), "{starts:?}");
+        let (mut compared, mut stable, mut largest) = (0, 0, 0.0f64);
+        // The standard deviations are far wider than the mean's errors: a hard case.
+        for (spread, method) in [
+            (Spread::Sem, Method::Independent),
+            (Spread::Std, Method::Independent),
+            (Spread::Std, Method::Correlated),
+        ] {
+            let sig = CellSigmas::of(&u, spread, raw).unwrap();
+            let mut rng = rand_pcg::Pcg64::seed_from_u64(5);
+            for _ in 0..25 {
+                let p = perturb(raw, &sig, method, &mut rng);
+                let Ok(aero) =
+                    AeroModel::from_raw(&p, &m.corrections, &m.body, m.interpolation, m.policies)
+                else {
+                    continue;
+                };
+                let v = Vehicle { body: m.body, aero };
+                for (k, &d) in duties.iter().enumerate() {
+                    let cold = solve_trim(&v, d);
+                    let warm = solve_trim_warm(&v, d, &starts[k]);
+                    match (&cold, &warm) {
+                        (Ok(c), Ok(w)) => {
+                            assert_eq!(c.passively_stable, w.passively_stable, "{spread:?} {d} %");
+                            let diff = (c.aoa_rad - w.aoa_rad)
+                                .abs()
+                                .max((c.airspeed_mps - w.airspeed_mps).abs());
+                            assert!(
+                                diff < 1e-9,
+                                "{spread:?} {method:?} {d} %: cold {c:?}, warm {w:?}"
+                            );
+                            assert!(w.residual < 1e-9);
+                            largest = largest.max(diff);
+                            compared += 1;
+                            stable += c.passively_stable as u32;
+                        }
+                        (Err(_), Err(_)) => compared += 1,
+                        _ => panic!("{spread:?} {method:?} {d} %: cold {cold:?}, warm {warm:?}"),
+                    }
+                }
+            }
+        }
+        assert!(compared >= 400 && stable >= 300, "{compared} {stable}");
+        eprintln!("{compared} trims compared, {stable} stable, largest difference {largest:e}");
     }
 
     #[test]
