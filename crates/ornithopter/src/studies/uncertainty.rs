@@ -396,9 +396,13 @@ pub fn fly_all(
             return fail_all(e.to_string());
         }
         done_steps = k;
-        for (i, w) in acc.iter_mut().enumerate() {
-            w.add(&batch.state(i));
-        }
+        // Each window is its own sum, so the threads split them without changing a bit;
+        // one thread here cost as much as a sixth of the flights' wall time at the end.
+        let b = &batch;
+        acc.par_iter_mut()
+            .with_min_len(512)
+            .enumerate()
+            .for_each(|(i, w)| w.add(&b.state(i)));
         if j % every == 0 {
             progress((n as f64 * k as f64 / n_steps as f64) as u64);
         }
