@@ -268,16 +268,7 @@ fn read_spec3d(path: &Path, duty: (f64, f64), models: &[Vehicle3d]) -> Result<Ve
 /// `ornithopter batch --body 3d`.
 pub fn run(a: BatchArgs) -> Result<()> {
     let spec = a.spec.is_some();
-    checks::unused(
-        "record-every-s",
-        a.record_every_s.is_some(),
-        "with --body 3d (trajectories are recorded for the sagittal body only)",
-    )?;
-    checks::unused(
-        "trajectories",
-        a.trajectories.is_some(),
-        "with --body 3d (trajectories are recorded for the sagittal body only)",
-    )?;
+    crate::batch_cmd::record_flags(&a)?;
     checks::unused(
         "vehicles",
         a.vehicles.is_some() && spec,
@@ -312,6 +303,7 @@ pub fn run(a: BatchArgs) -> Result<()> {
         );
     }
     let threads = checks::threads(a.threads)?;
+    let every = crate::batch_cmd::record_steps(&a, h)?;
     let n_steps = (a.duration_s / h).round();
     if let Some(n) = a.vehicles {
         if n == 0 || n > MAX_BATCH_VEHICLES {
@@ -359,6 +351,7 @@ pub fn run(a: BatchArgs) -> Result<()> {
             human_count(MAX_BATCH_VEHICLE_STEPS)
         );
     }
+    crate::batch_cmd::check_recorded_samples(&a, every, n_steps as u64, n)?;
     let cfg = Batch3dConfig {
         threads,
         math: match a.math {
@@ -378,14 +371,38 @@ pub fn run(a: BatchArgs) -> Result<()> {
         ProgressStyle::with_template("batch 3d [{bar:30}] {pos}/{len} steps {elapsed_precise}")
             .expect("static template"),
     );
-    // Pieces of 250 steps: the bar moves, and the flight is the same however it is cut
-    // (the engine's tests check it).
+    // Pieces of at most 250 steps (or the record interval): the bar moves, and the
+    // flight is the same however it is cut (the engine's tests check it).
+    let snapshot = |b: &Batch3d, i: usize, t_s: f64| Snapshot {
+        t_s,
+        x: b.state(i),
+        heading_ref_rad: b.heading_ref_rad(i),
+        input: b.input(i),
+    };
+    let mut traj: Option<Vec<Vec<Snapshot>>> =
+        every.map(|_| (0..n).map(|i| vec![snapshot(&batch, i, 0.0)]).collect());
     let mut done = 0u64;
+    let mut since_record = 0u64;
     while done < n_steps {
         let k = 250.min(n_steps - done);
+        let k = match every {
+            Some(e) => k.min(e - since_record),
+            None => k,
+        };
         batch.step(k, done as f64 * h).context("batch")?;
         done += k;
+        since_record += k;
         pb.set_position(done);
+        if let (Some(e), Some(tr)) = (every, traj.as_mut()) {
+            if since_record == e || done == n_steps {
+                since_record = 0;
+                for (i, s) in tr.iter_mut().enumerate() {
+                    if batch.is_flying(i) {
+                        s.push(snapshot(&batch, i, done as f64 * h));
+                    }
+                }
+            }
+        }
     }
     pb.finish_and_clear();
     let elapsed = started.elapsed().as_secs_f64();
@@ -436,6 +453,36 @@ pub fn run(a: BatchArgs) -> Result<()> {
     file.write_all(body.as_bytes())
         .map_err(|e| write_err(e, &a.out))?;
     file.finish()?;
+    let mut written = vec![a.out.clone()];
+    if let (Some(path), Some(tr)) = (&a.trajectories, &traj) {
+        let mut f = crate::output::stream(path)?;
+        let mut body = format!("vehicle,{FLIGHT3D_CSV_HEADER}");
+        for (i, samples) in tr.iter().enumerate() {
+            let wind = vehicles[i].params.wind_world_mps.unwrap_or([0.0; 3]);
+            for s in samples {
+                // The same row as simulate3d's for this state, in the vehicle's own air.
+                let (_, aux) = models[0].derivative(&s.x, &s.input, wind, s.heading_ref_rad);
+                let sample = Sample3d {
+                    t_s: s.t_s,
+                    state: State3d::from_array(&s.x),
+                    input: s.input,
+                    aux,
+                };
+                use std::fmt::Write as _;
+                let _ = write!(body, "{i},");
+                flight3d_csv_row(&mut body, &sample);
+                if body.len() > 1 << 20 {
+                    f.write_all(body.as_bytes())
+                        .map_err(|e| write_err(e, path))?;
+                    body.clear();
+                }
+            }
+        }
+        f.write_all(body.as_bytes())
+            .map_err(|e| write_err(e, path))?;
+        f.finish()?;
+        written.push(path.clone());
+    }
     crate::output::commit()?;
     println!(
         "flew {n} 3-D vehicles for {} s ({} vehicle-steps, {} path, {threads} thread{}) in {elapsed:.3} s: {:.1} ns a vehicle-step; {frozen} frozen",
@@ -445,8 +492,18 @@ pub fn run(a: BatchArgs) -> Result<()> {
         if threads == 1 { "" } else { "s" },
         elapsed * 1e9 / work
     );
-    println!("wrote {}", a.out.display());
+    for p in written {
+        println!("wrote {}", p.display());
+    }
     Ok(())
+}
+
+/// One recorded sample of one vehicle: what a `simulate3d` row is computed from.
+struct Snapshot {
+    t_s: f64,
+    x: [f64; 13],
+    heading_ref_rad: f64,
+    input: Input3d,
 }
 
 /// `vehicle,status,event_t_s`, `simulate3d`'s columns, `out_of_grid_lookups`.

@@ -349,18 +349,8 @@ pub fn run(a: BatchArgs) -> Result<()> {
             "with --spec (its columns give the initial conditions)",
         )?;
     }
-    checks::unused(
-        "trajectories",
-        a.trajectories.is_some() && a.record_every_s.is_none(),
-        "without --record-every-s",
-    )?;
-    if a.record_every_s.is_some() && a.trajectories.is_none() {
-        bail!("--record-every-s needs --trajectories FILE.csv to write them to");
-    }
+    record_flags(&a)?;
     crate::output::require_ext(&a.out, "csv", "out")?;
-    if let Some(t) = &a.trajectories {
-        crate::output::require_ext(t, "csv", "trajectories")?;
-    }
     checks::positive("duration-s", a.duration_s)?;
     let h = BatchConfig::default().step_s;
     if a.duration_s < h {
@@ -370,16 +360,7 @@ pub fn run(a: BatchArgs) -> Result<()> {
         );
     }
     let threads = checks::threads(a.threads)?;
-    let every = match a.record_every_s {
-        Some(r) => {
-            checks::positive("record-every-s", r)?;
-            if r < h * (1.0 - 1e-9) {
-                bail!("--record-every-s {r} is shorter than the step, {h} s: rows are recorded on steps");
-            }
-            Some(((r / h).round() as u64).max(1))
-        }
-        None => None,
-    };
+    let every = record_steps(&a, h)?;
     let n_steps = (a.duration_s / h).round();
     // Counts before anything is read: from the flag, or bounded by the file's rows.
     if let Some(n) = a.vehicles {
@@ -421,18 +402,7 @@ pub fn run(a: BatchArgs) -> Result<()> {
             human_count(MAX_BATCH_VEHICLE_STEPS)
         );
     }
-    if let Some(e) = every {
-        let samples = ((n_steps as u64 / e) as f64 + 2.0) * n as f64;
-        if samples > MAX_BATCH_RECORDED_SAMPLES {
-            bail!(
-                "--record-every-s {} for {n} vehicles over {} s is {} samples; the limit is {} (limits::MAX_BATCH_RECORDED_SAMPLES, docs/limits.md): record less often or fewer vehicles",
-                fmt_value(a.record_every_s.unwrap_or(0.0)),
-                fmt_value(a.duration_s),
-                human_count(samples),
-                human_count(MAX_BATCH_RECORDED_SAMPLES)
-            );
-        }
-    }
+    check_recorded_samples(&a, every, n_steps as u64, n)?;
     let model = Vehicle {
         body: m.body,
         aero: m.aero.clone(),
@@ -569,6 +539,59 @@ pub fn run(a: BatchArgs) -> Result<()> {
     );
     for p in written {
         println!("wrote {}", p.display());
+    }
+    Ok(())
+}
+
+/// `--record-every-s` and `--trajectories` come together, and the file is a CSV.
+pub(crate) fn record_flags(a: &BatchArgs) -> Result<()> {
+    checks::unused(
+        "trajectories",
+        a.trajectories.is_some() && a.record_every_s.is_none(),
+        "without --record-every-s",
+    )?;
+    if a.record_every_s.is_some() && a.trajectories.is_none() {
+        bail!("--record-every-s needs --trajectories FILE.csv to write them to");
+    }
+    if let Some(t) = &a.trajectories {
+        crate::output::require_ext(t, "csv", "trajectories")?;
+    }
+    Ok(())
+}
+
+/// The record interval in steps of `h` s, if recording.
+pub(crate) fn record_steps(a: &BatchArgs, h: f64) -> Result<Option<u64>> {
+    match a.record_every_s {
+        Some(r) => {
+            checks::positive("record-every-s", r)?;
+            if r < h * (1.0 - 1e-9) {
+                bail!("--record-every-s {r} is shorter than the step, {h} s: rows are recorded on steps");
+            }
+            Ok(Some(((r / h).round() as u64).max(1)))
+        }
+        None => Ok(None),
+    }
+}
+
+/// The recorded samples (the start, every `every` steps and the end, for every vehicle)
+/// within `limits::MAX_BATCH_RECORDED_SAMPLES`.
+pub(crate) fn check_recorded_samples(
+    a: &BatchArgs,
+    every: Option<u64>,
+    n_steps: u64,
+    n: usize,
+) -> Result<()> {
+    if let Some(e) = every {
+        let samples = ((n_steps / e) as f64 + 2.0) * n as f64;
+        if samples > MAX_BATCH_RECORDED_SAMPLES {
+            bail!(
+                "--record-every-s {} for {n} vehicles over {} s is {} samples; the limit is {} (limits::MAX_BATCH_RECORDED_SAMPLES, docs/limits.md): record less often or fewer vehicles",
+                fmt_value(a.record_every_s.unwrap_or(0.0)),
+                fmt_value(a.duration_s),
+                human_count(samples),
+                human_count(MAX_BATCH_RECORDED_SAMPLES)
+            );
+        }
     }
     Ok(())
 }

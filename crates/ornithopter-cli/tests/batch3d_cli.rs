@@ -207,14 +207,16 @@ fn regress_flags_that_do_nothing_for_the_3d_body_are_errors() {
         "2",
         "--duty-pct",
         "80",
-        "--record-every-s",
-        "0.1",
         "--trajectories",
         s(&d.join("t.csv")),
         "--out",
         s(&out),
     ]);
-    refused(&o, &["--record-every-s does nothing with --body 3d"]);
+    refused(
+        &o,
+        &["--trajectories does nothing without --record-every-s"],
+    );
+    assert!(!out.exists() && !d.join("t.csv").exists());
     let spec = d.join("v.csv");
     std::fs::write(&spec, "duty_pct\n85\n").unwrap();
     let o = run(&[
@@ -240,4 +242,70 @@ fn regress_flags_that_do_nothing_for_the_3d_body_are_errors() {
     ]);
     refused(&o, &["4d"]);
     assert!(!out.exists());
+}
+
+#[test]
+fn val_trajectories_on_the_exact_path_are_simulate3d_rows() {
+    let d = scratch("traj");
+    let spec = d.join("vehicles.csv");
+    std::fs::write(&spec, "duty_pct,heading_command_deg\n85,30\n95,0\n").unwrap();
+    let (out, traj) = (d.join("final.csv"), d.join("traj.csv"));
+    let o = run(&[
+        "batch",
+        "--body",
+        "3d",
+        "--spec",
+        s(&spec),
+        "--duration-s",
+        "1",
+        "--record-every-s",
+        "0.25",
+        "--trajectories",
+        s(&traj),
+        "--math",
+        "exact",
+        "--out",
+        s(&out),
+    ]);
+    ok(&o);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        stdout.contains(&format!("wrote {}", traj.display())),
+        "{stdout}"
+    );
+    let text = std::fs::read_to_string(&traj).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(
+        lines[0],
+        "vehicle,t_s,x_m,y_m,z_m,roll_deg,pitch_deg,heading_deg,u_mps,v_mps,w_mps,p_dps,q_dps,r_dps,airspeed_mps,aoa_deg,sideslip_deg,duty_pct,heading_command_deg,elevator_deg"
+    );
+    // The start, every 0.25 s and the end: five rows a vehicle.
+    assert_eq!(lines.len(), 1 + 2 * 5);
+    for (i, (duty, cmd)) in [("85", "30"), ("95", "0")].iter().enumerate() {
+        let single = d.join(format!("single{i}.csv"));
+        ok(&run(&[
+            "simulate3d",
+            "--duty-pct",
+            duty,
+            "--heading-command-deg",
+            cmd,
+            "--duration-s",
+            "1",
+            "--record-every-s",
+            "0.25",
+            "--out",
+            s(&single),
+        ]));
+        let st = std::fs::read_to_string(&single).unwrap();
+        let want: Vec<&str> = st.lines().skip(1).collect();
+        let got: Vec<String> = lines[1 + 5 * i..1 + 5 * (i + 1)]
+            .iter()
+            .map(|l| {
+                let (v, rest) = l.split_once(',').unwrap();
+                assert_eq!(v, i.to_string());
+                rest.to_string()
+            })
+            .collect();
+        assert_eq!(got, want, "vehicle {i}");
+    }
 }
