@@ -109,16 +109,18 @@ impl Uniform {
     /// `(cell index, fraction, outside)` as doubles, branch-free.
     #[inline(always)]
     fn locate(&self, x: f64) -> (f64, f64, f64) {
-        let outside = !(x >= self.lo && x <= self.hi);
-        let xc = if outside && !self.extrapolate {
-            if x > self.hi {
-                self.hi
-            } else {
-                self.lo
-            }
-        } else {
+        let inside = x >= self.lo && x <= self.hi;
+        // Clamped to the axis (a NaN to `lo`), as three selects on doubles: the same
+        // values as clamping only the outside points, without mixing boolean widths
+        // (which cost the vector code pack and shift instructions).
+        let clamped = if x > self.hi {
+            self.hi
+        } else if x >= self.lo {
             x
+        } else {
+            self.lo
         };
+        let xc = if self.extrapolate { x } else { clamped };
         let u = (xc - self.x0) * self.inv;
         let uc = if u <= 0.0 {
             0.0
@@ -132,7 +134,7 @@ impl Uniform {
         // then step down where rounding went up.
         let rounded = (uc + SHIFTER) - SHIFTER;
         let idx = if rounded > uc { rounded - 1.0 } else { rounded };
-        (idx, u - idx, if outside { 1.0 } else { 0.0 })
+        (idx, u - idx, if inside { 0.0 } else { 1.0 })
     }
 }
 
@@ -431,6 +433,7 @@ fn run_block<const B: usize, const FMA: bool, const EXACT: bool>(
     let mut flagged = false;
     let mut trig: [Trig<B>; 4] = [[[0.0; B]; 2]; 4];
     let mut th = [0.0; B];
+    sin_cos_lanes::<B, FMA, EXACT>(&y[4], &mut trig[0]);
     for step in 0..s.n_steps {
         if flagged {
             err.fill(0);
@@ -441,8 +444,9 @@ fn run_block<const B: usize, const FMA: bool, const EXACT: bool>(
         // q is the previous stage's state), so its sine and cosine are computed a stage
         // ahead: for a single vehicle two independent trigonometry chains overlap,
         // shortening the step's latency; the values (and bits) are the same as computed
-        // in place. Stage 2's theta is y + h/2 q (k1's theta component is q itself).
-        sin_cos_lanes::<B, FMA, EXACT>(&y[4], &mut trig[0]);
+        // in place. Stage 1's (the step's start) was computed during the previous
+        // step's last stage (below); stage 2's theta is y + h/2 q (k1's theta component
+        // is q itself).
         for i in 0..B {
             th[i] = fmadd::<FMA>(half, y[5][i], y[4][i]);
         }
@@ -482,6 +486,14 @@ fn run_block<const B: usize, const FMA: bool, const EXACT: bool>(
                 k1[n][i] += 2.0 * (k2[n][i] + kk[n][i]);
             }
         }
+        // The next step's theta, y + h/6 (k1 + 2 (k2 + k3) + k4), with k4's theta
+        // component stage 4's q: the same expression as the step's result below, so the
+        // same bits. A lane that freezes in this step keeps its old state, and its
+        // stages from then on are discarded, so its stale sine does not matter.
+        for i in 0..B {
+            th[i] = fmadd::<FMA>(sixth, k1[4][i] + tmp[5][i], y[4][i]);
+        }
+        sin_cos_lanes::<B, FMA, EXACT>(&th, &mut trig[0]);
         flagged |= derivative::<B, FMA, EXACT>(
             lk, &c, &tmp, &trig[3], &mut kk, &mut sc, &mut err, &mut cnt,
         );
