@@ -6,9 +6,9 @@
 //! valgrind --tool=callgrind target/release/examples/batch_probe 1000 200 auto
 //! ```
 //!
-//! Arguments: vehicles N, RK4 steps S, math (`auto`, `baseline`, `exact`, `single`).
-//! Instructions a vehicle-step = (total - the same run with S = 0) / (N S). `single`
-//! flies one vehicle S steps with `sim::batch::step_single_fast` instead of a batch.
+//! Arguments: vehicles N, RK4 steps S (one `step` call), math (`auto`, `baseline` or
+//! `exact`). Instructions a vehicle-step = (total - the same run with S = 0) / (N S).
+//! N = 1 is the fast single vehicle (a batch of one).
 
 use std::hint::black_box;
 use std::path::Path;
