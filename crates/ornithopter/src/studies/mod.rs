@@ -17,4 +17,5 @@ pub mod window;
 pub mod window3d;
 pub mod window3d_scenario;
 pub mod window_episode;
+pub mod window_loop;
 pub mod window_scenario;

@@ -83,15 +83,7 @@ where
     D: FnMut(u64, &mut rand_pcg::Pcg64) -> S,
     F: Fn(u64, &S) -> R + Sync + Send,
 {
-    let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
-    // Every sample is drawn, kept or not, so each index sees the same random numbers
-    // in every shard; only the kept ones are held.
-    let samples: Vec<(u64, S)> = (0..n)
-        .filter_map(|i| {
-            let s = draw(i, &mut rng);
-            keep(i).then_some((i, s))
-        })
-        .collect();
+    let samples = draw_samples_selected(n, seed, &mut draw, keep);
     let total = samples.len() as u64;
     let done = AtomicU64::new(0);
     let every = (total / 200).max(1);
@@ -112,6 +104,26 @@ where
     results.sort_by_key(|(i, _)| *i);
     progress(total);
     results
+}
+
+/// The draw of [`run_monte_carlo_selected`] on its own: all `n` samples in index order
+/// from one generator seeded with `seed`, the ones `keep` accepts returned with their
+/// index (for runners that fly the samples in chunks, as the window studies do).
+pub fn draw_samples_selected<S>(
+    n: u64,
+    seed: u64,
+    mut draw: impl FnMut(u64, &mut rand_pcg::Pcg64) -> S,
+    keep: &(dyn Fn(u64) -> bool + Sync),
+) -> Vec<(u64, S)> {
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
+    // Every sample is drawn, kept or not, so each index sees the same random numbers
+    // in every shard; only the kept ones are held.
+    (0..n)
+        .filter_map(|i| {
+            let s = draw(i, &mut rng);
+            keep(i).then_some((i, s))
+        })
+        .collect()
 }
 
 #[cfg(test)]

@@ -29,7 +29,12 @@ use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 
 use crate::random::gaussian;
+use crate::sim::batch::yaw::YawBatch;
+use crate::sim::batch::yaw::YawStepConstants;
 use crate::studies::shard::Shard;
+use crate::studies::window_loop::fly_in_chunks;
+use crate::studies::window_loop::LoopSchedule;
+use crate::studies::window_loop::StationLoop;
 
 use crate::control::guidance::estimate_pose;
 
@@ -481,13 +486,11 @@ pub struct WindowSim {
     pub guidance: PdGuidance,
     /// Inner step, s.
     pub dt_s: f64,
-    frame_every: u64,
-    guidance_every: u64,
-    camera_latency_steps: u64,
-    radio_latency_steps: u64,
-    lost_track_steps: u64,
-    max_steps: u64,
-    decay: f64,
+    /// Launches flown together in one chunk of the Monte Carlo studies (over the rayon
+    /// threads, each chunk on one [`YawBatch`]). Default 64; the outcomes do not depend
+    /// on it.
+    pub chunk_size: usize,
+    pub(crate) schedule: LoopSchedule,
 }
 
 fn check(
@@ -934,13 +937,15 @@ impl WindowSim {
             camera,
             guidance,
             dt_s: 1.0 / hz,
-            frame_every: steps(1.0 / c.frame_rate_hz).max(1),
-            guidance_every: steps(1.0 / g.rate_hz).max(1),
-            camera_latency_steps: steps(c.latency_s),
-            radio_latency_steps: steps(g.radio_latency_s),
-            lost_track_steps: steps(c.lost_track_timeout_s),
-            max_steps: steps(st.max_flight_s).max(1),
-            decay: (-1.0 / (hz * v.r_s)).exp(),
+            chunk_size: 64,
+            schedule: LoopSchedule {
+                frame_every: steps(1.0 / c.frame_rate_hz).max(1),
+                guidance_every: steps(1.0 / g.rate_hz).max(1),
+                camera_latency_steps: steps(c.latency_s),
+                radio_latency_steps: steps(g.radio_latency_s),
+                lost_track_steps: steps(c.lost_track_timeout_s),
+                max_steps: steps(st.max_flight_s).max(1),
+            },
         })
     }
 
@@ -1002,122 +1007,50 @@ impl WindowSim {
     }
 
     /// Flies one launch. `rng` supplies pixel noise (`None`: noise-free). If `record` is
-    /// given, every inner step is appended to it.
+    /// given, every inner step is appended to it. This is [`Flight2d`] with the exact
+    /// step of [`YawBatch::step_one`]; the Monte Carlo studies drive many of them over
+    /// one [`YawBatch`].
     pub fn fly(
         &self,
         launch: &Launch,
-        mut rng: Option<&mut rand_pcg::Pcg64>,
+        rng: Option<&mut rand_pcg::Pcg64>,
         mut record: Option<&mut Vec<TrajectoryPoint>>,
     ) -> Outcome {
-        let sc = &self.scenario;
-        let v = &sc.vehicle;
-        let limit = v.turn_limit();
-        let max_rate = limit.max_rate_radps(launch.speed_mps);
-        let model = YawModel {
-            heading: HeadingModel { k: v.k, r_s: v.r_s },
-            speed_mps: launch.speed_mps,
-            max_rate_radps: max_rate,
-        };
-        let dt = self.dt_s;
-        let k_gain = v.k;
-        let r_s = v.r_s;
-        let sat_gap = max_rate * r_s;
-        let step_len = launch.speed_mps * dt;
-        let noise_px = sc.camera.pixel_noise_std_px;
-        let mut guidance = self.guidance;
-        guidance.reset();
-
-        let mut s = YawState {
-            x_m: launch.x_m,
-            y_m: launch.y_m,
-            heading_rad: launch.heading_rad,
-        };
-        let mut command = launch.heading_rad / k_gain;
-        // Frames and commands in flight. Latencies are short against the periods, so
-        // these stay at one or two entries.
-        let mut frames: std::collections::VecDeque<(u64, f64, f64)> = Default::default();
-        let mut commands: std::collections::VecDeque<(u64, f64)> = Default::default();
-        let mut latest: Option<(f64, f64)> = None;
-        let mut used_capture = f64::NEG_INFINITY;
-        let mut lost_since: Option<(u64, f64, f64)> = None;
-        for k in 0..self.max_steps {
-            let t = k as f64 * dt;
-            if k % self.frame_every == 0 {
-                match self.camera.project_px(s.x_m, s.y_m) {
-                    Some(u) if self.camera.column_in_image(u) => {
-                        lost_since = None;
-                        let u = match rng.as_deref_mut() {
-                            Some(r) if noise_px > 0.0 => u + noise_px * gaussian(r),
-                            _ => u,
-                        };
-                        frames.push_back((k + self.camera_latency_steps, u, t));
-                    }
-                    _ => {
-                        let (k0, x0, y0) = *lost_since.get_or_insert((k, s.x_m, s.y_m));
-                        if k - k0 >= self.lost_track_steps {
-                            return Outcome::LeftView {
-                                time_s: k0 as f64 * dt,
-                                x_m: x0,
-                                y_m: y0,
-                            };
-                        }
-                    }
-                }
-            }
-            while frames.front().is_some_and(|f| f.0 <= k) {
-                let (_, u, tc) = frames.pop_front().unwrap_or_default();
-                latest = Some((u, tc));
-            }
-            if k % self.guidance_every == 0 {
-                if let Some((u, tc)) = latest {
-                    if tc > used_capture {
-                        used_capture = tc;
-                        let cmd = guidance.update(&estimate_pose(&self.camera, u, tc));
-                        commands.push_back((k + self.radio_latency_steps, cmd));
-                    }
-                }
-            }
-            while commands.front().is_some_and(|c| c.0 <= k) {
-                command = commands.pop_front().map(|c| c.1).unwrap_or(command);
-            }
+        let c = self.step_constants(launch);
+        let mut flight = Flight2d::new(self, launch, rng);
+        let mut s = flight.initial_state();
+        loop {
+            let command = match flight.before_step(&s) {
+                Ok(command) => command,
+                Err(o) => return o,
+            };
             if let Some(rec) = record.as_deref_mut() {
                 rec.push(TrajectoryPoint {
-                    time_s: t,
+                    time_s: flight.time_s(),
                     x_m: s.x_m,
                     y_m: s.y_m,
                     heading_rad: s.heading_rad,
                     command_rad: command,
                 });
             }
-            // Inlined exact step (see dynamics::yaw): the precomputed decay covers the
-            // common unsaturated case without an exp().
-            let target = k_gain * command;
-            let gap = target - s.heading_rad;
-            let th1 = if gap.abs() <= sat_gap {
-                target - gap * self.decay
-            } else {
-                model.heading_after(s.heading_rad, command, dt)
-            };
-            let half = 0.5 * (th1 - s.heading_rad);
-            let chord = if half.abs() < 1e-2 {
-                step_len * (1.0 - half * half * (1.0 / 6.0))
-            } else {
-                step_len * half.sin() / half
-            };
-            let (sm, cm) = (s.heading_rad + half).sin_cos();
-            let n = YawState {
-                x_m: s.x_m + chord * sm,
-                y_m: s.y_m + chord * cm,
-                heading_rad: th1,
-            };
-            if let Some(o) = self.end_of_step(t, &s, &n) {
+            let n = YawBatch::step_one(&c, &s, command);
+            if let Some(o) = flight.after_step(&s, &n) {
                 return o;
             }
             s = n;
         }
-        Outcome::Timeout {
-            time_s: self.max_steps as f64 * dt,
-        }
+    }
+
+    /// The exact step's constants for a launch (its speed; the scenario's lag, turn
+    /// limit and inner clock).
+    pub fn step_constants(&self, launch: &Launch) -> YawStepConstants {
+        let v = &self.scenario.vehicle;
+        YawStepConstants::new_unchecked(
+            HeadingModel { k: v.k, r_s: v.r_s },
+            v.turn_limit(),
+            launch.speed_mps,
+            v.inner_loop_hz,
+        )
     }
 
     /// How the flight ends in the inner step from `s` (at `t_s`) to `n`, if it does:
@@ -1154,6 +1087,165 @@ impl WindowSim {
         }
         None
     }
+}
+
+/// One 2-D flight as a state machine over the inner clock: the station's camera frames,
+/// latencies and lost-track timeout ([`StationLoop`], shared with the 3-D study), the
+/// P-D heading law, the held command and the end conditions; everything but the
+/// vehicle's step. A driver alternates [`Flight2d::before_step`] (which gives the
+/// command to hold), one step of the vehicle and [`Flight2d::after_step`], until one of
+/// them returns the outcome.
+#[derive(Debug, Clone)]
+pub struct Flight2d<'a, R> {
+    sim: &'a WindowSim,
+    station: StationLoop<f64, f64, (f64, f64)>,
+    guidance: PdGuidance,
+    command_rad: f64,
+    rng: Option<R>,
+    initial: YawState,
+    k: u64,
+}
+
+impl<'a, R: Rng> Flight2d<'a, R> {
+    /// The flight of `launch` before its first step; `rng` supplies the pixel noise
+    /// (`None`: noise-free).
+    pub fn new(sim: &'a WindowSim, launch: &Launch, rng: Option<R>) -> Self {
+        let mut guidance = sim.guidance;
+        guidance.reset();
+        Self {
+            sim,
+            station: StationLoop::new(),
+            guidance,
+            command_rad: launch.heading_rad / sim.scenario.vehicle.k,
+            rng,
+            initial: YawState {
+                x_m: launch.x_m,
+                y_m: launch.y_m,
+                heading_rad: launch.heading_rad,
+            },
+            k: 0,
+        }
+    }
+
+    /// The state at launch.
+    pub fn initial_state(&self) -> YawState {
+        self.initial
+    }
+
+    /// The heading command held before the first command arrives, rad.
+    pub fn command_rad(&self) -> f64 {
+        self.command_rad
+    }
+
+    /// Time at the start of the next inner step, s.
+    pub fn time_s(&self) -> f64 {
+        self.k as f64 * self.sim.dt_s
+    }
+
+    /// The station's work before the next inner step with the vehicle at `s`: camera
+    /// frame, guidance, arrived commands. Returns the heading command to hold over the
+    /// step, rad, or the outcome if the camera lost the vehicle for the timeout.
+    pub fn before_step(&mut self, s: &YawState) -> Result<f64, Outcome> {
+        let sim = self.sim;
+        let cam = &sim.camera;
+        let noise_px = sim.scenario.camera.pixel_noise_std_px;
+        let k = self.k;
+        let rng = &mut self.rng;
+        let guidance = &mut self.guidance;
+        let arrived = self.station.before_step(
+            &sim.schedule,
+            k,
+            k as f64 * sim.dt_s,
+            || {
+                let u = cam
+                    .project_px(s.x_m, s.y_m)
+                    .filter(|&u| cam.column_in_image(u))?;
+                Some(match rng.as_mut() {
+                    Some(r) if noise_px > 0.0 => u + noise_px * gaussian(r),
+                    _ => u,
+                })
+            },
+            || (s.x_m, s.y_m),
+            |u, tc| guidance.update(&estimate_pose(cam, u, tc)),
+        );
+        match arrived {
+            Ok(Some(c)) => self.command_rad = c,
+            Ok(None) => {}
+            Err((k0, (x0, y0))) => {
+                return Err(Outcome::LeftView {
+                    time_s: k0 as f64 * sim.dt_s,
+                    x_m: x0,
+                    y_m: y0,
+                })
+            }
+        }
+        Ok(self.command_rad)
+    }
+
+    /// Ends the inner step that took the vehicle from `s` to `n`: the outcome if the
+    /// flight ended in it (window plane, wall) or reached the time limit.
+    pub fn after_step(&mut self, s: &YawState, n: &YawState) -> Option<Outcome> {
+        if let Some(o) = self.sim.end_of_step(self.time_s(), s, n) {
+            return Some(o);
+        }
+        self.k += 1;
+        let max = self.sim.schedule.max_steps;
+        (self.k >= max).then_some(Outcome::Timeout {
+            time_s: max as f64 * self.sim.dt_s,
+        })
+    }
+}
+
+/// Flies launches (each with its pixel-noise seed, `None`: noise-free) in lockstep on
+/// one [`YawBatch`]: every flight still flying takes its station step, then the batch
+/// steps them all, then each checks its end. The outcomes, in order, are
+/// [`WindowSim::fly`]'s exactly.
+pub fn fly_batch(sim: &WindowSim, launches: &[(Launch, Option<u64>)]) -> Vec<Outcome> {
+    let mut flights: Vec<_> = launches
+        .iter()
+        .map(|(l, seed)| Flight2d::new(sim, l, seed.map(rand_pcg::Pcg64::seed_from_u64)))
+        .collect();
+    let mut batch = YawBatch::new(
+        &launches
+            .iter()
+            .zip(&flights)
+            .map(|((l, _), f)| (sim.step_constants(l), f.initial_state(), f.command_rad()))
+            .collect::<Vec<_>>(),
+    );
+    // A flight that runs to the time limit ends with a timeout, so every slot is set
+    // before the loop ends; the placeholder is never returned.
+    let mut out: Vec<Outcome> = vec![Outcome::Timeout { time_s: 0.0 }; launches.len()];
+    let mut before: Vec<YawState> = (0..batch.len()).map(|i| batch.state(i)).collect();
+    let mut flying: Vec<usize> = (0..launches.len()).collect();
+    while !flying.is_empty() {
+        flying.retain(|&i| {
+            let s = batch.state(i);
+            match flights[i].before_step(&s) {
+                Ok(c) => {
+                    batch.set_command(i, c);
+                    before[i] = s;
+                    true
+                }
+                Err(o) => {
+                    out[i] = o;
+                    false
+                }
+            }
+        });
+        batch.set_flying(&flying);
+        batch.step();
+        flying.retain(
+            |&i| match flights[i].after_step(&before[i], &batch.state(i)) {
+                Some(o) => {
+                    out[i] = o;
+                    false
+                }
+                None => true,
+            },
+        );
+        batch.set_flying(&flying);
+    }
+    out
 }
 
 /// Success statistics of one Monte Carlo cell.
@@ -1235,7 +1327,7 @@ pub fn success_map_selected(
     );
     let n = cells.len() as u64 * opts.trials;
     let trials = opts.trials;
-    let outcomes = crate::studies::montecarlo::run_monte_carlo_selected(
+    let samples = crate::studies::montecarlo::draw_samples_selected(
         n,
         opts.seed,
         |i, rng| {
@@ -1250,13 +1342,24 @@ pub fn success_map_selected(
                 noise_seed: rng.random::<u64>(),
             }
         },
-        |_, t: &Trial| {
-            let mut rng = rand_pcg::Pcg64::seed_from_u64(t.noise_seed);
-            (t.cell, sim.fly(&t.launch, Some(&mut rng), None))
-        },
         &|i| keep((i / trials) as usize),
+    );
+    let flown = fly_in_chunks(
+        &samples,
+        sim.chunk_size,
+        |c| {
+            let launches: Vec<_> = c
+                .iter()
+                .map(|(_, t)| (t.launch, Some(t.noise_seed)))
+                .collect();
+            fly_batch(sim, &launches)
+        },
         progress,
     );
+    let outcomes = samples
+        .iter()
+        .zip(flown)
+        .map(|((i, t), o)| (*i, (t.cell, o)));
     // Every kept cell is listed, even with no trials (as the whole map lists all).
     let mut out: Vec<Option<CellResult>> = cells
         .iter()
@@ -1333,7 +1436,7 @@ pub fn protocol_trials_selected(
     seed: u64,
     keep: &(dyn Fn(usize) -> bool + Sync),
 ) -> Vec<(usize, ProtocolTrial)> {
-    crate::studies::montecarlo::run_monte_carlo_selected(
+    let samples = crate::studies::montecarlo::draw_samples_selected(
         starts.len() as u64,
         seed,
         |i, rng| {
@@ -1341,20 +1444,31 @@ pub fn protocol_trials_selected(
             let launch = sim.perturb_launch(&sim.nominal_launch(x, y, 0.0), rng);
             (launch, rng.random::<u64>())
         },
-        |_, &(launch, noise_seed)| {
-            let mut noise = rand_pcg::Pcg64::seed_from_u64(noise_seed);
-            ProtocolTrial {
-                launch,
-                outcome: sim.fly(&launch, Some(&mut noise), None),
-                noise_seed,
-            }
-        },
         &|i| keep(i as usize),
+    );
+    let flown = fly_in_chunks(
+        &samples,
+        sim.chunk_size,
+        |c| {
+            let launches: Vec<_> = c.iter().map(|(_, (l, s))| (*l, Some(*s))).collect();
+            fly_batch(sim, &launches)
+        },
         &|_| {},
-    )
-    .into_iter()
-    .map(|(i, t)| (i as usize, t))
-    .collect()
+    );
+    samples
+        .into_iter()
+        .zip(flown)
+        .map(|((i, (launch, noise_seed)), outcome)| {
+            (
+                i as usize,
+                ProtocolTrial {
+                    launch,
+                    outcome,
+                    noise_seed,
+                },
+            )
+        })
+        .collect()
 }
 
 /// Start points of the report's edge experiments: along both edges of the view, at
@@ -1533,6 +1647,64 @@ mod tests {
                 let p: Vec<ProtocolTrial> = p.into_iter().map(|(_, t)| t).collect();
                 assert_eq!(p, whole_p, "{count} shards, {threads} threads");
             }
+        }
+    }
+
+    /// Launches as the map draws them (heading range, launch noise, noise seeds).
+    fn map_launches(s: &WindowSim, grid_m: f64, trials: u64) -> Vec<(Launch, Option<u64>)> {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(11);
+        let st = &s.scenario.study;
+        let (h0, h1) = (
+            st.heading_min_deg.to_radians(),
+            st.heading_max_deg.to_radians(),
+        );
+        let mut out = Vec::new();
+        for (x, y) in s.start_cells(grid_m) {
+            for t in 0..trials {
+                let heading = h0 + (h1 - h0) * rng.random::<f64>();
+                let l = s.perturb_launch(&s.nominal_launch(x, y, heading), &mut rng);
+                // Every fourth flight noise-free, the others with their own stream.
+                let seed = (t % 4 != 0).then(|| rng.random::<u64>());
+                out.push((l, seed));
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn val_batch_flights_equal_the_one_flight_loop_bit_for_bit() {
+        let s = sim();
+        let launches = map_launches(&s, 0.2, 3);
+        assert!(launches.len() > 300, "{}", launches.len());
+        let batch = fly_batch(&s, &launches);
+        let one: Vec<Outcome> = launches
+            .iter()
+            .map(|(l, seed)| match seed {
+                Some(k) => s.fly(l, Some(&mut rand_pcg::Pcg64::seed_from_u64(*k)), None),
+                None => s.fly(l, None, None),
+            })
+            .collect();
+        assert_eq!(batch, one);
+        // Not one outcome only: the map's flights end in several ways.
+        let kinds: std::collections::BTreeSet<usize> = one.iter().map(|o| o.index()).collect();
+        assert!(kinds.len() >= 3, "{kinds:?}");
+    }
+
+    #[test]
+    fn val_map_and_protocol_identical_for_any_chunk_size() {
+        let mut s = sim();
+        let opts = SuccessMapOptions {
+            grid_m: 0.4,
+            trials: 5,
+            seed: 3,
+        };
+        let starts = view_edge_starts(&s, 0.05, 10, 0.5);
+        let map = success_map(&s, &opts, &|_| {});
+        let prot = protocol_trials(&s, &starts, 9);
+        for chunk in [1, 7, 100_000] {
+            s.chunk_size = chunk;
+            assert_eq!(success_map(&s, &opts, &|_| {}), map, "chunk {chunk}");
+            assert_eq!(protocol_trials(&s, &starts, 9), prot, "chunk {chunk}");
         }
     }
 }

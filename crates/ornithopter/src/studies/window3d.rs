@@ -57,6 +57,9 @@ use crate::studies::window::Launch;
 use crate::studies::window::ScenarioParamError;
 use crate::studies::window::WindowScenario;
 use crate::studies::window::WindowSim;
+use crate::studies::window_loop::fly_in_chunks;
+use crate::studies::window_loop::LoopSchedule;
+use crate::studies::window_loop::StationLoop;
 
 /// A flight faster than this counts as diverged, m/s (the simulators' default).
 const MAX_AIRSPEED_MPS: f64 = 50.0;
@@ -532,12 +535,31 @@ pub struct Window3dSim {
     pub vehicle: Vehicle3d,
     /// The vertical P-D law: output duty, percent.
     pub altitude: PdGuidance,
-    frame_every: u64,
-    guidance_every: u64,
-    camera_latency_steps: u64,
-    radio_latency_steps: u64,
-    lost_track_steps: u64,
-    max_steps: u64,
+    /// How the Monte Carlo studies fly their launches (chunk size, arithmetic); see
+    /// [`Window3dBatch`].
+    pub batch: Window3dBatch,
+    schedule: LoopSchedule,
+}
+
+/// How [`success_map3d`] and [`protocol_trials3d`] fly their launches: in chunks of
+/// `chunk_size` launches over the rayon threads, each chunk's flights stepped together
+/// in lockstep. The outcomes do not depend on the chunk size or the thread count.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Window3dBatch {
+    /// Launches stepped together in one chunk. Default 256.
+    pub chunk_size: usize,
+}
+
+impl Default for Window3dBatch {
+    fn default() -> Self {
+        Self { chunk_size: 256 }
+    }
+}
+
+/// Flies launches (each with its pixel-noise seed, `None`: noise-free) the way
+/// `sim.batch` says, in lockstep; the outcomes in order.
+pub fn fly_many(sim: &Window3dSim, launches: &[(Launch3d, Option<u64>)]) -> Vec<Outcome3d> {
+    fly_lockstep_steppers(sim, launches)
 }
 
 impl Window3dSim {
@@ -585,13 +607,16 @@ impl Window3dSim {
             -1.0,
         );
         Ok(Self {
-            frame_every: steps(1.0 / c.frame_rate_hz).max(1),
-            guidance_every: steps(1.0 / g.rate_hz).max(1),
-            camera_latency_steps: steps(c.latency_s),
-            radio_latency_steps: steps(g.radio_latency_s),
-            lost_track_steps: steps(c.lost_track_timeout_s),
-            max_steps: steps(scenario.study.max_flight_s).max(1),
+            schedule: LoopSchedule {
+                frame_every: steps(1.0 / c.frame_rate_hz).max(1),
+                guidance_every: steps(1.0 / g.rate_hz).max(1),
+                camera_latency_steps: steps(c.latency_s),
+                radio_latency_steps: steps(g.radio_latency_s),
+                lost_track_steps: steps(c.lost_track_timeout_s),
+                max_steps: steps(scenario.study.max_flight_s).max(1),
+            },
             plane,
+            batch: Window3dBatch::default(),
             params: params.clone(),
             vehicle,
             altitude,
@@ -714,130 +739,34 @@ impl Window3dSim {
     }
 
     /// Flies one launch. `rng` supplies pixel noise (`None`: noise-free); `record`, if
-    /// given, receives every inner step.
+    /// given, receives every inner step. This is [`Flight3d`] over one
+    /// [`Stepper`]; the Monte Carlo studies drive many of them over a batch.
     pub fn fly(
         &self,
         launch: &Launch3d,
-        mut rng: Option<&mut rand_pcg::Pcg64>,
+        rng: Option<&mut rand_pcg::Pcg64>,
         mut record: Option<&mut Vec<TrajectoryPoint3d>>,
     ) -> Outcome3d {
-        let sc = &self.plane.scenario;
-        let p = &self.params;
-        let dt = self.plane.dt_s;
-        let noise_px = sc.camera.pixel_noise_std_px;
-        let cam = &self.plane.camera;
-        let focal = cam.focal_px();
-        let row_centre = 0.5 * cam.height_px as f64;
-        let mut heading_law = self.plane.guidance;
-        heading_law.reset();
-        let mut altitude_law = self.altitude;
-        altitude_law.reset();
-
         let calm = WindField::calm();
-        let mut heading_ref = launch.heading_rad;
-        let mut st = self.stepper(&calm, self.initial_state(launch).to_array(), heading_ref);
-        let mut input = Input3d {
-            duty_pct: p.trim_duty_pct,
-            heading_command_rad: launch.heading_rad / self.vehicle.heading.k,
-            elevator_rad: 0.0,
-        };
-        // (arrival step, column, row, capture time) and (arrival step, heading, duty).
-        let mut frames: std::collections::VecDeque<(u64, f64, f64, f64)> = Default::default();
-        let mut commands: std::collections::VecDeque<(u64, f64, f64)> = Default::default();
-        let mut latest: Option<(f64, f64, f64)> = None;
-        let mut used_capture = f64::NEG_INFINITY;
-        let mut lost_since: Option<(u64, [f64; 3])> = None;
-        // Scenario-frame position of the 3-D state.
-        let pos = |y: &[f64; STATE_LEN]| [-y[1], y[0], y[2]];
-        for k in 0..self.max_steps {
-            let t = k as f64 * dt;
-            let [x, yy, z] = pos(&st.x);
-            if k % self.frame_every == 0 {
-                match self.project_px(x, yy, z) {
-                    Some((u, v)) if self.on_sensor(u, v) => {
-                        lost_since = None;
-                        let (u, v) = match rng.as_deref_mut() {
-                            Some(r) if noise_px > 0.0 => {
-                                (u + noise_px * gaussian(r), v + noise_px * gaussian(r))
-                            }
-                            _ => (u, v),
-                        };
-                        frames.push_back((k + self.camera_latency_steps, u, v, t));
-                    }
-                    _ => {
-                        let (k0, p0) = *lost_since.get_or_insert((k, [x, yy, z]));
-                        if k - k0 >= self.lost_track_steps {
-                            return Outcome3d::LeftView {
-                                time_s: k0 as f64 * dt,
-                                x_m: p0[0],
-                                y_m: p0[1],
-                                z_m: p0[2],
-                            };
-                        }
-                    }
-                }
-            }
-            while frames.front().is_some_and(|f| f.0 <= k) {
-                let (_, u, v, tc) = frames.pop_front().unwrap_or_default();
-                latest = Some((u, v, tc));
-            }
-            if k % self.guidance_every == 0 {
-                if let Some((u, v, tc)) = latest {
-                    if tc > used_capture {
-                        used_capture = tc;
-                        let heading = heading_law.update(&estimate_pose(cam, u, tc));
-                        let duty = if p.altitude_guidance {
-                            let elevation = ((row_centre - v) / focal).atan();
-                            altitude_law
-                                .update(&PoseEstimate {
-                                    image_angle_rad: elevation,
-                                    ray_heading_rad: elevation,
-                                    capture_time_s: tc,
-                                })
-                                .clamp(p.min_duty_pct, p.max_duty_pct)
-                        } else {
-                            p.trim_duty_pct
-                        };
-                        commands.push_back((k + self.radio_latency_steps, heading, duty));
-                    }
-                }
-            }
-            while commands.front().is_some_and(|c| c.0 <= k) {
-                if let Some((_, heading, duty)) = commands.pop_front() {
-                    input.heading_command_rad = heading;
-                    input.duty_pct = duty;
-                }
-            }
+        let mut flight = Flight3d::new(self, launch, rng);
+        let mut st = self.stepper(&calm, flight.initial_state(), launch.heading_rad);
+        loop {
+            let input = match flight.before_step(&st.x) {
+                Ok(input) => input,
+                Err(o) => return o,
+            };
             if let Some(rec) = record.as_deref_mut() {
-                let s = State3d::from_array(&st.x);
-                let (roll, pitch, _) = s.euler_rad();
-                let v = s.velocity_body_mps;
-                rec.push(TrajectoryPoint3d {
-                    time_s: t,
-                    x_m: x,
-                    y_m: yy,
-                    z_m: z,
-                    heading_rad: heading_ref,
-                    pitch_rad: pitch,
-                    roll_rad: roll,
-                    speed_mps: (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt(),
-                    heading_command_rad: input.heading_command_rad,
-                    duty_pct: input.duty_pct,
-                });
+                rec.push(flight.point(&st.x, st.memory));
             }
             let y0 = st.x;
             st.input = input;
+            let t = flight.time_s();
             if let Err(o) = self.inner_step(&mut st, t) {
                 return o;
             }
-            let y = st.x;
-            heading_ref = st.memory;
-            if let Some(o) = self.end_of_step(t, &y0, &y) {
+            if let Some(o) = flight.after_step(&y0, &st.x) {
                 return o;
             }
-        }
-        Outcome3d::Timeout {
-            time_s: self.max_steps as f64 * dt,
         }
     }
 
@@ -996,6 +925,212 @@ impl Window3dSim {
     }
 }
 
+/// One 3-D flight as a state machine over the inner clock: the station's camera
+/// frames, latencies and lost-track timeout ([`StationLoop`]), the two P-D laws, the
+/// held input and the end conditions; everything but the physics. A driver alternates
+/// [`Flight3d::before_step`] (which gives the input to hold), one inner step of the
+/// body (by [`Window3dSim::inner_step`] or on a batch) and [`Flight3d::after_step`],
+/// until one of them returns the outcome.
+#[derive(Debug, Clone)]
+pub struct Flight3d<'a, R> {
+    sim: &'a Window3dSim,
+    station: StationLoop<(f64, f64), (f64, f64), [f64; 3]>,
+    heading_law: PdGuidance,
+    altitude_law: PdGuidance,
+    input: Input3d,
+    rng: Option<R>,
+    initial: [f64; STATE_LEN],
+    k: u64,
+}
+
+/// Scenario-frame position `[x, y, z]` of a 3-D state.
+#[inline]
+fn scenario_position(y: &[f64; STATE_LEN]) -> [f64; 3] {
+    [-y[1], y[0], y[2]]
+}
+
+impl<'a, R: Rng> Flight3d<'a, R> {
+    /// The flight of `launch` before its first step; `rng` supplies the pixel noise
+    /// (`None`: noise-free).
+    pub fn new(sim: &'a Window3dSim, launch: &Launch3d, rng: Option<R>) -> Self {
+        let mut heading_law = sim.plane.guidance;
+        heading_law.reset();
+        let mut altitude_law = sim.altitude;
+        altitude_law.reset();
+        Self {
+            sim,
+            station: StationLoop::new(),
+            heading_law,
+            altitude_law,
+            input: Input3d {
+                duty_pct: sim.params.trim_duty_pct,
+                heading_command_rad: launch.heading_rad / sim.vehicle.heading.k,
+                elevator_rad: 0.0,
+            },
+            rng,
+            initial: sim.initial_state(launch).to_array(),
+            k: 0,
+        }
+    }
+
+    /// The body's state at launch ([`State3d::to_array`] layout); its heading loop
+    /// starts at the launch heading.
+    pub fn initial_state(&self) -> [f64; STATE_LEN] {
+        self.initial
+    }
+
+    /// Time at the start of the next inner step, s.
+    pub fn time_s(&self) -> f64 {
+        self.k as f64 * self.sim.plane.dt_s
+    }
+
+    /// The station's work before the next inner step with the body at `x`: camera
+    /// frame, guidance, arrived commands. Returns the input to hold over the step, or
+    /// the outcome if the camera lost the vehicle for the timeout.
+    pub fn before_step(&mut self, x: &[f64; STATE_LEN]) -> Result<Input3d, Outcome3d> {
+        let sim = self.sim;
+        let p = &sim.params;
+        let dt = sim.plane.dt_s;
+        let noise_px = sim.plane.scenario.camera.pixel_noise_std_px;
+        let cam = &sim.plane.camera;
+        let k = self.k;
+        let pos = scenario_position(x);
+        let rng = &mut self.rng;
+        let heading_law = &mut self.heading_law;
+        let altitude_law = &mut self.altitude_law;
+        let arrived = self.station.before_step(
+            &sim.schedule,
+            k,
+            k as f64 * dt,
+            || {
+                let (u, v) = sim
+                    .project_px(pos[0], pos[1], pos[2])
+                    .filter(|&(u, v)| sim.on_sensor(u, v))?;
+                Some(match rng.as_mut() {
+                    Some(r) if noise_px > 0.0 => {
+                        (u + noise_px * gaussian(r), v + noise_px * gaussian(r))
+                    }
+                    _ => (u, v),
+                })
+            },
+            || pos,
+            |(u, v), tc| {
+                let heading = heading_law.update(&estimate_pose(cam, u, tc));
+                let duty = if p.altitude_guidance {
+                    let elevation = ((0.5 * cam.height_px as f64 - v) / cam.focal_px()).atan();
+                    altitude_law
+                        .update(&PoseEstimate {
+                            image_angle_rad: elevation,
+                            ray_heading_rad: elevation,
+                            capture_time_s: tc,
+                        })
+                        .clamp(p.min_duty_pct, p.max_duty_pct)
+                } else {
+                    p.trim_duty_pct
+                };
+                (heading, duty)
+            },
+        );
+        match arrived {
+            Ok(Some((heading, duty))) => {
+                self.input.heading_command_rad = heading;
+                self.input.duty_pct = duty;
+            }
+            Ok(None) => {}
+            Err((k0, p0)) => {
+                return Err(Outcome3d::LeftView {
+                    time_s: k0 as f64 * dt,
+                    x_m: p0[0],
+                    y_m: p0[1],
+                    z_m: p0[2],
+                })
+            }
+        }
+        Ok(self.input)
+    }
+
+    /// The recorded sample before the next inner step with the body at `x` and its
+    /// heading loop at `heading_ref_rad` (call after [`Self::before_step`]).
+    pub fn point(&self, x: &[f64; STATE_LEN], heading_ref_rad: f64) -> TrajectoryPoint3d {
+        let [px, py, pz] = scenario_position(x);
+        let s = State3d::from_array(x);
+        let (roll, pitch, _) = s.euler_rad();
+        let v = s.velocity_body_mps;
+        TrajectoryPoint3d {
+            time_s: self.time_s(),
+            x_m: px,
+            y_m: py,
+            z_m: pz,
+            heading_rad: heading_ref_rad,
+            pitch_rad: pitch,
+            roll_rad: roll,
+            speed_mps: (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt(),
+            heading_command_rad: self.input.heading_command_rad,
+            duty_pct: self.input.duty_pct,
+        }
+    }
+
+    /// Ends the inner step that took the body from `y0` to `y1`: the outcome if the
+    /// flight ended in it (window plane, floor, ceiling, wall) or reached the time
+    /// limit.
+    pub fn after_step(
+        &mut self,
+        y0: &[f64; STATE_LEN],
+        y1: &[f64; STATE_LEN],
+    ) -> Option<Outcome3d> {
+        let t = self.time_s();
+        if let Some(o) = self.sim.end_of_step(t, y0, y1) {
+            return Some(o);
+        }
+        self.k += 1;
+        let max = self.sim.schedule.max_steps;
+        (self.k >= max).then_some(Outcome3d::Timeout {
+            time_s: max as f64 * self.sim.plane.dt_s,
+        })
+    }
+}
+
+/// Flies launches in lockstep, one [`Flight3d`] and one [`Stepper`] a launch: every
+/// flight still flying advances one inner step before any advances the next (the
+/// reference driver; the outcomes are [`Window3dSim::fly`]'s exactly).
+pub fn fly_lockstep_steppers(
+    sim: &Window3dSim,
+    launches: &[(Launch3d, Option<u64>)],
+) -> Vec<Outcome3d> {
+    let calm = WindField::calm();
+    let mut flights: Vec<_> = launches
+        .iter()
+        .map(|(l, seed)| {
+            let f = Flight3d::new(sim, l, seed.map(rand_pcg::Pcg64::seed_from_u64));
+            let st = sim.stepper(&calm, f.initial_state(), l.heading_rad);
+            (f, st)
+        })
+        .collect();
+    let mut out: Vec<Option<Outcome3d>> = vec![None; launches.len()];
+    let mut flying: Vec<usize> = (0..launches.len()).collect();
+    while !flying.is_empty() {
+        flying.retain(|&i| {
+            let (f, st) = &mut flights[i];
+            let end = match f.before_step(&st.x) {
+                Err(o) => Some(o),
+                Ok(input) => {
+                    let y0 = st.x;
+                    st.input = input;
+                    match sim.inner_step(st, f.time_s()) {
+                        Err(o) => Some(o),
+                        Ok(()) => f.after_step(&y0, &st.x),
+                    }
+                }
+            };
+            out[i] = end;
+            end.is_none()
+        });
+    }
+    out.into_iter()
+        .map(|o| o.unwrap_or(Outcome3d::Diverged { time_s: 0.0 }))
+        .collect()
+}
+
 /// Success statistics of one 3-D Monte Carlo cell.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Cell3dResult {
@@ -1076,7 +1211,7 @@ pub fn success_map3d_selected(
     );
     let trials = opts.trials;
     let n = cells.len() as u64 * trials;
-    let outcomes = crate::studies::montecarlo::run_monte_carlo_selected(
+    let samples = crate::studies::montecarlo::draw_samples_selected(
         n,
         opts.seed,
         |i, rng| {
@@ -1090,13 +1225,24 @@ pub fn success_map3d_selected(
                 noise_seed: rng.random::<u64>(),
             }
         },
-        |_, t: &Trial3d| {
-            let mut rng = rand_pcg::Pcg64::seed_from_u64(t.noise_seed);
-            (t.cell, sim.fly(&t.launch, Some(&mut rng), None))
-        },
         &|i| keep((i / trials) as usize),
+    );
+    let flown = fly_in_chunks(
+        &samples,
+        sim.batch.chunk_size,
+        |c| {
+            let launches: Vec<_> = c
+                .iter()
+                .map(|(_, t)| (t.launch, Some(t.noise_seed)))
+                .collect();
+            fly_many(sim, &launches)
+        },
         progress,
     );
+    let outcomes = samples
+        .iter()
+        .zip(flown)
+        .map(|((i, t), o)| (*i, (t.cell, o)));
     // Every kept cell is listed, even with no trials (as the whole map lists all).
     let mut out: Vec<Option<Cell3dResult>> = cells
         .iter()
@@ -1176,7 +1322,7 @@ pub fn protocol_trials3d_selected(
     seed: u64,
     keep: &(dyn Fn(usize) -> bool + Sync),
 ) -> Vec<(usize, Protocol3dTrial)> {
-    crate::studies::montecarlo::run_monte_carlo_selected(
+    let samples = crate::studies::montecarlo::draw_samples_selected(
         starts.len() as u64,
         seed,
         |i, rng| {
@@ -1184,20 +1330,31 @@ pub fn protocol_trials3d_selected(
             let launch = sim.perturb_launch(&sim.nominal_launch(x, y, z, 0.0), rng);
             (launch, rng.random::<u64>())
         },
-        |_, &(launch, noise_seed)| {
-            let mut noise = rand_pcg::Pcg64::seed_from_u64(noise_seed);
-            Protocol3dTrial {
-                launch,
-                outcome: sim.fly(&launch, Some(&mut noise), None),
-                noise_seed,
-            }
-        },
         &|i| keep(i as usize),
+    );
+    let flown = fly_in_chunks(
+        &samples,
+        sim.batch.chunk_size,
+        |c| {
+            let launches: Vec<_> = c.iter().map(|(_, (l, s))| (*l, Some(*s))).collect();
+            fly_many(sim, &launches)
+        },
         &|_| {},
-    )
-    .into_iter()
-    .map(|(i, t)| (i as usize, t))
-    .collect()
+    );
+    samples
+        .into_iter()
+        .zip(flown)
+        .map(|((i, (launch, noise_seed)), outcome)| {
+            (
+                i as usize,
+                Protocol3dTrial {
+                    launch,
+                    outcome,
+                    noise_seed,
+                },
+            )
+        })
+        .collect()
 }
 
 /// The report's front protocol: `n` launches 0.8 m in front of the camera on its axis,
@@ -1520,6 +1677,66 @@ mod tests {
                 let p: Vec<Protocol3dTrial> = p.into_iter().map(|(_, t)| t).collect();
                 assert_eq!(p, whole_p, "{count} shards, {threads} threads");
             }
+        }
+    }
+
+    /// Launches as the map draws them (heading range, launch noise, noise seeds).
+    fn map_launches(s: &Window3dSim, grid_m: f64, trials: u64) -> Vec<(Launch3d, Option<u64>)> {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(11);
+        let st = &s.plane.scenario.study;
+        let (h0, h1) = (
+            st.heading_min_deg.to_radians(),
+            st.heading_max_deg.to_radians(),
+        );
+        let mut out = Vec::new();
+        for (x, y, z) in s.position_cells(grid_m) {
+            for t in 0..trials {
+                let heading = h0 + (h1 - h0) * rng.random::<f64>();
+                let l = s.perturb_launch(&s.nominal_launch(x, y, z, heading), &mut rng);
+                let seed = (t % 4 != 0).then(|| rng.random::<u64>());
+                out.push((l, seed));
+            }
+        }
+        out
+    }
+
+    fn one_flight_loop(s: &Window3dSim, launches: &[(Launch3d, Option<u64>)]) -> Vec<Outcome3d> {
+        launches
+            .iter()
+            .map(|(l, seed)| match seed {
+                Some(k) => s.fly(l, Some(&mut rand_pcg::Pcg64::seed_from_u64(*k)), None),
+                None => s.fly(l, None, None),
+            })
+            .collect()
+    }
+
+    #[test]
+    fn val_lockstep_flights_equal_the_one_flight_loop_bit_for_bit() {
+        let s = sim();
+        let launches = map_launches(&s, 0.5, 3);
+        assert!(launches.len() > 20, "{}", launches.len());
+        let one = one_flight_loop(&s, &launches);
+        assert_eq!(fly_lockstep_steppers(&s, &launches), one);
+        let kinds: std::collections::BTreeSet<usize> = one.iter().map(|o| o.index()).collect();
+        assert!(kinds.len() >= 2, "{kinds:?}");
+    }
+
+    #[test]
+    fn val_map_and_protocol_identical_for_any_chunk_size() {
+        let mut s = sim();
+        let cells = s.position_cells(0.8);
+        let opts = SuccessMap3dOptions { trials: 3, seed: 5 };
+        let starts = front_protocol_starts(&s, 5);
+        let map = success_map3d(&s, &cells, &opts, &|_| {});
+        let prot = protocol_trials3d(&s, &starts, 42);
+        for chunk in [1, 5, 100_000] {
+            s.batch.chunk_size = chunk;
+            assert_eq!(
+                success_map3d(&s, &cells, &opts, &|_| {}),
+                map,
+                "chunk {chunk}"
+            );
+            assert_eq!(protocol_trials3d(&s, &starts, 42), prot, "chunk {chunk}");
         }
     }
 }

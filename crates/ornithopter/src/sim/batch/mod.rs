@@ -25,6 +25,7 @@
 
 mod kernel;
 pub mod vmath;
+pub mod yaw;
 
 use rayon::prelude::*;
 use serde::Serialize;
