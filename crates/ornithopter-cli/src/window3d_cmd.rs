@@ -101,6 +101,12 @@ pub struct ProtocolsArgs {
     /// The shard's CSV (only with --shard: the unsharded command prints its summary).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Arithmetic of the 3-D batch the launches are flown on: `exact` (libm, the
+    /// outcomes of flying one launch at a time, bit for bit) or a fast path. The
+    /// default is the fast path because on the default study its maps and protocol
+    /// summaries equal the exact ones (measured, docs/3d.md).
+    #[arg(long, value_enum, default_value_t = crate::batch_cmd::MathArg::Auto)]
+    pub math: crate::batch_cmd::MathArg,
     /// Output format on standard output.
     #[arg(long, value_enum, default_value_t = crate::Format::Text)]
     pub format: crate::Format,
@@ -168,6 +174,12 @@ pub struct MontecarloArgs {
     /// Seed. [default: study.seed, 2013]
     #[arg(long)]
     pub seed: Option<u64>,
+    /// Arithmetic of the 3-D batch the launches are flown on: `exact` (libm, the
+    /// outcomes of flying one launch at a time, bit for bit) or a fast path. The
+    /// default is the fast path because on the default study its maps and protocol
+    /// summaries equal the exact ones (measured, docs/3d.md).
+    #[arg(long, value_enum, default_value_t = crate::batch_cmd::MathArg::Auto)]
+    pub math: crate::batch_cmd::MathArg,
     /// Worker threads (results do not depend on it). [default: all cores]
     #[arg(long)]
     pub threads: Option<usize>,
@@ -178,6 +190,25 @@ pub struct MontecarloArgs {
     /// Output CSV; the picture and the JSON sidecar are written beside it.
     #[arg(long, default_value = "results/window3d/montecarlo.csv")]
     pub out: PathBuf,
+}
+
+/// Sets the arithmetic of the batch the Monte Carlo launches fly on; a path this
+/// processor does not run is refused naming the flag.
+fn set_math(sim: &mut Window3dSim, math: crate::batch_cmd::MathArg) -> Result<()> {
+    use crate::batch_cmd::MathArg;
+    use ornithopter::sim::batch::BatchMath;
+    let m = match math {
+        MathArg::Auto => BatchMath::Auto,
+        MathArg::Avx512 => BatchMath::Avx512,
+        MathArg::Avx2Fma => BatchMath::Avx2Fma,
+        MathArg::Baseline => BatchMath::Baseline,
+        MathArg::Exact => BatchMath::Exact,
+    };
+    sim.set_batch(ornithopter::studies::window3d::Window3dBatch {
+        math: m,
+        ..sim.batch
+    })
+    .map_err(|e| anyhow::anyhow!("--math {math:?}: {e}"))
 }
 
 /// Runs a window3d command.
@@ -530,7 +561,8 @@ fn montecarlo(a: MontecarloArgs) -> Result<()> {
     let (plane, w3) = split_window3d_overrides(&a.scenario.set);
     let sc = load_scenario(a.scenario.scenario.as_deref(), &plane)?;
     let params = parse_window3d_params(&w3)?;
-    let (sim, fingerprint) = build(&a.scenario, &a.model, &sc, &params)?;
+    let (mut sim, fingerprint) = build(&a.scenario, &a.model, &sc, &params)?;
+    set_math(&mut sim, a.math)?;
     let st = &sim.plane.scenario.study;
     let grid = a.grid_m.unwrap_or(st.montecarlo_grid_m);
     let trials = a.trials.unwrap_or(st.trials);
@@ -707,6 +739,8 @@ pub fn merge_montecarlo(set: &ShardSet, out: &Path) -> Result<()> {
         trials: Some(set.setting_as("trials")?),
         seed: Some(set.setting_as("seed")?),
         threads: None,
+        // The merge flies nothing; the shards' sidecars do not record --math yet.
+        math: crate::batch_cmd::MathArg::Exact,
         shard: ShardArg::default(),
         out: out.to_path_buf(),
     };
@@ -1005,7 +1039,8 @@ fn protocols(a: ProtocolsArgs) -> Result<()> {
     let (plane, w3) = split_window3d_overrides(&a.scenario.set);
     let sc = load_scenario(a.scenario.scenario.as_deref(), &plane)?;
     let params = parse_window3d_params(&w3)?;
-    let (sim, fingerprint) = build(&a.scenario, &a.model, &sc, &params)?;
+    let (mut sim, fingerprint) = build(&a.scenario, &a.model, &sc, &params)?;
+    set_math(&mut sim, a.math)?;
     let launches = (a.front_launches as u64 + 60) * a.repeats;
     let steps = launches as f64 * steps_per_flight(&sim);
     anyhow::ensure!(

@@ -48,6 +48,12 @@ use crate::models::body3d::STATE_LEN;
 use crate::models::sagittal::SagittalState;
 use crate::models::wind::WindField;
 use crate::random::gaussian;
+use crate::sim::batch::Batch3d;
+use crate::sim::batch::Batch3dConfig;
+use crate::sim::batch::Batch3dVehicle;
+use crate::sim::batch::BatchError;
+use crate::sim::batch::BatchMath;
+use crate::sim::batch::VehicleStatus;
 use crate::sim::flight::Stepper;
 use crate::sim::SimError;
 use crate::studies::reachability::geometric_feasible;
@@ -546,20 +552,63 @@ pub struct Window3dSim {
 /// in lockstep. The outcomes do not depend on the chunk size or the thread count.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Window3dBatch {
-    /// Launches stepped together in one chunk. Default 256.
+    /// Launches stepped together in one chunk (one [`Batch3d`]). Default 256.
     pub chunk_size: usize,
+    /// The batch's arithmetic. Default [`BatchMath::Exact`]: the outcomes are
+    /// [`Window3dSim::fly`]'s bit for bit (docs/3d.md gives the measurement behind the
+    /// choice).
+    pub math: BatchMath,
 }
 
 impl Default for Window3dBatch {
     fn default() -> Self {
-        Self { chunk_size: 256 }
+        Self {
+            chunk_size: 256,
+            math: BatchMath::Exact,
+        }
+    }
+}
+
+impl Window3dSim {
+    /// Sets how the Monte Carlo studies fly; refuses a chunk size of 0 or above
+    /// [`crate::limits::MAX_BATCH_VEHICLES`] and an arithmetic this processor does not
+    /// run, before any work.
+    pub fn set_batch(&mut self, batch: Window3dBatch) -> Result<(), BatchError> {
+        if batch.chunk_size == 0 || batch.chunk_size > crate::limits::MAX_BATCH_VEHICLES {
+            return Err(BatchError::InvalidSetting(format!(
+                "chunk size {}: expected 1 to {} (limits::MAX_BATCH_VEHICLES)",
+                batch.chunk_size,
+                crate::limits::MAX_BATCH_VEHICLES
+            )));
+        }
+        let l = self.nominal_launch(0.0, 0.0, self.params.launch_height_m, 0.0);
+        let probe = Batch3dVehicle::new(
+            0,
+            Input3d {
+                duty_pct: self.params.trim_duty_pct,
+                heading_command_rad: 0.0,
+                elevator_rad: 0.0,
+            },
+            self.initial_state(&l),
+        );
+        let config = Batch3dConfig {
+            math: batch.math,
+            ..Default::default()
+        };
+        Batch3d::new(std::slice::from_ref(&self.vehicle), &[probe], &config)?;
+        self.batch = batch;
+        Ok(())
     }
 }
 
 /// Flies launches (each with its pixel-noise seed, `None`: noise-free) the way
-/// `sim.batch` says, in lockstep; the outcomes in order.
+/// `sim.batch` says, in lockstep on one [`Batch3d`]; the outcomes in order.
 pub fn fly_many(sim: &Window3dSim, launches: &[(Launch3d, Option<u64>)]) -> Vec<Outcome3d> {
-    fly_lockstep_steppers(sim, launches)
+    // `set_batch` checked the arithmetic and the chunk size, and the study's inputs
+    // are inside the batch's bounds, so this does not fail; were it to, the reference
+    // driver flies the same flights (the exact path's outcomes, bit for bit).
+    fly_lockstep_batch(sim, launches, sim.batch.math)
+        .unwrap_or_else(|_| fly_lockstep_steppers(sim, launches))
 }
 
 impl Window3dSim {
@@ -1088,6 +1137,94 @@ impl<'a, R: Rng> Flight3d<'a, R> {
             time_s: max as f64 * self.sim.plane.dt_s,
         })
     }
+}
+
+/// Flies launches in lockstep on one [`Batch3d`] with arithmetic `math`: every flight
+/// still flying takes its station step, then the batch advances them all by one inner
+/// step (`window3d.rk4_steps_per_inner_step` RK4 steps), then each checks its end and
+/// the finished ones are retired. With [`BatchMath::Exact`] the outcomes are
+/// [`Window3dSim::fly`]'s bit for bit (tested); the fast paths differ in the last bits
+/// of the arithmetic, which can move a flight across an outcome's boundary.
+pub fn fly_lockstep_batch(
+    sim: &Window3dSim,
+    launches: &[(Launch3d, Option<u64>)],
+    math: BatchMath,
+) -> Result<Vec<Outcome3d>, BatchError> {
+    if launches.is_empty() {
+        return Ok(Vec::new());
+    }
+    let mut flights: Vec<_> = launches
+        .iter()
+        .map(|(l, seed)| Flight3d::new(sim, l, seed.map(rand_pcg::Pcg64::seed_from_u64)))
+        .collect();
+    let vehicles: Vec<Batch3dVehicle> = flights
+        .iter()
+        .map(|f| Batch3dVehicle::new(0, f.input, State3d::from_array(&f.initial_state())))
+        .collect();
+    let sub = sim.params.rk4_steps_per_inner_step.max(1);
+    let config = Batch3dConfig {
+        step_s: sim.plane.dt_s / sub as f64,
+        threads: 1,
+        chunk_size: launches.len(),
+        math,
+        max_airspeed_mps: MAX_AIRSPEED_MPS,
+        max_rate_radps: MAX_RATE_RADPS,
+    };
+    let mut batch = Batch3d::new(std::slice::from_ref(&sim.vehicle), &vehicles, &config)?;
+    // The one-flight loop starts the heading loop at the launch heading, which the
+    // heading read back from the quaternion can miss in the last bit.
+    for (i, (l, _)) in launches.iter().enumerate() {
+        batch.set_heading_ref_rad(i, l.heading_rad)?;
+    }
+    // A flight that runs to the time limit ends with a timeout, so every slot is set
+    // before the loop ends; the placeholder is never returned.
+    let mut out = vec![Outcome3d::Timeout { time_s: 0.0 }; launches.len()];
+    let mut before = vec![[0.0; STATE_LEN]; launches.len()];
+    let mut flying: Vec<usize> = (0..launches.len()).collect();
+    let mut k: u64 = 0;
+    while !flying.is_empty() {
+        let mut failed = None;
+        flying.retain(|&i| {
+            let x = batch.state(i);
+            match flights[i].before_step(&x) {
+                Ok(input) => {
+                    if let Err(e) = batch.set_input(i, input) {
+                        failed = Some(e);
+                    }
+                    before[i] = x;
+                    true
+                }
+                Err(o) => {
+                    out[i] = o;
+                    batch.retire(i);
+                    false
+                }
+            }
+        });
+        if let Some(e) = failed {
+            return Err(e);
+        }
+        let t = k as f64 * sim.plane.dt_s;
+        batch.step(u64::from(sub), t)?;
+        flying.retain(|&i| {
+            let end = match batch.status(i) {
+                VehicleStatus::Ok => flights[i].after_step(&before[i], &batch.state(i)),
+                VehicleStatus::Diverged { t_s, .. } | VehicleStatus::OutOfGrid { t_s, .. } => {
+                    Some(Outcome3d::Diverged { time_s: t_s })
+                }
+            };
+            match end {
+                Some(o) => {
+                    out[i] = o;
+                    batch.retire(i);
+                    false
+                }
+                None => true,
+            }
+        });
+        k += 1;
+    }
+    Ok(out)
 }
 
 /// Flies launches in lockstep, one [`Flight3d`] and one [`Stepper`] a launch: every
@@ -1738,5 +1875,26 @@ mod tests {
             );
             assert_eq!(protocol_trials3d(&s, &starts, 42), prot, "chunk {chunk}");
         }
+    }
+
+    #[test]
+    fn val_exact_batch_flights_equal_the_one_flight_loop_bit_for_bit() {
+        let s = sim();
+        let launches = map_launches(&s, 0.5, 3);
+        let one = one_flight_loop(&s, &launches);
+        let batch = fly_lockstep_batch(&s, &launches, BatchMath::Exact).unwrap();
+        for (i, (b, o)) in batch.iter().zip(&one).enumerate() {
+            assert_eq!(b, o, "launch {i}: {:?}", launches[i]);
+        }
+        // Two RK4 steps an inner step, too.
+        let s2 = sim_with(Window3dParams {
+            rk4_steps_per_inner_step: 2,
+            ..Default::default()
+        });
+        let l2 = &launches[..12];
+        assert_eq!(
+            fly_lockstep_batch(&s2, l2, BatchMath::Exact).unwrap(),
+            one_flight_loop(&s2, l2)
+        );
     }
 }

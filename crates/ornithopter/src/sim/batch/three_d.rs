@@ -688,6 +688,24 @@ impl Batch3d {
         self.soa.y[kernel3d::HREF][i]
     }
 
+    /// Sets vehicle `i`'s heading-loop memory (the unwrapped heading reference), rad,
+    /// as a caller sets `Stepper::memory` (the window study starts it at the launch
+    /// heading, not at the heading read back from the quaternion). Must be finite.
+    /// Panics for an index outside the batch, as a slice does.
+    pub fn set_heading_ref_rad(
+        &mut self,
+        i: usize,
+        heading_ref_rad: f64,
+    ) -> Result<(), BatchError> {
+        if !heading_ref_rad.is_finite() {
+            return Err(BatchError::InvalidSetting(format!(
+                "set_heading_ref_rad {i}: {heading_ref_rad} is not finite"
+            )));
+        }
+        self.soa.y[kernel3d::HREF][i] = heading_ref_rad;
+        Ok(())
+    }
+
     /// Vehicle `i`'s status (a retired vehicle keeps the status it had).
     pub fn status(&self, i: usize) -> VehicleStatus {
         VehicleStatus::from_code(self.soa.status[i] & !kernel3d::RETIRED, self.soa.event_t[i])
