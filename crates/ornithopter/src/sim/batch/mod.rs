@@ -27,6 +27,7 @@ mod kernel;
 mod kernel3d;
 pub mod three_d;
 pub mod vmath;
+pub mod yaw;
 
 pub use three_d::{
     fly_batch3d, Batch3d, Batch3dConfig, Batch3dResult, Batch3dVehicle, Vehicle3dParams,
