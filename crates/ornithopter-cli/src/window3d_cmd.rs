@@ -192,6 +192,26 @@ pub struct MontecarloArgs {
     pub out: PathBuf,
 }
 
+/// The arithmetic the launches fly on (`BatchMath::arithmetic`), recorded in a shard's
+/// sidecar so that shards flown on different arithmetic are not merged.
+fn arithmetic(sim: &Window3dSim) -> Result<&'static str> {
+    sim.batch
+        .math
+        .arithmetic()
+        .map_err(|e| anyhow::anyhow!("--math: {e}"))
+}
+
+/// The `--math` that gives the shards' recorded arithmetic.
+fn math_of(set: &ShardSet) -> Result<crate::batch_cmd::MathArg> {
+    use crate::batch_cmd::MathArg;
+    Ok(match set.setting_as::<String>("arithmetic")?.as_str() {
+        "exact" => MathArg::Exact,
+        "fused" => MathArg::Avx2Fma,
+        "baseline" => MathArg::Baseline,
+        other => anyhow::bail!("settings.arithmetic `{other}`: expected exact, fused or baseline"),
+    })
+}
+
 /// Sets the arithmetic of the batch the Monte Carlo launches fly on; a path this
 /// processor does not run is refused naming the flag.
 fn set_math(sim: &mut Window3dSim, math: crate::batch_cmd::MathArg) -> Result<()> {
@@ -692,6 +712,7 @@ fn montecarlo(a: MontecarloArgs) -> Result<()> {
                     "model_fingerprint": fingerprint,
                     "scenario": sim.plane.scenario,
                     "window3d": sim.params,
+                    "arithmetic": arithmetic(&sim)?,
                 }),
                 shard: sh,
                 units,
@@ -739,8 +760,9 @@ pub fn merge_montecarlo(set: &ShardSet, out: &Path) -> Result<()> {
         trials: Some(set.setting_as("trials")?),
         seed: Some(set.setting_as("seed")?),
         threads: None,
-        // The merge flies nothing; the shards' sidecars do not record --math yet.
-        math: crate::batch_cmd::MathArg::Exact,
+        // The merge flies nothing; the shards agree on their arithmetic (it is one of
+        // the settings every shard must share).
+        math: math_of(set)?,
         shard: ShardArg::default(),
         out: out.to_path_buf(),
     };
@@ -1104,6 +1126,7 @@ fn protocols(a: ProtocolsArgs) -> Result<()> {
                 "scenario": sim.plane.scenario,
                 "window3d": sim.params,
                 "edge_launches": edge.len(),
+                "arithmetic": arithmetic(&sim)?,
             }),
             shard: sh,
             units,

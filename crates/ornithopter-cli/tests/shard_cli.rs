@@ -395,3 +395,25 @@ fn val_window3d_protocols_merged_shards_print_the_single_run_summary() {
     assert!(e.contains("--out is needed"), "{e}");
     let _ = std::fs::remove_dir_all(&d);
 }
+
+#[test]
+fn regress_window3d_shards_of_different_arithmetic_are_not_merged() {
+    let d = scratch("arith");
+    let mc = |extra: &[&str]| {
+        let mut a = vec!["window3d", "montecarlo", "--grid-m", "0.6", "--trials", "1"];
+        a.extend(extra);
+        ok(&d, &a);
+    };
+    mc(&["--math", "exact", "--shard", "0/2", "--out", "x0.csv"]);
+    mc(&["--math", "exact", "--shard", "1/2", "--out", "x1.csv"]);
+    mc(&["--math", "baseline", "--shard", "1/2", "--out", "b1.csv"]);
+    let side = std::fs::read_to_string(d.join("x0.csv.json")).unwrap();
+    assert!(side.contains("\"arithmetic\": \"exact\""), "{side}");
+    let e = refused(&d, &["merge-shards", "--out", "m.csv", "x0.csv", "b1.csv"]);
+    assert!(e.contains("differ in shard.settings.arithmetic"), "{e}");
+    assert!(!d.join("m.csv").exists());
+    mc(&["--math", "exact", "--out", "whole.csv"]);
+    ok(&d, &["merge-shards", "--out", "m.csv", "x0.csv", "x1.csv"]);
+    same_files(&d, "whole", "m", &[".csv"]);
+    let _ = std::fs::remove_dir_all(&d);
+}

@@ -347,6 +347,21 @@ pub fn avx512_available() -> bool {
     }
 }
 
+impl BatchMath {
+    /// The arithmetic this choice runs on this processor, as the bits it gives: `"exact"`
+    /// (libm), `"fused"` (the AVX-512 and AVX2 + FMA paths, which agree bit for bit) or
+    /// `"baseline"`. Two runs of a study give the same bits when these agree, so sharded
+    /// studies record it and refuse to merge shards that differ. Errors as the batch
+    /// itself would: a path this processor does not run.
+    pub fn arithmetic(self) -> Result<&'static str, BatchError> {
+        Ok(match choose_path(self)? {
+            Path::Avx512 | Path::Avx2Fma => "fused",
+            Path::Baseline => "baseline",
+            Path::Exact => "exact",
+        })
+    }
+}
+
 fn choose_path(m: BatchMath) -> Result<Path, BatchError> {
     Ok(match m {
         BatchMath::Auto if avx512_available() => Path::Avx512,
