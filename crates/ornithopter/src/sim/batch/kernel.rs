@@ -45,9 +45,11 @@ pub(crate) const ST_OUT_OF_GRID: u8 = 4;
 
 /// One grid cell's eight corners, each `[thrust, lift, moment, 0]` (32 doubles, four
 /// cache lines, aligned): first the four corners at the cell's lower airspeed node, then
-/// the four at its upper one, each four in the order (duty, angle of attack) = 00, 01,
+/// the four at its upper one stored as differences from the lower ones (upper - lower,
+/// what the first lerps need), each four in the order (duty, angle of attack) = 00, 01,
 /// 10, 11. A corner is one 4-wide vector, so the trilinear interpolation is seven
-/// vector lerps (four along airspeed, two along angle of attack, one along duty).
+/// vector lerps (four along airspeed, one fused multiply-add each, two along angle of
+/// attack, one along duty).
 #[derive(Debug, Clone, Copy)]
 #[repr(C, align(64))]
 pub(crate) struct Cell(pub [[f64; 4]; 8]);
@@ -157,6 +159,15 @@ impl CellTable {
                             let (di, dj, dk) = (c >> 2, (c >> 1) & 1, c & 1);
                             let node = v[t.flat(i + di, j + dj, k + dk)];
                             rec[4 * dk + 2 * di + dj][..3].copy_from_slice(&node);
+                        }
+                        // The upper airspeed corners as differences from the lower ones:
+                        // the first lerps' `b - a`, computed once here instead of at every
+                        // look-up (the same subtraction of the same doubles, so the same
+                        // bits).
+                        for c in 0..4 {
+                            for ch in 0..4 {
+                                rec[4 + c][ch] -= rec[c][ch];
+                            }
                         }
                         cells.push(Cell(rec));
                     }
@@ -599,11 +610,19 @@ pub(crate) fn interpolate<const FMA: bool>(r: &Cell, t0: f64, t1: f64, t2: f64) 
         }
         o
     };
+    // Along airspeed from the stored differences (the cell holds `b - a`).
+    let lerp_d = |a: &[f64; 4], d: &[f64; 4], t: f64| {
+        let mut o = [0.0; 4];
+        for j in 0..4 {
+            o[j] = fmadd::<FMA>(d[j], t, a[j]);
+        }
+        o
+    };
     let c = &r.0;
-    let a00 = lerp4(&c[0], &c[4], t2);
-    let a01 = lerp4(&c[1], &c[5], t2);
-    let a10 = lerp4(&c[2], &c[6], t2);
-    let a11 = lerp4(&c[3], &c[7], t2);
+    let a00 = lerp_d(&c[0], &c[4], t2);
+    let a01 = lerp_d(&c[1], &c[5], t2);
+    let a10 = lerp_d(&c[2], &c[6], t2);
+    let a11 = lerp_d(&c[3], &c[7], t2);
     lerp4(&lerp4(&a00, &a01, t1), &lerp4(&a10, &a11, t1), t0)
 }
 
@@ -626,10 +645,11 @@ unsafe fn corner_lerp_avx(r: &Cell, t0: f64, t1: f64, t2: f64) -> std::arch::x86
     let lerp = |a: __m256d, b: __m256d, t: __m256d| _mm256_fmadd_pd(_mm256_sub_pd(b, a), t, a);
     let (v0, v1, v2) = (_mm256_set1_pd(t0), _mm256_set1_pd(t1), _mm256_set1_pd(t2));
     let ld = |k: usize| _mm256_load_pd(p.add(4 * k));
-    let a00 = lerp(ld(0), ld(4), v2);
-    let a01 = lerp(ld(1), ld(5), v2);
-    let a10 = lerp(ld(2), ld(6), v2);
-    let a11 = lerp(ld(3), ld(7), v2);
+    // Along airspeed from the stored differences (the cell holds `b - a`).
+    let a00 = _mm256_fmadd_pd(ld(4), v2, ld(0));
+    let a01 = _mm256_fmadd_pd(ld(5), v2, ld(1));
+    let a10 = _mm256_fmadd_pd(ld(6), v2, ld(2));
+    let a11 = _mm256_fmadd_pd(ld(7), v2, ld(3));
     lerp(lerp(a00, a01, v1), lerp(a10, a11, v1), v0)
 }
 
