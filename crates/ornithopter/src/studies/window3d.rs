@@ -555,8 +555,9 @@ pub struct Window3dBatch {
     /// Launches stepped together in one chunk (one [`Batch3d`]). Default 256.
     pub chunk_size: usize,
     /// The batch's arithmetic. Default [`BatchMath::Exact`]: the outcomes are
-    /// [`Window3dSim::fly`]'s bit for bit (docs/3d.md gives the measurement behind the
-    /// choice).
+    /// [`Window3dSim::fly`]'s bit for bit, on every processor (docs/3d.md gives the
+    /// measurement behind the choice); on `Exact` the launches fly in the same lockstep
+    /// on one `Stepper` each, which is faster than the exact batch kernel here.
     pub math: BatchMath,
 }
 
@@ -602,8 +603,16 @@ impl Window3dSim {
 }
 
 /// Flies launches (each with its pixel-noise seed, `None`: noise-free) the way
-/// `sim.batch` says, in lockstep on one [`Batch3d`]; the outcomes in order.
+/// `sim.batch` says, in lockstep on one [`Batch3d`] (fast arithmetic) or one
+/// [`Stepper`] a flight (`BatchMath::Exact`); the outcomes in order.
 pub fn fly_many(sim: &Window3dSim, launches: &[(Launch3d, Option<u64>)]) -> Vec<Outcome3d> {
+    // On libm the two drivers give the same outcomes bit for bit (tested), and the
+    // steppers are faster: the exact batch kernel's per-call work, paid at every inner
+    // step for one RK4 step, costs more than batching libm arithmetic saves
+    // (docs/performance.md, "Window studies on the batch engine").
+    if sim.batch.math == BatchMath::Exact {
+        return fly_lockstep_steppers(sim, launches);
+    }
     // `set_batch` checked the arithmetic and the chunk size, and the study's inputs
     // are inside the batch's bounds, so this does not fail; were it to, the reference
     // driver flies the same flights (the exact path's outcomes, bit for bit).
