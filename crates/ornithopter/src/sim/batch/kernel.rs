@@ -355,6 +355,12 @@ struct Consts<const B: usize> {
 
 type Vec6<const B: usize> = [[f64; B]; 6];
 
+/// The state components a stage's derivative reads: u, w and q (the position never
+/// enters equation 1.1, and the pitch angle enters through the stage's sine and cosine,
+/// computed ahead from q). Stages 2 to 4 form only these; the step's result forms all
+/// six, with the same operations as `rk4_step`, so the same bits.
+const FED_BACK: [usize; 3] = [2, 3, 5];
+
 #[inline(always)]
 fn run_block<const B: usize, const FMA: bool, const EXACT: bool>(
     lk: Lookup<'_>,
@@ -464,7 +470,7 @@ fn run_block<const B: usize, const FMA: bool, const EXACT: bool>(
         sin_cos_lanes::<B, FMA, EXACT>(&th, &mut trig[1]);
         flagged |=
             derivative::<B, FMA, EXACT>(lk, &c, &y, &trig[0], &mut k1, &mut sc, &mut err, &mut cnt);
-        for n in 0..6 {
+        for n in FED_BACK {
             for i in 0..B {
                 tmp[n][i] = fmadd::<FMA>(half, k1[n][i], y[n][i]);
             }
@@ -477,7 +483,7 @@ fn run_block<const B: usize, const FMA: bool, const EXACT: bool>(
         flagged |= derivative::<B, FMA, EXACT>(
             lk, &c, &tmp, &trig[1], &mut k2, &mut sc, &mut err, &mut cnt,
         );
-        for n in 0..6 {
+        for n in FED_BACK {
             for i in 0..B {
                 tmp[n][i] = fmadd::<FMA>(half, k2[n][i], y[n][i]);
             }
@@ -490,9 +496,13 @@ fn run_block<const B: usize, const FMA: bool, const EXACT: bool>(
         flagged |= derivative::<B, FMA, EXACT>(
             lk, &c, &tmp, &trig[2], &mut kk, &mut sc, &mut err, &mut cnt,
         );
-        for n in 0..6 {
+        for n in FED_BACK {
             for i in 0..B {
                 tmp[n][i] = fmadd::<FMA>(h, kk[n][i], y[n][i]);
+            }
+        }
+        for n in 0..6 {
+            for i in 0..B {
                 // k1 + 2 (k2 + k3), in rk4_step's order.
                 k1[n][i] += 2.0 * (k2[n][i] + kk[n][i]);
             }
