@@ -11,17 +11,16 @@ use anyhow::{bail, Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use ornithopter::formats::io::{read_text_limited, MAX_TABLE_BYTES};
 use ornithopter::limits::{
-    fmt_value, human_count, MAX_BATCH3D_HEADING_RAD, MAX_BATCH_VEHICLES, MAX_BATCH_VEHICLE_STEPS,
-    MAX_POSITION_M,
+    fmt_value, human_count, MAX_BATCH3D_HEADING_RAD, MAX_BATCH_VEHICLES, MAX_POSITION_M,
 };
 use ornithopter::models::body3d::{Input3d, State3d, Vehicle3d};
 use ornithopter::models::sagittal::SagittalState;
 use ornithopter::sim::batch::{
-    Batch3d, Batch3dConfig, Batch3dVehicle, BatchMath, Vehicle3dParams, VehicleStatus,
+    Batch3d, Batch3dConfig, Batch3dVehicle, Vehicle3dParams, VehicleStatus,
 };
 use ornithopter::sim::three_d::{Sample3d, Sim3dConfig};
 
-use crate::batch_cmd::{BatchArgs, MathArg};
+use crate::batch_cmd::BatchArgs;
 use crate::checks;
 use crate::shared::load;
 use crate::sim3d_cmd::{flight3d_csv_row, FLIGHT3D_CSV_HEADER};
@@ -267,51 +266,8 @@ fn read_spec3d(path: &Path, duty: (f64, f64), models: &[Vehicle3d]) -> Result<Ve
 
 /// `ornithopter batch --body 3d`.
 pub fn run(a: BatchArgs) -> Result<()> {
-    let spec = a.spec.is_some();
-    crate::batch_cmd::record_flags(&a)?;
-    checks::unused(
-        "vehicles",
-        a.vehicles.is_some() && spec,
-        "with --spec (one vehicle a row)",
-    )?;
-    checks::unused(
-        "duty-pct",
-        a.duty_pct.is_some() && spec,
-        "with --spec (it has a duty_pct column)",
-    )?;
-    for (flag, v) in [
-        ("x-m", a.x_m),
-        ("z-m", a.z_m),
-        ("vx-mps", a.vx_mps),
-        ("vz-mps", a.vz_mps),
-        ("pitch-deg", a.pitch_deg),
-        ("q-dps", a.q_dps),
-    ] {
-        checks::unused(
-            flag,
-            v.is_some() && spec,
-            "with --spec (its columns give the initial conditions)",
-        )?;
-    }
-    crate::output::require_ext(&a.out, "csv", "out")?;
-    checks::positive("duration-s", a.duration_s)?;
     let h = Batch3dConfig::default().step_s;
-    if a.duration_s < h {
-        bail!(
-            "--duration-s {} is shorter than the step, {h} s",
-            a.duration_s
-        );
-    }
-    let threads = checks::threads(a.threads)?;
-    let every = crate::batch_cmd::record_steps(&a, h)?;
-    let n_steps = (a.duration_s / h).round();
-    if let Some(n) = a.vehicles {
-        if n == 0 || n > MAX_BATCH_VEHICLES {
-            bail!("--vehicles must be 1 to {MAX_BATCH_VEHICLES} (limits::MAX_BATCH_VEHICLES), got {n}");
-        }
-    } else if !spec {
-        bail!("give --vehicles N with --duty-pct P, or --spec FILE.csv");
-    }
+    let (n_steps, threads, every) = crate::batch_cmd::check_common(&a, h)?;
     let m = load(&a.model)?;
     let duty = checks::duty_range(&m);
     let models = [Vehicle3d::with_default_lateral(m.body, m.aero.clone())];
@@ -322,16 +278,7 @@ pub fn run(a: BatchArgs) -> Result<()> {
                 bail!("--duty-pct is required with --vehicles");
             };
             checks::duty_in_grid(&format!("--duty-pct {d}"), d, &m)?;
-            let ic = [
-                a.x_m.unwrap_or(crate::batch_cmd::INITIAL_DEFAULT[0]),
-                a.z_m.unwrap_or(crate::batch_cmd::INITIAL_DEFAULT[1]),
-                a.vx_mps.unwrap_or(crate::batch_cmd::INITIAL_DEFAULT[2]),
-                a.vz_mps.unwrap_or(crate::batch_cmd::INITIAL_DEFAULT[3]),
-                a.pitch_deg.unwrap_or(crate::batch_cmd::INITIAL_DEFAULT[4]),
-                a.q_dps.unwrap_or(crate::batch_cmd::INITIAL_DEFAULT[5]),
-            ];
-            let flags = ["x-m", "z-m", "vx-mps", "vz-mps", "pitch-deg", "q-dps"];
-            crate::batch_cmd::check_initial(&ic, &|k| format!("--{}", flags[k]))?;
+            let ic = crate::batch_cmd::initial_from_flags(&a)?;
             let init = State3d::from_sagittal(&crate::batch_cmd::initial_state(&ic));
             let input = Input3d {
                 duty_pct: d,
@@ -342,25 +289,10 @@ pub fn run(a: BatchArgs) -> Result<()> {
         }
     };
     let n = vehicles.len();
-    let work = n_steps * n as f64;
-    if work > MAX_BATCH_VEHICLE_STEPS {
-        bail!(
-            "{n} vehicles for --duration-s {} are {} vehicle-steps at {h} s; the limit is {} (limits::MAX_BATCH_VEHICLE_STEPS, docs/limits.md)",
-            fmt_value(a.duration_s),
-            human_count(work),
-            human_count(MAX_BATCH_VEHICLE_STEPS)
-        );
-    }
-    crate::batch_cmd::check_recorded_samples(&a, every, n_steps as u64, n)?;
+    let work = crate::batch_cmd::check_work(&a, n, n_steps, h, every)?;
     let cfg = Batch3dConfig {
         threads,
-        math: match a.math {
-            MathArg::Auto => BatchMath::Auto,
-            MathArg::Avx512 => BatchMath::Avx512,
-            MathArg::Avx2Fma => BatchMath::Avx2Fma,
-            MathArg::Baseline => BatchMath::Baseline,
-            MathArg::Exact => BatchMath::Exact,
-        },
+        math: a.math.batch_math(),
         ..Batch3dConfig::default()
     };
     let mut batch = Batch3d::new(&models, &vehicles, &cfg).context("batch")?;

@@ -324,52 +324,8 @@ pub fn run(a: BatchArgs) -> Result<()> {
     if a.body != BodyArg::Sagittal {
         bail!("internal: batch_cmd::run flies the sagittal body only");
     }
-    let spec = a.spec.is_some();
-    checks::unused(
-        "vehicles",
-        a.vehicles.is_some() && spec,
-        "with --spec (one vehicle a row)",
-    )?;
-    checks::unused(
-        "duty-pct",
-        a.duty_pct.is_some() && spec,
-        "with --spec (it has a duty_pct column)",
-    )?;
-    for (flag, v) in [
-        ("x-m", a.x_m),
-        ("z-m", a.z_m),
-        ("vx-mps", a.vx_mps),
-        ("vz-mps", a.vz_mps),
-        ("pitch-deg", a.pitch_deg),
-        ("q-dps", a.q_dps),
-    ] {
-        checks::unused(
-            flag,
-            v.is_some() && spec,
-            "with --spec (its columns give the initial conditions)",
-        )?;
-    }
-    record_flags(&a)?;
-    crate::output::require_ext(&a.out, "csv", "out")?;
-    checks::positive("duration-s", a.duration_s)?;
     let h = BatchConfig::default().step_s;
-    if a.duration_s < h {
-        bail!(
-            "--duration-s {} is shorter than the step, {h} s",
-            a.duration_s
-        );
-    }
-    let threads = checks::threads(a.threads)?;
-    let every = record_steps(&a, h)?;
-    let n_steps = (a.duration_s / h).round();
-    // Counts before anything is read: from the flag, or bounded by the file's rows.
-    if let Some(n) = a.vehicles {
-        if n == 0 || n > MAX_BATCH_VEHICLES {
-            bail!("--vehicles must be 1 to {MAX_BATCH_VEHICLES} (limits::MAX_BATCH_VEHICLES), got {n}");
-        }
-    } else if !spec {
-        bail!("give --vehicles N with --duty-pct P, or --spec FILE.csv");
-    }
+    let (n_steps, threads, every) = check_common(&a, h)?;
     let m = load(&a.model)?;
     let duty = checks::duty_range(&m);
     let vehicles = match &a.spec {
@@ -379,30 +335,12 @@ pub fn run(a: BatchArgs) -> Result<()> {
                 bail!("--duty-pct is required with --vehicles");
             };
             checks::duty_in_grid(&format!("--duty-pct {d}"), d, &m)?;
-            let ic = [
-                a.x_m.unwrap_or(INITIAL_DEFAULT[0]),
-                a.z_m.unwrap_or(INITIAL_DEFAULT[1]),
-                a.vx_mps.unwrap_or(INITIAL_DEFAULT[2]),
-                a.vz_mps.unwrap_or(INITIAL_DEFAULT[3]),
-                a.pitch_deg.unwrap_or(INITIAL_DEFAULT[4]),
-                a.q_dps.unwrap_or(INITIAL_DEFAULT[5]),
-            ];
-            let flags = ["x-m", "z-m", "vx-mps", "vz-mps", "pitch-deg", "q-dps"];
-            check_initial(&ic, &|k| format!("--{}", flags[k]))?;
+            let ic = initial_from_flags(&a)?;
             vec![BatchVehicle::new(0, d, initial_state(&ic)); a.vehicles.unwrap_or(1)]
         }
     };
     let n = vehicles.len();
-    let work = n_steps * n as f64;
-    if work > MAX_BATCH_VEHICLE_STEPS {
-        bail!(
-            "{n} vehicles for --duration-s {} are {} vehicle-steps at {h} s; the limit is {} (limits::MAX_BATCH_VEHICLE_STEPS, docs/limits.md)",
-            fmt_value(a.duration_s),
-            human_count(work),
-            human_count(MAX_BATCH_VEHICLE_STEPS)
-        );
-    }
-    check_recorded_samples(&a, every, n_steps as u64, n)?;
+    let work = check_work(&a, n, n_steps, h, every)?;
     let model = Vehicle {
         body: m.body,
         aero: m.aero.clone(),
@@ -410,13 +348,7 @@ pub fn run(a: BatchArgs) -> Result<()> {
     let cfg = BatchConfig {
         duration_s: a.duration_s,
         threads,
-        math: match a.math {
-            MathArg::Auto => BatchMath::Auto,
-            MathArg::Avx512 => BatchMath::Avx512,
-            MathArg::Avx2Fma => BatchMath::Avx2Fma,
-            MathArg::Baseline => BatchMath::Baseline,
-            MathArg::Exact => BatchMath::Exact,
-        },
+        math: a.math.batch_math(),
         ..BatchConfig::default()
     };
     let models = [model];
@@ -541,6 +473,108 @@ pub fn run(a: BatchArgs) -> Result<()> {
         println!("wrote {}", p.display());
     }
     Ok(())
+}
+
+impl MathArg {
+    /// The engine's arithmetic for this flag value.
+    pub(crate) fn batch_math(self) -> BatchMath {
+        match self {
+            MathArg::Auto => BatchMath::Auto,
+            MathArg::Avx512 => BatchMath::Avx512,
+            MathArg::Avx2Fma => BatchMath::Avx2Fma,
+            MathArg::Baseline => BatchMath::Baseline,
+            MathArg::Exact => BatchMath::Exact,
+        }
+    }
+}
+
+/// The checks both bodies' batches make before reading anything: flags that do nothing
+/// with `--spec`, the record flags, the output name, the duration against the step `h`,
+/// the threads and the vehicle count. Returns the steps, threads and record interval.
+pub(crate) fn check_common(a: &BatchArgs, h: f64) -> Result<(f64, usize, Option<u64>)> {
+    let spec = a.spec.is_some();
+    checks::unused(
+        "vehicles",
+        a.vehicles.is_some() && spec,
+        "with --spec (one vehicle a row)",
+    )?;
+    checks::unused(
+        "duty-pct",
+        a.duty_pct.is_some() && spec,
+        "with --spec (it has a duty_pct column)",
+    )?;
+    for (flag, v) in [
+        ("x-m", a.x_m),
+        ("z-m", a.z_m),
+        ("vx-mps", a.vx_mps),
+        ("vz-mps", a.vz_mps),
+        ("pitch-deg", a.pitch_deg),
+        ("q-dps", a.q_dps),
+    ] {
+        checks::unused(
+            flag,
+            v.is_some() && spec,
+            "with --spec (its columns give the initial conditions)",
+        )?;
+    }
+    record_flags(a)?;
+    crate::output::require_ext(&a.out, "csv", "out")?;
+    checks::positive("duration-s", a.duration_s)?;
+    if a.duration_s < h {
+        bail!(
+            "--duration-s {} is shorter than the step, {h} s",
+            a.duration_s
+        );
+    }
+    let threads = checks::threads(a.threads)?;
+    let every = record_steps(a, h)?;
+    let n_steps = (a.duration_s / h).round();
+    // Counts before anything is read: from the flag, or bounded by the file's rows.
+    if let Some(n) = a.vehicles {
+        if n == 0 || n > MAX_BATCH_VEHICLES {
+            bail!("--vehicles must be 1 to {MAX_BATCH_VEHICLES} (limits::MAX_BATCH_VEHICLES), got {n}");
+        }
+    } else if !spec {
+        bail!("give --vehicles N with --duty-pct P, or --spec FILE.csv");
+    }
+    Ok((n_steps, threads, every))
+}
+
+/// The initial condition of `--vehicles` mode from its flags (defaults: `simulate`'s).
+pub(crate) fn initial_from_flags(a: &BatchArgs) -> Result<Initial> {
+    let ic = [
+        a.x_m.unwrap_or(INITIAL_DEFAULT[0]),
+        a.z_m.unwrap_or(INITIAL_DEFAULT[1]),
+        a.vx_mps.unwrap_or(INITIAL_DEFAULT[2]),
+        a.vz_mps.unwrap_or(INITIAL_DEFAULT[3]),
+        a.pitch_deg.unwrap_or(INITIAL_DEFAULT[4]),
+        a.q_dps.unwrap_or(INITIAL_DEFAULT[5]),
+    ];
+    let flags = ["x-m", "z-m", "vx-mps", "vz-mps", "pitch-deg", "q-dps"];
+    check_initial(&ic, &|k| format!("--{}", flags[k]))?;
+    Ok(ic)
+}
+
+/// `n` vehicles for `n_steps` steps of `h` s, and their recorded samples, within the
+/// limits; the vehicle-steps.
+pub(crate) fn check_work(
+    a: &BatchArgs,
+    n: usize,
+    n_steps: f64,
+    h: f64,
+    every: Option<u64>,
+) -> Result<f64> {
+    let work = n_steps * n as f64;
+    if work > MAX_BATCH_VEHICLE_STEPS {
+        bail!(
+            "{n} vehicles for --duration-s {} are {} vehicle-steps at {h} s; the limit is {} (limits::MAX_BATCH_VEHICLE_STEPS, docs/limits.md)",
+            fmt_value(a.duration_s),
+            human_count(work),
+            human_count(MAX_BATCH_VEHICLE_STEPS)
+        );
+    }
+    check_recorded_samples(a, every, n_steps as u64, n)?;
+    Ok(work)
 }
 
 /// `--record-every-s` and `--trajectories` come together, and the file is a CSV.

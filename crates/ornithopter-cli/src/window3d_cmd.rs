@@ -215,15 +215,7 @@ fn math_of(set: &ShardSet) -> Result<crate::batch_cmd::MathArg> {
 /// Sets the arithmetic of the batch the Monte Carlo launches fly on; a path this
 /// processor does not run is refused naming the flag.
 fn set_math(sim: &mut Window3dSim, math: crate::batch_cmd::MathArg) -> Result<()> {
-    use crate::batch_cmd::MathArg;
-    use ornithopter::sim::batch::BatchMath;
-    let m = match math {
-        MathArg::Auto => BatchMath::Auto,
-        MathArg::Avx512 => BatchMath::Avx512,
-        MathArg::Avx2Fma => BatchMath::Avx2Fma,
-        MathArg::Baseline => BatchMath::Baseline,
-        MathArg::Exact => BatchMath::Exact,
-    };
+    let m = math.batch_math();
     sim.set_batch(ornithopter::studies::window3d::Window3dBatch {
         math: m,
         ..sim.batch

@@ -514,25 +514,51 @@ pub struct SagittalBatch {
 }
 
 fn check_models(models: &[Vehicle], path: Path) -> Result<(), BatchError> {
-    let Some(first) = models.first() else {
-        return Err(BatchError::InvalidSetting("no models given".into()));
-    };
     for (i, m) in models.iter().enumerate() {
         m.body.validate().map_err(|e| BatchError::Model {
             index: i,
             what: e.into(),
         })?;
+    }
+    let tables: Vec<&AeroModel> = models.iter().map(|m| &m.aero).collect();
+    check_tables(&tables, path).map(|_| ())
+}
+
+/// What every body's batch needs of its models' tables: at least one; the same
+/// out-of-grid `error` policies; on the fast paths linear interpolation, one grid for
+/// all and a cell layout within `limits::MAX_BATCH_TABLE_BYTES`. Returns the `error`
+/// axes as look-up flag bits.
+pub(crate) fn check_tables(tables: &[&AeroModel], path: Path) -> Result<u8, BatchError> {
+    let Some(first) = tables.first() else {
+        return Err(BatchError::InvalidSetting("no models given".into()));
+    };
+    let mask_of = |m: &AeroModel| {
+        let mut e = 0u8;
+        for (k, a) in m.table().axes().iter().enumerate() {
+            if a.policy() == OutOfGrid::Error {
+                e |= 1 << k;
+            }
+        }
+        e
+    };
+    let mask = mask_of(first);
+    for (i, m) in tables.iter().enumerate() {
+        if mask_of(m) != mask {
+            return Err(BatchError::Model {
+                index: i,
+                what: "its out-of-grid `error` policies differ from model 0's; give models with the same policies".into(),
+            });
+        }
         if path == Path::Exact {
             continue;
         }
-        if m.aero.table().interpolation() != Interpolation::Linear {
+        if m.table().interpolation() != Interpolation::Linear {
             return Err(BatchError::Model {
                 index: i,
                 what: "cubic interpolation runs only on the exact path (math exact)".into(),
             });
         }
-        let (a, b) = (m.aero.table().axes(), first.aero.table().axes());
-        if a != b {
+        if m.table().axes() != first.table().axes() {
             return Err(BatchError::Model {
                 index: i,
                 what: "its grid or out-of-grid policies differ from model 0's; the fast paths need one grid for all models (or use math exact)".into(),
@@ -540,9 +566,8 @@ fn check_models(models: &[Vehicle], path: Path) -> Result<(), BatchError> {
         }
     }
     if path != Path::Exact {
-        let bytes = models.len() as f64
+        let bytes = tables.len() as f64
             * first
-                .aero
                 .table()
                 .axes()
                 .iter()
@@ -552,45 +577,58 @@ fn check_models(models: &[Vehicle], path: Path) -> Result<(), BatchError> {
         if bytes > crate::limits::MAX_BATCH_TABLE_BYTES {
             return Err(BatchError::InvalidSetting(format!(
                 "{} models take {} in the batch layout; the limit is {} (limits::MAX_BATCH_TABLE_BYTES)",
-                models.len(),
+                tables.len(),
                 crate::limits::human_bytes(bytes),
                 crate::limits::human_bytes(crate::limits::MAX_BATCH_TABLE_BYTES)
             )));
         }
     }
-    Ok(())
+    Ok(mask)
 }
 
 fn check_config(cfg: &BatchConfig) -> Result<(), BatchError> {
+    check_settings(
+        &[
+            ("step_s", cfg.step_s),
+            ("duration_s", cfg.duration_s),
+            ("max_airspeed_mps", cfg.max_airspeed_mps),
+            ("max_pitch_rate_radps", cfg.max_pitch_rate_radps),
+        ],
+        cfg.step_s,
+        cfg.threads,
+        cfg.chunk_size,
+    )
+}
+
+/// The settings every batch shares: `positive` finite and above 0, the step at most
+/// 1 s, threads and the chunk size within the limits.
+pub(crate) fn check_settings(
+    positive: &[(&str, f64)],
+    step_s: f64,
+    threads: usize,
+    chunk_size: usize,
+) -> Result<(), BatchError> {
     let bad = |m: String| Err(BatchError::InvalidSetting(m));
-    for (name, v) in [
-        ("step_s", cfg.step_s),
-        ("duration_s", cfg.duration_s),
-        ("max_airspeed_mps", cfg.max_airspeed_mps),
-        ("max_pitch_rate_radps", cfg.max_pitch_rate_radps),
-    ] {
+    for &(name, v) in positive {
         if !(v.is_finite() && v > 0.0) {
             return bad(format!("{name} must be a positive number, got {v}"));
         }
     }
-    if cfg.step_s > 1.0 {
+    if step_s > 1.0 {
         return bad(format!(
-            "step_s {} is above 1 s: RK4 at that step is meaningless for this body",
-            cfg.step_s
+            "step_s {step_s} is above 1 s: RK4 at that step is meaningless for this body"
         ));
     }
-    if cfg.threads == 0 || cfg.threads > crate::limits::MAX_THREADS {
+    if threads == 0 || threads > crate::limits::MAX_THREADS {
         return bad(format!(
-            "threads must be 1 to {}, got {}",
-            crate::limits::MAX_THREADS,
-            cfg.threads
+            "threads must be 1 to {}, got {threads}",
+            crate::limits::MAX_THREADS
         ));
     }
-    if cfg.chunk_size == 0 || cfg.chunk_size > crate::limits::MAX_BATCH_VEHICLES {
+    if chunk_size == 0 || chunk_size > crate::limits::MAX_BATCH_VEHICLES {
         return bad(format!(
-            "chunk_size must be 1 to {}, got {}",
-            crate::limits::MAX_BATCH_VEHICLES,
-            cfg.chunk_size
+            "chunk_size must be 1 to {}, got {chunk_size}",
+            crate::limits::MAX_BATCH_VEHICLES
         ));
     }
     Ok(())

@@ -18,7 +18,6 @@ use serde::Serialize;
 
 use crate::models::aero::AeroModel;
 use crate::models::aero::Axis;
-use crate::models::aero::Interpolation;
 use crate::models::aero::OutOfGrid;
 use crate::models::body3d::Input3d;
 use crate::models::body3d::State3d;
@@ -217,98 +216,25 @@ pub struct Batch3d {
 }
 
 fn check_models3(models: &[Vehicle3d], path: Path) -> Result<u8, BatchError> {
-    let Some(first) = models.first() else {
-        return Err(BatchError::InvalidSetting("no models given".into()));
-    };
-    let mask_of = |m: &Vehicle3d| {
-        let mut e = 0u8;
-        for (k, a) in m.aero.table().axes().iter().enumerate() {
-            if a.policy() == OutOfGrid::Error {
-                e |= 1 << k;
-            }
-        }
-        e
-    };
-    let mask = mask_of(first);
     for (i, m) in models.iter().enumerate() {
         m.validate()
             .map_err(|what| BatchError::Model { index: i, what })?;
-        if mask_of(m) != mask {
-            return Err(BatchError::Model {
-                index: i,
-                what: "its out-of-grid `error` policies differ from model 0's; give models with the same policies".into(),
-            });
-        }
-        if path == Path::Exact {
-            continue;
-        }
-        if m.aero.table().interpolation() != Interpolation::Linear {
-            return Err(BatchError::Model {
-                index: i,
-                what: "cubic interpolation runs only on the exact path (math exact)".into(),
-            });
-        }
-        if m.aero.table().axes() != first.aero.table().axes() {
-            return Err(BatchError::Model {
-                index: i,
-                what: "its grid or out-of-grid policies differ from model 0's; the fast paths need one grid for all models (or use math exact)".into(),
-            });
-        }
     }
-    if path != Path::Exact {
-        let bytes = models.len() as f64
-            * first
-                .aero
-                .table()
-                .axes()
-                .iter()
-                .map(|a| (a.len() - 1) as f64)
-                .product::<f64>()
-            * kernel::CELL_BYTES;
-        if bytes > crate::limits::MAX_BATCH_TABLE_BYTES {
-            return Err(BatchError::InvalidSetting(format!(
-                "{} models take {} in the batch layout; the limit is {} (limits::MAX_BATCH_TABLE_BYTES)",
-                models.len(),
-                crate::limits::human_bytes(bytes),
-                crate::limits::human_bytes(crate::limits::MAX_BATCH_TABLE_BYTES)
-            )));
-        }
-    }
-    Ok(mask)
+    let tables: Vec<&AeroModel> = models.iter().map(|m| &m.aero).collect();
+    super::check_tables(&tables, path)
 }
 
 fn check_config3(cfg: &Batch3dConfig) -> Result<(), BatchError> {
-    let bad = |m: String| Err(BatchError::InvalidSetting(m));
-    for (name, v) in [
-        ("step_s", cfg.step_s),
-        ("max_airspeed_mps", cfg.max_airspeed_mps),
-        ("max_rate_radps", cfg.max_rate_radps),
-    ] {
-        if !(v.is_finite() && v > 0.0) {
-            return bad(format!("{name} must be a positive number, got {v}"));
-        }
-    }
-    if cfg.step_s > 1.0 {
-        return bad(format!(
-            "step_s {} is above 1 s: RK4 at that step is meaningless for this body",
-            cfg.step_s
-        ));
-    }
-    if cfg.threads == 0 || cfg.threads > crate::limits::MAX_THREADS {
-        return bad(format!(
-            "threads must be 1 to {}, got {}",
-            crate::limits::MAX_THREADS,
-            cfg.threads
-        ));
-    }
-    if cfg.chunk_size == 0 || cfg.chunk_size > crate::limits::MAX_BATCH_VEHICLES {
-        return bad(format!(
-            "chunk_size must be 1 to {}, got {}",
-            crate::limits::MAX_BATCH_VEHICLES,
-            cfg.chunk_size
-        ));
-    }
-    Ok(())
+    super::check_settings(
+        &[
+            ("step_s", cfg.step_s),
+            ("max_airspeed_mps", cfg.max_airspeed_mps),
+            ("max_rate_radps", cfg.max_rate_radps),
+        ],
+        cfg.step_s,
+        cfg.threads,
+        cfg.chunk_size,
+    )
 }
 
 /// Checks held inputs (finite; the elevator within +-90 degrees); `duty_range` also
