@@ -476,6 +476,13 @@ pub fn run(a: BatchArgs) -> Result<()> {
 }
 
 impl MathArg {
+    /// The value as typed on the command line (`avx2-fma`), for error messages.
+    pub(crate) fn flag_value(self) -> String {
+        use clap::ValueEnum as _;
+        self.to_possible_value()
+            .map_or_else(|| format!("{self:?}"), |v| v.get_name().to_string())
+    }
+
     /// The engine's arithmetic for this flag value.
     pub(crate) fn batch_math(self) -> BatchMath {
         match self {
@@ -600,6 +607,15 @@ pub(crate) fn record_steps(a: &BatchArgs, h: f64) -> Result<Option<u64>> {
             checks::positive("record-every-s", r)?;
             if r < h * (1.0 - 1e-9) {
                 bail!("--record-every-s {r} is shorter than the step, {h} s: rows are recorded on steps");
+            }
+            // Longer than the flight it would record only the start and the end, which is
+            // not what the flag asks for.
+            if r > a.duration_s * (1.0 + 1e-9) {
+                bail!(
+                    "--record-every-s {} is longer than --duration-s {}: no sample falls between the start and the end",
+                    fmt_value(r),
+                    fmt_value(a.duration_s)
+                );
             }
             Ok(Some(((r / h).round() as u64).max(1)))
         }

@@ -220,7 +220,7 @@ fn set_math(sim: &mut Window3dSim, math: crate::batch_cmd::MathArg) -> Result<()
         math: m,
         ..sim.batch
     })
-    .map_err(|e| anyhow::anyhow!("--math {math:?}: {e}"))
+    .map_err(|e| anyhow::anyhow!("--math {}: {e}", math.flag_value()))
 }
 
 /// Runs a window3d command.

@@ -290,6 +290,21 @@ fn regress_hostile_flags_are_refused_with_flag_value_and_limit() {
             &["samples", "MAX_BATCH_RECORDED_SAMPLES"],
         ),
         (
+            &[
+                "--vehicles",
+                "2",
+                "--duty-pct",
+                "80",
+                "--duration-s",
+                "1",
+                "--record-every-s",
+                "1e12",
+                "--trajectories",
+                "t.csv",
+            ],
+            &["--record-every-s 1e12 is longer than --duration-s 1"],
+        ),
+        (
             &["--spec", sp, "--duty-pct", "80"],
             &["--duty-pct does nothing with --spec"],
         ),
