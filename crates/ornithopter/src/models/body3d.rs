@@ -385,165 +385,105 @@ impl Vehicle3d {
         wind_world_mps: [f64; 3],
         heading_ref_rad: f64,
     ) -> ([f64; STATE_LEN], Aux3d) {
-        derivative_with(
-            &self.rhs_numbers(),
-            |aoa, airspeed| self.aero.forces(input.duty_pct, aoa, airspeed),
-            x,
-            input,
-            wind_world_mps,
-            heading_ref_rad,
+        let q = quaternion(&[x[3], x[4], x[5], x[6]]);
+        let r_lb: Matrix3<f64> = q.to_rotation_matrix().into_inner();
+        let v_b = Vector3::new(x[7], x[8], x[9]);
+        let w_b = Vector3::new(x[10], x[11], x[12]);
+        let (p, qr, r) = (w_b.x, w_b.y, w_b.z);
+        let wind_level = Vector3::new(wind_world_mps[0], -wind_world_mps[1], -wind_world_mps[2]);
+        let v_air = v_b - r_lb.transpose() * wind_level;
+        let (ua, va, wa) = (v_air.x, v_air.y, v_air.z);
+        let airspeed = (ua * ua + va * va + wa * wa).sqrt();
+        let aoa = wa.atan2(ua);
+        let sideslip = if airspeed > 0.0 {
+            (va / airspeed).clamp(-1.0, 1.0).asin()
+        } else {
+            0.0
+        };
+        let (f, outside) = self.aero.forces(input.duty_pct, aoa, airspeed);
+        let b = &self.body;
+        let l = &self.lateral;
+        let m = b.mass_kg;
+        let g_body = r_lb.transpose() * Vector3::new(0.0, 0.0, b.gravity_mps2);
+
+        // Forces per unit mass in the body frame.
+        let fx = f.thrust_n / m;
+        let fy = -l.side_force_per_s * va;
+        let fz = -f.lift_n / m;
+        let acc = Vector3::new(fx, fy, fz) + g_body - w_b.cross(&v_b);
+
+        // Euler angles for the heading loop.
+        let (phi, theta, psi_wrapped) = q.euler_angles();
+        let psi = unwrap_near(psi_wrapped, heading_ref_rad);
+        let psi_dot_des = self.heading.rate_radps(psi, input.heading_command_rad);
+        let (sphi, cphi) = phi.sin_cos();
+        let ctheta = theta.cos();
+        // Body yaw rate that gives the desired Euler heading rate at the current p, q.
+        let r_des = if cphi.abs() > 1e-6 {
+            (psi_dot_des * ctheta - qr * sphi) / cphi
+        } else {
+            r
+        };
+        let (ixx, iyy, izz) = (l.ixx_kgm2, b.iyy_kgm2, l.izz_kgm2);
+        let iw = Vector3::new(ixx * p, iyy * qr, izz * r);
+        let gyro = w_b.cross(&iw);
+        // The on-board loop's integral action rejects the airframe's yaw damping and
+        // gyroscopic moment, so the inner loop is a first-order rate servo.
+        let mut n_tail = izz * l.heading_loop_bandwidth_per_s * (r_des - r)
+            + izz * l.yaw_damping_per_s * r
+            + gyro.z;
+        let mut tail_saturated = false;
+        if let Some(max) = l.max_tail_moment_nm {
+            if n_tail.abs() > max {
+                n_tail = max.copysign(n_tail);
+                tail_saturated = true;
+            }
+        }
+
+        let moment = Vector3::new(
+            l.dihedral_nm_per_mps * va - ixx * l.roll_damping_per_s * p,
+            f.moment_nm + l.elevator_nm_per_mps2_rad * airspeed * airspeed * input.elevator_rad
+                - iyy * b.pitch_damping_per_s * qr,
+            n_tail - izz * l.yaw_damping_per_s * r,
+        );
+        // Euler's equations for principal axes: I w' = M - w x (I w).
+        let wdot = Vector3::new(
+            (moment.x - gyro.x) / ixx,
+            (moment.y - gyro.y) / iyy,
+            (moment.z - gyro.z) / izz,
+        );
+
+        // Position: level-frame velocity, then to the world's y left, z up.
+        let v_level = r_lb * v_b;
+        // Quaternion kinematics q' = q (0, w) / 2, plus a term that pulls |q| back to 1
+        // so integration error cannot grow the norm (zero on the unit sphere).
+        let qa = [x[3], x[4], x[5], x[6]];
+        let norm_err = 1.0 - (qa[0] * qa[0] + qa[1] * qa[1] + qa[2] * qa[2] + qa[3] * qa[3]);
+        let k_norm = 1.0;
+        let qdot = [
+            0.5 * (-qa[1] * p - qa[2] * qr - qa[3] * r) + k_norm * norm_err * qa[0],
+            0.5 * (qa[0] * p + qa[2] * r - qa[3] * qr) + k_norm * norm_err * qa[1],
+            0.5 * (qa[0] * qr - qa[1] * r + qa[3] * p) + k_norm * norm_err * qa[2],
+            0.5 * (qa[0] * r + qa[1] * qr - qa[2] * p) + k_norm * norm_err * qa[3],
+        ];
+        let d = [
+            v_level.x, -v_level.y, -v_level.z, qdot[0], qdot[1], qdot[2], qdot[3], acc.x, acc.y,
+            acc.z, wdot.x, wdot.y, wdot.z,
+        ];
+        (
+            d,
+            Aux3d {
+                forces: f,
+                airspeed_mps: airspeed,
+                aoa_rad: aoa,
+                sideslip_rad: sideslip,
+                heading_rad: psi,
+                tail_moment_nm: n_tail,
+                tail_saturated,
+                outside,
+            },
         )
     }
-
-    /// The numbers the right-hand side reads besides the table.
-    pub(crate) fn rhs_numbers(&self) -> RhsNumbers3d {
-        let (b, l) = (&self.body, &self.lateral);
-        RhsNumbers3d {
-            mass_kg: b.mass_kg,
-            gravity_mps2: b.gravity_mps2,
-            ixx_kgm2: l.ixx_kgm2,
-            iyy_kgm2: b.iyy_kgm2,
-            izz_kgm2: l.izz_kgm2,
-            pitch_damping_per_s: b.pitch_damping_per_s,
-            side_force_per_s: l.side_force_per_s,
-            dihedral_nm_per_mps: l.dihedral_nm_per_mps,
-            roll_damping_per_s: l.roll_damping_per_s,
-            yaw_damping_per_s: l.yaw_damping_per_s,
-            heading_loop_bandwidth_per_s: l.heading_loop_bandwidth_per_s,
-            max_tail_moment_nm: l.max_tail_moment_nm.unwrap_or(f64::INFINITY),
-            elevator_nm_per_mps2_rad: l.elevator_nm_per_mps2_rad,
-            heading: self.heading,
-        }
-    }
-}
-
-/// The numbers the 3-D right-hand side reads besides the table: the body's, the lateral
-/// model's and the heading loop's. The batch engine fills them per vehicle, with its
-/// overrides, so that its exact path is [`derivative_with`] itself and not a copy.
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct RhsNumbers3d {
-    pub mass_kg: f64,
-    pub gravity_mps2: f64,
-    pub ixx_kgm2: f64,
-    pub iyy_kgm2: f64,
-    pub izz_kgm2: f64,
-    pub pitch_damping_per_s: f64,
-    pub side_force_per_s: f64,
-    pub dihedral_nm_per_mps: f64,
-    pub roll_damping_per_s: f64,
-    pub yaw_damping_per_s: f64,
-    pub heading_loop_bandwidth_per_s: f64,
-    /// Infinite when the tail is not limited.
-    pub max_tail_moment_nm: f64,
-    pub elevator_nm_per_mps2_rad: f64,
-    pub heading: HeadingModel,
-}
-
-/// The 3-D right-hand side for the numbers `p` and the table's forces at (angle of
-/// attack, airspeed) from `forces` (with its out-of-grid flags): see
-/// [`Vehicle3d::derivative`].
-#[inline]
-pub(crate) fn derivative_with(
-    p: &RhsNumbers3d,
-    forces: impl FnOnce(f64, f64) -> (AeroForces, u8),
-    x: &[f64; STATE_LEN],
-    input: &Input3d,
-    wind_world_mps: [f64; 3],
-    heading_ref_rad: f64,
-) -> ([f64; STATE_LEN], Aux3d) {
-    let q = quaternion(&[x[3], x[4], x[5], x[6]]);
-    let r_lb: Matrix3<f64> = q.to_rotation_matrix().into_inner();
-    let v_b = Vector3::new(x[7], x[8], x[9]);
-    let w_b = Vector3::new(x[10], x[11], x[12]);
-    let (rp, qr, r) = (w_b.x, w_b.y, w_b.z);
-    let wind_level = Vector3::new(wind_world_mps[0], -wind_world_mps[1], -wind_world_mps[2]);
-    let v_air = v_b - r_lb.transpose() * wind_level;
-    let (ua, va, wa) = (v_air.x, v_air.y, v_air.z);
-    let airspeed = (ua * ua + va * va + wa * wa).sqrt();
-    let aoa = wa.atan2(ua);
-    let sideslip = if airspeed > 0.0 {
-        (va / airspeed).clamp(-1.0, 1.0).asin()
-    } else {
-        0.0
-    };
-    let (f, outside) = forces(aoa, airspeed);
-    let m = p.mass_kg;
-    let g_body = r_lb.transpose() * Vector3::new(0.0, 0.0, p.gravity_mps2);
-
-    // Forces per unit mass in the body frame.
-    let fx = f.thrust_n / m;
-    let fy = -p.side_force_per_s * va;
-    let fz = -f.lift_n / m;
-    let acc = Vector3::new(fx, fy, fz) + g_body - w_b.cross(&v_b);
-
-    // Euler angles for the heading loop.
-    let (phi, theta, psi_wrapped) = q.euler_angles();
-    let psi = unwrap_near(psi_wrapped, heading_ref_rad);
-    let psi_dot_des = p.heading.rate_radps(psi, input.heading_command_rad);
-    let (sphi, cphi) = phi.sin_cos();
-    let ctheta = theta.cos();
-    // Body yaw rate that gives the desired Euler heading rate at the current p, q.
-    let r_des = if cphi.abs() > 1e-6 {
-        (psi_dot_des * ctheta - qr * sphi) / cphi
-    } else {
-        r
-    };
-    let (ixx, iyy, izz) = (p.ixx_kgm2, p.iyy_kgm2, p.izz_kgm2);
-    let iw = Vector3::new(ixx * rp, iyy * qr, izz * r);
-    let gyro = w_b.cross(&iw);
-    // The on-board loop's integral action rejects the airframe's yaw damping and
-    // gyroscopic moment, so the inner loop is a first-order rate servo.
-    let mut n_tail =
-        izz * p.heading_loop_bandwidth_per_s * (r_des - r) + izz * p.yaw_damping_per_s * r + gyro.z;
-    let max = p.max_tail_moment_nm;
-    let tail_saturated = n_tail.abs() > max;
-    if tail_saturated {
-        n_tail = max.copysign(n_tail);
-    }
-
-    let moment = Vector3::new(
-        p.dihedral_nm_per_mps * va - ixx * p.roll_damping_per_s * rp,
-        f.moment_nm + p.elevator_nm_per_mps2_rad * airspeed * airspeed * input.elevator_rad
-            - iyy * p.pitch_damping_per_s * qr,
-        n_tail - izz * p.yaw_damping_per_s * r,
-    );
-    // Euler's equations for principal axes: I w' = M - w x (I w).
-    let wdot = Vector3::new(
-        (moment.x - gyro.x) / ixx,
-        (moment.y - gyro.y) / iyy,
-        (moment.z - gyro.z) / izz,
-    );
-
-    // Position: level-frame velocity, then to the world's y left, z up.
-    let v_level = r_lb * v_b;
-    // Quaternion kinematics q' = q (0, w) / 2, plus a term that pulls |q| back to 1
-    // so integration error cannot grow the norm (zero on the unit sphere).
-    let qa = [x[3], x[4], x[5], x[6]];
-    let norm_err = 1.0 - (qa[0] * qa[0] + qa[1] * qa[1] + qa[2] * qa[2] + qa[3] * qa[3]);
-    let k_norm = 1.0;
-    let qdot = [
-        0.5 * (-qa[1] * rp - qa[2] * qr - qa[3] * r) + k_norm * norm_err * qa[0],
-        0.5 * (qa[0] * rp + qa[2] * r - qa[3] * qr) + k_norm * norm_err * qa[1],
-        0.5 * (qa[0] * qr - qa[1] * r + qa[3] * rp) + k_norm * norm_err * qa[2],
-        0.5 * (qa[0] * r + qa[1] * qr - qa[2] * rp) + k_norm * norm_err * qa[3],
-    ];
-    let d = [
-        v_level.x, -v_level.y, -v_level.z, qdot[0], qdot[1], qdot[2], qdot[3], acc.x, acc.y, acc.z,
-        wdot.x, wdot.y, wdot.z,
-    ];
-    (
-        d,
-        Aux3d {
-            forces: f,
-            airspeed_mps: airspeed,
-            aoa_rad: aoa,
-            sideslip_rad: sideslip,
-            heading_rad: psi,
-            tail_moment_nm: n_tail,
-            tail_saturated,
-            outside,
-        },
-    )
 }
 
 impl EvalReport for Aux3d {

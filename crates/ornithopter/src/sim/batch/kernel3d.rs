@@ -31,13 +31,13 @@
 // point, and what the compiler vectorises.
 #![allow(clippy::needless_range_loop)]
 
+use nalgebra::Matrix3;
+use nalgebra::Quaternion;
+use nalgebra::UnitQuaternion;
+use nalgebra::Vector3;
+
 use crate::models::aero::AeroModel;
-use crate::models::body3d::derivative_with;
 use crate::models::body3d::heading_and_airspeed;
-use crate::models::body3d::Input3d;
-use crate::models::body3d::RhsNumbers3d;
-use crate::models::sagittal::AeroForces;
-use crate::models::yaw::HeadingModel;
 use crate::sim::batch::kernel::interpolate;
 use crate::sim::batch::kernel::Lookup;
 use crate::sim::batch::kernel::Path;
@@ -391,8 +391,17 @@ fn run_block<const B: usize, const FMA: bool, const EXACT: bool>(
     }
 }
 
-/// The single-vehicle code's heading unwrap (`rem_euclid`) without libm's `fmod`: the
-/// floor by the 1.5 * 2^52 shift (the argument is within a few turns of zero). Where the remainder needs no reduction (the
+/// `angle_rad` plus the multiple of 2 pi that brings it nearest `reference_rad`: the
+/// single-vehicle code's `unwrap_near`, operation for operation.
+#[inline(always)]
+fn unwrap_exact(angle_rad: f64, reference_rad: f64) -> f64 {
+    reference_rad
+        + (angle_rad - reference_rad + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
+        - std::f64::consts::PI
+}
+
+/// [`unwrap_exact`] without libm's `fmod`: the floor by the 1.5 * 2^52 shift (the
+/// argument is within a few turns of zero). Where the remainder needs no reduction (the
 /// usual case: the heading moved by much less than pi since the reference), it is the
 /// same double.
 #[inline(always)]
@@ -405,9 +414,8 @@ fn unwrap_fast<const FMA: bool>(angle_rad: f64, reference_rad: f64) -> f64 {
     reference_rad + fmadd::<FMA>(-k, TAU, d) - PI
 }
 
-/// The exact derivative of one lane: the body's own right-hand side
-/// (`body3d::derivative_with`, which `Vehicle3d::derivative` calls) with the lane's
-/// parameters and table scales. Returns the derivative and the look-up's flags.
+/// The exact derivative of one lane: `Vehicle3d::derivative` with the lane's parameters,
+/// operation for operation. Returns the derivative and the look-up's flags.
 #[inline(always)]
 fn derivative_exact<const B: usize>(
     aero: &AeroModel,
@@ -416,48 +424,72 @@ fn derivative_exact<const B: usize>(
     x: &[f64; 13],
     heading_ref_rad: f64,
 ) -> ([f64; 13], u8) {
-    let numbers = RhsNumbers3d {
-        mass_kg: c[P_MASS][i],
-        gravity_mps2: c[P_G][i],
-        ixx_kgm2: c[P_IXX][i],
-        iyy_kgm2: c[P_IYY][i],
-        izz_kgm2: c[P_IZZ][i],
-        pitch_damping_per_s: c[P_CQ][i],
-        side_force_per_s: c[P_CV][i],
-        dihedral_nm_per_mps: c[P_LV][i],
-        roll_damping_per_s: c[P_CP][i],
-        yaw_damping_per_s: c[P_CR][i],
-        heading_loop_bandwidth_per_s: c[P_WH][i],
-        max_tail_moment_nm: c[P_MAX_TAIL][i],
-        elevator_nm_per_mps2_rad: c[P_KE][i],
-        heading: HeadingModel {
-            k: c[P_HK][i],
-            r_s: c[P_HR][i],
-        },
+    let q = UnitQuaternion::from_quaternion(Quaternion::new(x[3], x[4], x[5], x[6]));
+    let r_lb: Matrix3<f64> = q.to_rotation_matrix().into_inner();
+    let v_b = Vector3::new(x[7], x[8], x[9]);
+    let w_b = Vector3::new(x[10], x[11], x[12]);
+    let (p, qr, r) = (w_b.x, w_b.y, w_b.z);
+    let wind_level = Vector3::new(c[P_WX][i], -c[P_WY][i], -c[P_WZ][i]);
+    let v_air = v_b - r_lb.transpose() * wind_level;
+    let (ua, va, wa) = (v_air.x, v_air.y, v_air.z);
+    let airspeed = (ua * ua + va * va + wa * wa).sqrt();
+    let aoa = wa.atan2(ua);
+    let (f, outside) = aero.forces(c[P_DUTY][i], aoa, airspeed);
+    // A scale of 1 multiplies exactly: the default vehicle is the model's.
+    let thrust = f.thrust_n * c[P_ST][i];
+    let lift = f.lift_n * c[P_SL][i];
+    let table_moment = f.moment_nm * c[P_SM][i];
+    let m = c[P_MASS][i];
+    let g_body = r_lb.transpose() * Vector3::new(0.0, 0.0, c[P_G][i]);
+    let fx = thrust / m;
+    let fy = -c[P_CV][i] * va;
+    let fz = -lift / m;
+    let acc = Vector3::new(fx, fy, fz) + g_body - w_b.cross(&v_b);
+    let (phi, theta, psi_wrapped) = q.euler_angles();
+    let psi = unwrap_exact(psi_wrapped, heading_ref_rad);
+    let psi_dot_des = (c[P_HK][i] * c[P_CMD][i] - psi) / c[P_HR][i];
+    let (sphi, cphi) = phi.sin_cos();
+    let ctheta = theta.cos();
+    let r_des = if cphi.abs() > 1e-6 {
+        (psi_dot_des * ctheta - qr * sphi) / cphi
+    } else {
+        r
     };
-    let input = Input3d {
-        duty_pct: c[P_DUTY][i],
-        heading_command_rad: c[P_CMD][i],
-        elevator_rad: c[P_ELEV][i],
-    };
-    let (d, aux) = derivative_with(
-        &numbers,
-        |aoa, airspeed| {
-            let (f, flags) = aero.forces(input.duty_pct, aoa, airspeed);
-            // A scale of 1 multiplies exactly: the default vehicle is the model's.
-            let scaled = AeroForces {
-                thrust_n: f.thrust_n * c[P_ST][i],
-                lift_n: f.lift_n * c[P_SL][i],
-                moment_nm: f.moment_nm * c[P_SM][i],
-            };
-            (scaled, flags)
-        },
-        x,
-        &input,
-        [c[P_WX][i], c[P_WY][i], c[P_WZ][i]],
-        heading_ref_rad,
+    let (ixx, iyy, izz) = (c[P_IXX][i], c[P_IYY][i], c[P_IZZ][i]);
+    let iw = Vector3::new(ixx * p, iyy * qr, izz * r);
+    let gyro = w_b.cross(&iw);
+    let mut n_tail = izz * c[P_WH][i] * (r_des - r) + izz * c[P_CR][i] * r + gyro.z;
+    let max = c[P_MAX_TAIL][i];
+    if n_tail.abs() > max {
+        n_tail = max.copysign(n_tail);
+    }
+    let moment = Vector3::new(
+        c[P_LV][i] * va - ixx * c[P_CP][i] * p,
+        table_moment + c[P_KE][i] * airspeed * airspeed * c[P_ELEV][i] - iyy * c[P_CQ][i] * qr,
+        n_tail - izz * c[P_CR][i] * r,
     );
-    (d, aux.outside)
+    let wdot = Vector3::new(
+        (moment.x - gyro.x) / ixx,
+        (moment.y - gyro.y) / iyy,
+        (moment.z - gyro.z) / izz,
+    );
+    let v_level = r_lb * v_b;
+    let qa = [x[3], x[4], x[5], x[6]];
+    let norm_err = 1.0 - (qa[0] * qa[0] + qa[1] * qa[1] + qa[2] * qa[2] + qa[3] * qa[3]);
+    let k_norm = 1.0;
+    let qdot = [
+        0.5 * (-qa[1] * p - qa[2] * qr - qa[3] * r) + k_norm * norm_err * qa[0],
+        0.5 * (qa[0] * p + qa[2] * r - qa[3] * qr) + k_norm * norm_err * qa[1],
+        0.5 * (qa[0] * qr - qa[1] * r + qa[3] * p) + k_norm * norm_err * qa[2],
+        0.5 * (qa[0] * r + qa[1] * qr - qa[2] * p) + k_norm * norm_err * qa[3],
+    ];
+    (
+        [
+            v_level.x, -v_level.y, -v_level.z, qdot[0], qdot[1], qdot[2], qdot[3], acc.x, acc.y,
+            acc.z, wdot.x, wdot.y, wdot.z,
+        ],
+        outside,
+    )
 }
 
 /// The body-to-level rotation matrix of a normalised quaternion `[w, x, y, z]`, row
