@@ -108,35 +108,46 @@ impl Uniform {
         })
     }
 
-    /// `(cell index, fraction, outside)` as doubles, branch-free.
+    /// `(cell index, fraction, outside)` as doubles, branch-free. `FLOOR` takes the
+    /// floor with the processor's rounding instruction (the AVX paths, where it is one
+    /// instruction); otherwise by the 1.5 * 2^52 shift (the baseline x86-64 path, where
+    /// `floor` would be a libm call). Both are exact, so the same bits.
     #[inline(always)]
-    pub(crate) fn locate(&self, x: f64) -> (f64, f64, f64) {
-        let inside = x >= self.lo && x <= self.hi;
-        // Clamped to the axis (a NaN to `lo`), as three selects on doubles: the same
-        // values as clamping only the outside points, without mixing boolean widths
-        // (which cost the vector code pack and shift instructions).
-        let clamped = if x > self.hi {
-            self.hi
-        } else if x >= self.lo {
-            x
+    pub(crate) fn locate<const FLOOR: bool>(&self, x: f64) -> (f64, f64, f64) {
+        // Clamped to the axis (a NaN to `lo`) as a maximum then a minimum in the form of
+        // the processor's own (`x > lo ? x : lo`, one instruction each); the point is
+        // outside exactly when clamping moved it (a NaN included).
+        let above_lo = if x > self.lo { x } else { self.lo };
+        let clamped = if above_lo < self.hi {
+            above_lo
         } else {
-            self.lo
+            self.hi
         };
+        let outside = if clamped == x { 0.0 } else { 1.0 };
         let xc = if self.extrapolate { x } else { clamped };
         let u = (xc - self.x0) * self.inv;
-        let uc = if u <= 0.0 {
-            0.0
-        } else if u >= self.last_cell {
-            self.last_cell
+        // The cell's coordinate clamped to the cells (a NaN, only on an extrapolating
+        // axis, to cell 0: its fraction stays NaN, so the result is NaN all the same).
+        let u0 = if u > 0.0 { u } else { 0.0 };
+        let uc = if u0 < self.last_cell {
+            u0
         } else {
-            u
+            self.last_cell
         };
-        // The floor of 0 <= uc < 2^51 (which `Axis::locate`'s truncation equals) without
-        // a libm call or a float-to-integer conversion: round by the 1.5 * 2^52 shift,
-        // then step down where rounding went up.
-        let rounded = (uc + SHIFTER) - SHIFTER;
-        let idx = if rounded > uc { rounded - 1.0 } else { rounded };
-        (idx, u - idx, if inside { 0.0 } else { 1.0 })
+        // The floor of 0 <= uc < 2^51 (which `Axis::locate`'s truncation equals).
+        let idx = if FLOOR {
+            uc.floor()
+        } else {
+            // Without a libm call or a float-to-integer conversion: round by the
+            // 1.5 * 2^52 shift, then step down where rounding went up.
+            let rounded = (uc + SHIFTER) - SHIFTER;
+            if rounded > uc {
+                rounded - 1.0
+            } else {
+                rounded
+            }
+        };
+        (idx, u - idx, outside)
     }
 }
 
@@ -437,7 +448,7 @@ fn run_block<const B: usize, const FMA: bool, const EXACT: bool>(
     let mut k1: Vec6<B> = [[0.0; B]; 6];
     let mut k2: Vec6<B> = [[0.0; B]; 6];
     let mut kk: Vec6<B> = [[0.0; B]; 6];
-    let mut tmp: Vec6<B> = [[0.0; B]; 6];
+    let tmp: Vec6<B> = [[0.0; B]; 6];
     let mut err = [0u8; B];
     let mut cnt = [0u64; B];
     let mut sc = Scratch::<B>::new();
@@ -451,6 +462,10 @@ fn run_block<const B: usize, const FMA: bool, const EXACT: bool>(
     let mut trig: [Trig<B>; 4] = [[[0.0; B]; 2]; 4];
     let mut th = [0.0; B];
     sin_cos_lanes::<B, FMA, EXACT>(&y[4], &mut trig[0]);
+    // The state and the step's result are two buffers reached through references, which
+    // trade places after each step.
+    let (mut y_buf, mut tmp_buf) = (y, tmp);
+    let (mut y, mut tmp) = (&mut y_buf, &mut tmp_buf);
     for step in 0..s.n_steps {
         if flagged {
             err.fill(0);
@@ -468,8 +483,9 @@ fn run_block<const B: usize, const FMA: bool, const EXACT: bool>(
             th[i] = fmadd::<FMA>(half, y[5][i], y[4][i]);
         }
         sin_cos_lanes::<B, FMA, EXACT>(&th, &mut trig[1]);
-        flagged |=
-            derivative::<B, FMA, EXACT>(lk, &c, &y, &trig[0], &mut k1, &mut sc, &mut err, &mut cnt);
+        flagged |= derivative::<B, FMA, EXACT>(
+            lk, &c, &*y, &trig[0], &mut k1, &mut sc, &mut err, &mut cnt,
+        );
         for n in FED_BACK {
             for i in 0..B {
                 tmp[n][i] = fmadd::<FMA>(half, k1[n][i], y[n][i]);
@@ -481,7 +497,7 @@ fn run_block<const B: usize, const FMA: bool, const EXACT: bool>(
         }
         sin_cos_lanes::<B, FMA, EXACT>(&th, &mut trig[2]);
         flagged |= derivative::<B, FMA, EXACT>(
-            lk, &c, &tmp, &trig[1], &mut k2, &mut sc, &mut err, &mut cnt,
+            lk, &c, &*tmp, &trig[1], &mut k2, &mut sc, &mut err, &mut cnt,
         );
         for n in FED_BACK {
             for i in 0..B {
@@ -494,7 +510,7 @@ fn run_block<const B: usize, const FMA: bool, const EXACT: bool>(
         }
         sin_cos_lanes::<B, FMA, EXACT>(&th, &mut trig[3]);
         flagged |= derivative::<B, FMA, EXACT>(
-            lk, &c, &tmp, &trig[2], &mut kk, &mut sc, &mut err, &mut cnt,
+            lk, &c, &*tmp, &trig[2], &mut kk, &mut sc, &mut err, &mut cnt,
         );
         for n in FED_BACK {
             for i in 0..B {
@@ -516,7 +532,7 @@ fn run_block<const B: usize, const FMA: bool, const EXACT: bool>(
         }
         sin_cos_lanes::<B, FMA, EXACT>(&th, &mut trig[0]);
         flagged |= derivative::<B, FMA, EXACT>(
-            lk, &c, &tmp, &trig[3], &mut kk, &mut sc, &mut err, &mut cnt,
+            lk, &c, &*tmp, &trig[3], &mut kk, &mut sc, &mut err, &mut cnt,
         );
         for n in 0..6 {
             for i in 0..B {
@@ -579,15 +595,16 @@ fn run_block<const B: usize, const FMA: bool, const EXACT: bool>(
                 }
             }
         }
-        if frozen == 0 {
-            y = tmp;
-        } else {
+        // The step's result becomes the state by swapping the two buffers (no copy);
+        // a frozen lane first takes its old state back.
+        if frozen != 0 {
             for n in 0..6 {
                 for i in 0..B {
-                    y[n][i] = if alive[i] != 0 { tmp[n][i] } else { y[n][i] };
+                    tmp[n][i] = if alive[i] != 0 { tmp[n][i] } else { y[n][i] };
                 }
             }
         }
+        std::mem::swap(&mut y, &mut tmp);
     }
     for i in 0..len {
         let j = off + i;
@@ -799,8 +816,6 @@ struct Scratch<const B: usize> {
     cell: [u64; B],
     fa: [f64; B],
     fv: [f64; B],
-    /// Look-up flag bits of the stage.
-    flags: [u64; B],
 }
 
 impl<const B: usize> Scratch<B> {
@@ -812,7 +827,6 @@ impl<const B: usize> Scratch<B> {
             cell: [0; B],
             fa: [0.0; B],
             fv: [0.0; B],
-            flags: [0; B],
         }
     }
 }
@@ -859,26 +873,30 @@ fn derivative<const B: usize, const FMA: bool, const EXACT: bool>(
                 // 1.5 * 2^52 shift (exact for these small whole numbers), which
                 // vectorises where a float-to-integer conversion does not.
                 let (n1c, n2c) = (t.n1c as f64, t.n2c as f64);
+                // Whether any lane is outside the grid: the OR of the bits of each
+                // lane's count of flags (+0.0 is the only double whose bits are 0); the
+                // flag bits are formed only in a stage where some lane has one
+                // (out-of-grid look-ups are rare).
                 let mut any = 0u64;
                 for i in 0..B {
-                    let (ia, fa, oa) = ua.locate(sc.aoa[i]);
-                    let (iv, fv, ov) = uv.locate(sc.v[i]);
+                    let (ia, fa, oa) = ua.locate::<FMA>(sc.aoa[i]);
+                    let (iv, fv, ov) = uv.locate::<FMA>(sc.v[i]);
+                    // Every term is a whole number >= 0 (a NaN coordinate locates in
+                    // cell 0), so the sum is exact and leaves the doubles by the shift.
                     let cell = c.cell_base_f[i] + (c.duty_idx_f[i] * n1c + ia) * n2c + iv;
-                    // A NaN index (a diverging lane on an extrapolating axis) reads
-                    // cell 0, as `NaN as usize` did; its result is NaN all the same.
-                    let cell = if cell >= 0.0 { cell } else { 0.0 };
                     sc.cell[i] = (cell + SHIFTER).to_bits() & INDEX_BITS;
                     sc.fa[i] = fa;
                     sc.fv[i] = fv;
-                    let flags = (c.duty_out_f[i] + 2.0 * oa + 4.0 * ov + SHIFTER).to_bits() & 7;
-                    sc.flags[i] = flags;
-                    any |= flags;
+                    any |= (c.duty_out_f[i] + oa + ov).to_bits();
                 }
                 if any != 0 {
                     any_flag = true;
                     for i in 0..B {
-                        err[i] |= sc.flags[i] as u8;
-                        oog[i] += (sc.flags[i] != 0) as u64;
+                        let (_, _, oa) = ua.locate::<FMA>(sc.aoa[i]);
+                        let (_, _, ov) = uv.locate::<FMA>(sc.v[i]);
+                        let flags = c.duty_out[i] | ((oa as u8) << 1) | ((ov as u8) << 2);
+                        err[i] |= flags;
+                        oog[i] += (flags != 0) as u64;
                     }
                 }
                 interpolate_block::<B, FMA>(t, c, sc);

@@ -582,8 +582,8 @@ fn deriv<const B: usize, const FMA: bool, const EXACT: bool>(
     if let Some([ua, uv]) = t.uniform {
         let (n1c, n2c) = (t.n1c as f64, t.n2c as f64);
         for i in 0..B {
-            let (ia, fa, oa) = ua.locate(sc.aoa[i]);
-            let (iv, fv, ov) = uv.locate(sc.v[i]);
+            let (ia, fa, oa) = ua.locate::<FMA>(sc.aoa[i]);
+            let (iv, fv, ov) = uv.locate::<FMA>(sc.v[i]);
             sc.cell[i] = c[P_CELL_BASE][i] + (c[P_DUTY_IDX][i] * n1c + ia) * n2c + iv;
             sc.fa[i] = fa;
             sc.fv[i] = fv;

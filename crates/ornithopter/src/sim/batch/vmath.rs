@@ -327,10 +327,19 @@ mod tests {
             let x: f64 = rng.random_range(-10.0..10.0);
             check_atan2::<F>(y, x, &mut worst);
         }
-        for t in [0.4375, 0.6875, 1.1875, 2.4375] {
-            for d in [-1e-15, 0.0, 1e-15] {
-                for (sy, sx) in [(1.0, 1.0), (-1.0, 1.0), (1.0, -1.0), (-1.0, -1.0)] {
-                    check_atan2::<F>(sy * (t + d), sx, &mut worst);
+        // The breakpoints and every range, at ordinary magnitudes and at the extremes where
+        // the reduction's sums would overflow or fall into the subnormals unscaled.
+        for mag in [1.0, 1.7e308, 2.0e307, 1e-300, 3e-310, 5e-322] {
+            for t in [0.1, 0.4375, 0.5, 0.6875, 1.0, 1.1875, 1.5, 2.4375, 4.0, 1e6] {
+                for d in [-1e-15, 0.0, 1e-15] {
+                    for (sy, sx) in [(1.0, 1.0), (-1.0, 1.0), (1.0, -1.0), (-1.0, -1.0)] {
+                        let (y, x) = if t > 1.0 {
+                            (mag, mag / (t + d))
+                        } else {
+                            (mag * (t + d), mag)
+                        };
+                        check_atan2::<F>(sy * y, sx * x, &mut worst);
+                    }
                 }
             }
         }
