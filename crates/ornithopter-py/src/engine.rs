@@ -34,6 +34,20 @@ pub enum Status {
     NonFinite = 3,
 }
 
+impl From<VehicleStatus> for Status {
+    fn from(s: VehicleStatus) -> Self {
+        match s {
+            VehicleStatus::Ok => Status::Ok,
+            VehicleStatus::Diverged {
+                reason: Divergence::NonFinite,
+                ..
+            } => Status::NonFinite,
+            VehicleStatus::Diverged { .. } => Status::Diverged,
+            VehicleStatus::OutOfGrid { .. } => Status::OutOfGrid,
+        }
+    }
+}
+
 /// Many vehicles stepped together.
 #[derive(Debug)]
 pub struct BatchEngine {
@@ -121,15 +135,7 @@ impl BatchEngine {
     /// Vehicle `i`'s status.
     #[inline]
     pub fn status(&self, i: usize) -> Status {
-        match self.batch.status(i) {
-            VehicleStatus::Ok => Status::Ok,
-            VehicleStatus::Diverged {
-                reason: Divergence::NonFinite,
-                ..
-            } => Status::NonFinite,
-            VehicleStatus::Diverged { .. } => Status::Diverged,
-            VehicleStatus::OutOfGrid { .. } => Status::OutOfGrid,
-        }
+        Status::from(self.batch.status(i))
     }
 
     /// Table look-ups that fell outside the model grid since construction.

@@ -3,6 +3,7 @@
 //! (`python/ornithopter`) adds the Gymnasium environments.
 
 mod batch;
+mod batch3d;
 pub mod engine;
 mod flight;
 mod model;
@@ -22,6 +23,8 @@ fn _ornithopter(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("FLIGHT_COLUMNS", flight::FLIGHT_COLUMNS.to_vec())?;
     m.add_class::<model::Model>()?;
     m.add_class::<batch::Batch>()?;
+    m.add_class::<batch3d::Batch3d>()?;
+    m.add("STATE3D_COLUMNS", batch3d::STATE3D_COLUMNS.to_vec())?;
     m.add_function(wrap_pyfunction!(model::load_model, m)?)?;
     m.add_function(wrap_pyfunction!(flight::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(flight::trim, m)?)?;

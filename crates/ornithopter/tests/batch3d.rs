@@ -512,6 +512,54 @@ fn val_retired_vehicles_stop_and_the_others_fly_on() {
 }
 
 #[test]
+fn val_a_reset_vehicle_flies_again_as_a_fresh_one() {
+    let v = model();
+    let vs = varied(40);
+    for math in maths() {
+        let cfg = Batch3dConfig {
+            math,
+            ..Batch3dConfig::default()
+        };
+        let fresh = fly_batch3d(std::slice::from_ref(&v), &vs, 0.2, &cfg).unwrap();
+        let mut b = Batch3d::new(std::slice::from_ref(&v), &vs, &cfg).unwrap();
+        b.step(150, 0.0).unwrap();
+        // One retired, the others only flown on: after the reset every vehicle starts
+        // over from its initial state, heading memory from the attitude included.
+        b.retire(5);
+        for (i, veh) in vs.iter().enumerate() {
+            b.reset_vehicle(i, veh.initial).unwrap();
+        }
+        assert!(b.is_flying(5) && !b.is_retired(5));
+        b.step(200, 0.0).unwrap();
+        for i in 0..vs.len() {
+            assert_eq!(
+                State3d::from_array(&b.state(i)),
+                fresh.final_states[i],
+                "{math:?} {i}"
+            );
+            assert_eq!(b.status(i), fresh.status[i]);
+        }
+    }
+    let mut b = Batch3d::new(std::slice::from_ref(&v), &vs, &Batch3dConfig::default()).unwrap();
+    let mut s = start();
+    assert!(b.reset_vehicle(40, s).is_err());
+    s.attitude = [1.0, 0.1, 0.0, 0.0];
+    let e = b.reset_vehicle(3, s).unwrap_err().to_string();
+    assert!(
+        e.contains("vehicle 3") && e.contains("unit quaternion"),
+        "{e}"
+    );
+    let mut s = start();
+    s.position_m[2] = f64::NAN;
+    let e = b.reset_vehicle(3, s).unwrap_err().to_string();
+    assert!(e.contains("not finite"), "{e}");
+    let mut s = start();
+    s.position_m[0] = 2e4;
+    let e = b.reset_vehicle(3, s).unwrap_err().to_string();
+    assert!(e.contains("10000"), "{e}");
+}
+
+#[test]
 fn val_per_vehicle_parameters_equal_a_changed_body() {
     let v = model();
     let mut changed = v.clone();

@@ -21,6 +21,8 @@ from ._ornithopter import (  # noqa: F401  (re-exported)
     window_scenario,
     window_success_map,
     Batch,
+    Batch3d,
+    STATE3D_COLUMNS,
     Model,
     ModelError,
     OrnithopterError,
@@ -31,6 +33,8 @@ from ._ornithopter import (  # noqa: F401  (re-exported)
 
 __all__ = [
     "Batch",
+    "Batch3d",
+    "STATE3D_COLUMNS",
     "FLIGHT3D_COLUMNS",
     "FLIGHT_COLUMNS",
     "WindowScenario",

@@ -16,6 +16,9 @@ theta_deg, q_dps, airspeed_mps, aoa_deg, duty_pct, thrust_n, lift_n, moment_nmm,
 flight_path_deg."""
 FLIGHT3D_COLUMNS: List[str]
 """Columns of ``simulate3d`` (= ``ornithopter simulate3d``'s CSV)."""
+STATE3D_COLUMNS: List[str]
+"""Columns of ``Batch3d.state``: x_m, y_m, z_m, qw, qx, qy, qz (attitude quaternion, body to
+world), u_mps, v_mps, w_mps (body-axis velocity), p_radps, q_radps, r_radps (body rates)."""
 
 class OrnithopterError(Exception):
     """Base of the simulator's own errors (the CLI's messages)."""
@@ -271,3 +274,62 @@ class Batch:
     def step(self, duty_pct: npt.NDArray[np.float64]) -> None:
         """One control period at duty ``duty_pct`` (n,) float64 percent, each finite and in
         ``duty_range_pct`` (else ValueError naming the element)."""
+
+class Batch3d:
+    """Many 3-D vehicles on the SIMD batch engine, stepped with the GIL released.
+
+    ``Batch3d(model, num_vehicles, *, duty_pct, heading_command_rad=0, elevator_rad=0,
+    step_s=0.001, math="auto", threads=1)``: inputs a number for every vehicle or an (n,)
+    float64 array (duty percent 0 to 100, saturated to the duty grid; heading command rad;
+    elevator rad within +-pi/2). Every vehicle starts at ``simulate3d``'s default state.
+    Arrays returned are new copies."""
+
+    def __init__(
+        self,
+        model: Model,
+        num_vehicles: int,
+        *,
+        duty_pct: Union[float, npt.NDArray[np.float64]],
+        heading_command_rad: Union[float, npt.NDArray[np.float64], None] = None,
+        elevator_rad: Union[float, npt.NDArray[np.float64], None] = None,
+        step_s: float = 0.001,
+        math: str = "auto",
+        threads: int = 1,
+    ) -> None: ...
+    @property
+    def num_vehicles(self) -> int: ...
+    @property
+    def step_s(self) -> float:
+        """RK4 step, s."""
+    @property
+    def t_s(self) -> float:
+        """Simulated time since construction, s."""
+    @property
+    def path(self) -> str:
+        """The arithmetic that runs: avx512, avx2_fma, baseline or exact."""
+    @property
+    def state(self) -> npt.NDArray[np.float64]:
+        """(n, 13): the columns of ``STATE3D_COLUMNS``."""
+    @property
+    def status(self) -> npt.NDArray[np.uint8]:
+        """(n,): 0 flying, 1 diverged (airspeed above 50 m/s or a body rate above 200 rad/s),
+        2 left a grid axis whose policy is error, 3 non-finite. Frozen until ``set_states``."""
+    @property
+    def event_t_s(self) -> npt.NDArray[np.float64]:
+        """(n,): when each vehicle stopped, s since construction; NaN while flying."""
+    @property
+    def heading_ref_rad(self) -> npt.NDArray[np.float64]:
+        """(n,): the heading loop's unwrapped heading, rad."""
+    @property
+    def out_of_grid_lookups(self) -> npt.NDArray[np.uint64]: ...
+    def set_inputs(
+        self,
+        duty_pct: Union[float, npt.NDArray[np.float64]],
+        heading_command_rad: Union[float, npt.NDArray[np.float64], None] = None,
+        elevator_rad: Union[float, npt.NDArray[np.float64], None] = None,
+    ) -> None:
+        """Every vehicle's held inputs; one left out (None) keeps its current values."""
+    def set_states(self, index: npt.NDArray[np.int64], states: npt.NDArray[np.float64]) -> None:
+        """Puts vehicles ``index`` (k,) at ``states`` (k, 13) and flies them again (a reset)."""
+    def step(self, steps: int = 1) -> None:
+        """``steps`` RK4 steps of every flying vehicle at its held inputs."""

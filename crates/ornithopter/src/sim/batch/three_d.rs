@@ -659,6 +659,63 @@ impl Batch3d {
     pub fn out_of_grid_lookups(&self) -> &[u64] {
         &self.soa.oog
     }
+
+    /// Checks a state as [`Batch3d::reset_vehicle`] does (vehicle `index` in the error),
+    /// for callers that check a whole set of resets before applying any.
+    pub fn check_reset_state(index: usize, state: &State3d) -> Result<(), BatchError> {
+        let x = state.to_array();
+        let bad = |what: String| Err(BatchError::Vehicle { index, what });
+        if let Some(k) = x.iter().position(|v| !v.is_finite()) {
+            return bad(format!("reset state component {k} is not finite"));
+        }
+        if (x[3] * x[3] + x[4] * x[4] + x[5] * x[5] + x[6] * x[6] - 1.0).abs() > 1e-9 {
+            return bad("the reset attitude must be a unit quaternion (within 1e-9)".into());
+        }
+        if let Some(k) = x
+            .iter()
+            .take(3)
+            .position(|p| p.abs() > crate::limits::MAX_POSITION_M)
+        {
+            return bad(format!(
+                "reset position component {k} is {} m; the limit is +-{} m",
+                x[k],
+                crate::limits::MAX_POSITION_M
+            ));
+        }
+        Ok(())
+    }
+
+    /// Checks a held input as [`Batch3d::new`] does (finite; duty 0 to 100 %; heading
+    /// command within [`crate::limits::MAX_BATCH3D_HEADING_RAD`]; elevator within
+    /// +-pi/2), vehicle `index` in the error.
+    pub fn check_vehicle_input(index: usize, input: &Input3d) -> Result<(), BatchError> {
+        check_input(index, input, true)
+    }
+
+    /// Puts vehicle `i` at `state` and flies it again (a vector environment's reset):
+    /// frozen or retired, it is flying afterwards, with its heading-loop memory read
+    /// from the new attitude (as at the start of a flight), its event time and
+    /// out-of-grid count cleared. The state is checked as an initial state is (finite,
+    /// a unit quaternion within 1e-9, the position within
+    /// [`crate::limits::MAX_POSITION_M`]).
+    pub fn reset_vehicle(&mut self, i: usize, state: State3d) -> Result<(), BatchError> {
+        if i >= self.len() {
+            return Err(BatchError::InvalidSetting(format!(
+                "reset_vehicle {i}: the batch has {} vehicles",
+                self.len()
+            )));
+        }
+        Self::check_reset_state(i, &state)?;
+        let x = state.to_array();
+        for (k, &xk) in x.iter().enumerate() {
+            self.soa.y[k][i] = xk;
+        }
+        self.soa.y[kernel3d::HREF][i] = state.euler_rad().2;
+        self.soa.status[i] = kernel::ST_OK;
+        self.soa.event_t[i] = 0.0;
+        self.soa.oog[i] = 0;
+        Ok(())
+    }
 }
 
 /// Flies every vehicle from its initial state for `duration_s` (rounded to whole steps)

@@ -1,0 +1,328 @@
+//! `ornithopter.Batch3d`: many 3-D vehicles stepped together on the library's SIMD batch
+//! engine ([`Batch3d`], docs/batch.md), with numpy arrays in and out and the GIL released
+//! while it steps. No task of its own: it is the engine a Monte Carlo study or a vector
+//! environment over the 3-D body is written on.
+
+use numpy::{PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
+use numpy::{PyUntypedArrayMethods, ToPyArray};
+use ornithopter::limits::{MAX_BATCH_VEHICLES, MAX_BATCH_VEHICLE_STEPS, MAX_THREADS};
+use ornithopter::models::body3d::{Input3d, State3d, Vehicle3d};
+use ornithopter::models::sagittal::SagittalState;
+use ornithopter::sim::batch::{Batch3d as Engine, Batch3dConfig, Batch3dVehicle, BatchMath};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+
+use crate::engine::Status;
+use crate::model::{bad_arg, check_positive, sim_err, Model};
+
+/// The state columns of `Batch3d.state`, in the library's `State3d` order.
+pub const STATE3D_COLUMNS: [&str; 13] = [
+    "x_m", "y_m", "z_m", "qw", "qx", "qy", "qz", "u_mps", "v_mps", "w_mps", "p_radps", "q_radps",
+    "r_radps",
+];
+
+/// Many 3-D vehicles stepped together; see `Batch3d` in `__init__.pyi`.
+#[pyclass(module = "ornithopter._ornithopter")]
+pub struct Batch3d {
+    engine: Engine,
+    /// Simulated time since construction, s (the event times of frozen vehicles count
+    /// from it).
+    t_s: f64,
+}
+
+/// `value` as one float per vehicle: a number for every vehicle or an (n,) array.
+fn per_vehicle(name: &str, value: &Bound<'_, PyAny>, n: usize) -> PyResult<Vec<f64>> {
+    if let Ok(x) = value.extract::<f64>() {
+        return Ok(vec![x; n]);
+    }
+    let a: PyReadonlyArray1<'_, f64> = value.extract().map_err(|_| {
+        bad_arg(
+            name,
+            format!("must be a number or a float64 array of shape ({n},)"),
+        )
+    })?;
+    let s = a
+        .as_slice()
+        .map_err(|_| bad_arg(name, "must be a contiguous float64 array"))?;
+    if s.len() != n {
+        return Err(bad_arg(
+            name,
+            format!("expected shape ({n},), got ({},)", s.len()),
+        ));
+    }
+    Ok(s.to_vec())
+}
+
+fn parse_math(math: &str) -> PyResult<BatchMath> {
+    Ok(match math {
+        "auto" => BatchMath::Auto,
+        "avx512" => BatchMath::Avx512,
+        "avx2_fma" => BatchMath::Avx2Fma,
+        "baseline" => BatchMath::Baseline,
+        "exact" => BatchMath::Exact,
+        other => {
+            return Err(bad_arg(
+                "math",
+                format!("must be one of auto, avx512, avx2_fma, baseline, exact; got {other:?}"),
+            ))
+        }
+    })
+}
+
+impl Batch3d {
+    fn inputs(
+        &self,
+        duty_pct: &Bound<'_, PyAny>,
+        heading_command_rad: &Bound<'_, PyAny>,
+        elevator_rad: &Bound<'_, PyAny>,
+    ) -> PyResult<Vec<Input3d>> {
+        let n = self.engine.len();
+        let d = per_vehicle("duty_pct", duty_pct, n)?;
+        let h = per_vehicle("heading_command_rad", heading_command_rad, n)?;
+        let e = per_vehicle("elevator_rad", elevator_rad, n)?;
+        Ok((0..n)
+            .map(|i| Input3d {
+                duty_pct: d[i],
+                heading_command_rad: h[i],
+                elevator_rad: e[i],
+            })
+            .collect())
+    }
+}
+
+#[pymethods]
+impl Batch3d {
+    #[new]
+    #[pyo3(signature = (model, num_vehicles, *, duty_pct, heading_command_rad=None,
+        elevator_rad=None, step_s=0.001, math="auto", threads=1))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        model: &Model,
+        num_vehicles: usize,
+        duty_pct: &Bound<'_, PyAny>,
+        heading_command_rad: Option<&Bound<'_, PyAny>>,
+        elevator_rad: Option<&Bound<'_, PyAny>>,
+        step_s: f64,
+        math: &str,
+        threads: usize,
+    ) -> PyResult<Self> {
+        if !(1..=MAX_BATCH_VEHICLES).contains(&num_vehicles) {
+            return Err(bad_arg(
+                "num_vehicles",
+                format!("must be 1 to {MAX_BATCH_VEHICLES} (limits::MAX_BATCH_VEHICLES), got {num_vehicles}"),
+            ));
+        }
+        check_positive("step_s", step_s, "s")?;
+        if !(1..=MAX_THREADS).contains(&threads) {
+            return Err(bad_arg(
+                "threads",
+                format!("must be 1 to {MAX_THREADS}, got {threads}"),
+            ));
+        }
+        let cfg = Batch3dConfig {
+            step_s,
+            threads,
+            math: parse_math(math)?,
+            ..Batch3dConfig::default()
+        };
+        let vehicle =
+            Vehicle3d::with_default_lateral(model.vehicle.body, model.vehicle.aero.clone());
+        // `simulate3d`'s default start: 0.85 m/s level at 40 degrees pitch, wings
+        // level, heading 0, at the origin.
+        let start = State3d::from_sagittal(&SagittalState::report_initial());
+        let py = duty_pct.py();
+        let zero = 0.0f64.into_pyobject(py)?.into_any();
+        let n = num_vehicles;
+        let d = per_vehicle("duty_pct", duty_pct, n)?;
+        let h = per_vehicle(
+            "heading_command_rad",
+            heading_command_rad.unwrap_or(&zero),
+            n,
+        )?;
+        let e = per_vehicle("elevator_rad", elevator_rad.unwrap_or(&zero), n)?;
+        let vehicles: Vec<Batch3dVehicle> = (0..n)
+            .map(|i| {
+                let input = Input3d {
+                    duty_pct: d[i],
+                    heading_command_rad: h[i],
+                    elevator_rad: e[i],
+                };
+                Batch3dVehicle::new(0, input, start)
+            })
+            .collect();
+        let engine = Engine::new(std::slice::from_ref(&vehicle), &vehicles, &cfg)
+            .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        Ok(Self { engine, t_s: 0.0 })
+    }
+
+    /// Number of vehicles.
+    #[getter]
+    fn num_vehicles(&self) -> usize {
+        self.engine.len()
+    }
+    /// RK4 step, s.
+    #[getter]
+    fn step_s(&self) -> f64 {
+        self.engine.step_s()
+    }
+    /// Simulated time since construction, s.
+    #[getter]
+    fn t_s(&self) -> f64 {
+        self.t_s
+    }
+    /// The arithmetic that runs: avx512, avx2_fma, baseline or exact.
+    #[getter]
+    fn path(&self) -> &'static str {
+        self.engine.path()
+    }
+    /// (n, 13) float64, a new array each time: the columns of `STATE3D_COLUMNS`.
+    #[getter]
+    fn state<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        let n = self.engine.len();
+        let mut flat = Vec::with_capacity(13 * n);
+        for i in 0..n {
+            flat.extend_from_slice(&self.engine.state(i));
+        }
+        numpy::ndarray::Array2::from_shape_vec((n, 13), flat)
+            .expect("13 columns a vehicle")
+            .to_pyarray(py)
+    }
+    /// (n,) uint8: 0 flying, 1 diverged, 2 left a grid axis whose policy is error, 3
+    /// non-finite.
+    #[getter]
+    fn status<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<u8>> {
+        let s: Vec<u8> = (0..self.engine.len())
+            .map(|i| Status::from(self.engine.status(i)) as u8)
+            .collect();
+        PyArray1::from_vec(py, s)
+    }
+    /// (n,) float64: when each vehicle stopped (s since construction), NaN while flying.
+    #[getter]
+    fn event_t_s<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        let s: Vec<f64> = (0..self.engine.len())
+            .map(|i| self.engine.status(i).event_t_s().unwrap_or(f64::NAN))
+            .collect();
+        PyArray1::from_vec(py, s)
+    }
+    /// (n,) float64: the heading loop's unwrapped heading, rad.
+    #[getter]
+    fn heading_ref_rad<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        let s: Vec<f64> = (0..self.engine.len())
+            .map(|i| self.engine.heading_ref_rad(i))
+            .collect();
+        PyArray1::from_vec(py, s)
+    }
+    /// (n,) uint64: table look-ups outside the grid since each vehicle's start.
+    #[getter]
+    fn out_of_grid_lookups<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<u64>> {
+        PyArray1::from_slice(py, self.engine.out_of_grid_lookups())
+    }
+
+    /// Sets every vehicle's held inputs: duty (percent, saturated to the model's duty
+    /// grid as `simulate3d` does), heading command (rad) and elevator (rad, within +-90
+    /// degrees); each a number for all vehicles or an (n,) float64 array. Checked whole
+    /// before any vehicle changes.
+    #[pyo3(signature = (duty_pct, heading_command_rad=None, elevator_rad=None))]
+    fn set_inputs(
+        &mut self,
+        duty_pct: &Bound<'_, PyAny>,
+        heading_command_rad: Option<&Bound<'_, PyAny>>,
+        elevator_rad: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<()> {
+        let py = duty_pct.py();
+        let n = self.engine.len();
+        // An input left out keeps each vehicle's current one.
+        let keep = |f: fn(&Input3d) -> f64| -> PyResult<Bound<'_, PyAny>> {
+            let v: Vec<f64> = (0..n).map(|i| f(&self.engine.input(i))).collect();
+            Ok(PyArray1::from_vec(py, v).into_any())
+        };
+        let h = match heading_command_rad {
+            Some(h) => h.clone(),
+            None => keep(|i| i.heading_command_rad)?,
+        };
+        let e = match elevator_rad {
+            Some(e) => e.clone(),
+            None => keep(|i| i.elevator_rad)?,
+        };
+        let inputs = self.inputs(duty_pct, &h, &e)?;
+        // Every input is checked before the first is applied: all or none.
+        for (i, inp) in inputs.iter().enumerate() {
+            Engine::check_vehicle_input(i, inp)
+                .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        }
+        for (i, inp) in inputs.into_iter().enumerate() {
+            self.engine
+                .set_input(i, inp)
+                .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        }
+        Ok(())
+    }
+
+    /// Puts vehicles `index` (k,) int64 at `states` (k, 13) float64 (the columns of
+    /// `STATE3D_COLUMNS`; the quaternion a unit one within 1e-9) and flies them again
+    /// (a reset): status, event time, out-of-grid count and heading memory start over.
+    /// Checked whole before any vehicle changes.
+    fn set_states(
+        &mut self,
+        index: PyReadonlyArray1<'_, i64>,
+        states: PyReadonlyArray2<'_, f64>,
+    ) -> PyResult<()> {
+        let idx = index
+            .as_slice()
+            .map_err(|_| bad_arg("index", "must be a contiguous int64 array"))?;
+        let sh = states.shape();
+        if sh != [idx.len(), 13] {
+            return Err(bad_arg(
+                "states",
+                format!("expected shape ({}, 13), got {:?}", idx.len(), sh),
+            ));
+        }
+        let st = states
+            .as_slice()
+            .map_err(|_| bad_arg("states", "must be a C-contiguous float64 array"))?;
+        let n = self.engine.len();
+        let mut rows = Vec::with_capacity(idx.len());
+        for (k, &i) in idx.iter().enumerate() {
+            if i < 0 || i as usize >= n {
+                return Err(bad_arg(
+                    "index",
+                    format!("element {k} is {i}; indices must be 0 to {}", n - 1),
+                ));
+            }
+            let x: [f64; 13] = std::array::from_fn(|j| st[13 * k + j]);
+            let s = State3d::from_array(&x);
+            Engine::check_reset_state(i as usize, &s)
+                .map_err(|e| bad_arg("states", format!("row {k}: {e}")))?;
+            rows.push((i as usize, s));
+        }
+        for (i, s) in rows {
+            self.engine
+                .reset_vehicle(i, s)
+                .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        }
+        Ok(())
+    }
+
+    /// Advances every flying vehicle by `steps` RK4 steps at its held inputs, with the
+    /// GIL released. At most `limits::MAX_BATCH_VEHICLE_STEPS` vehicle-steps a call.
+    #[pyo3(signature = (steps=1))]
+    fn step(&mut self, py: Python<'_>, steps: u64) -> PyResult<()> {
+        let work = steps as f64 * self.engine.len() as f64;
+        if steps == 0 || work > MAX_BATCH_VEHICLE_STEPS {
+            return Err(bad_arg(
+                "steps",
+                format!(
+                    "must be at least 1 and at most {MAX_BATCH_VEHICLE_STEPS:e} vehicle-steps a call \
+                     (limits::MAX_BATCH_VEHICLE_STEPS), got {steps} steps of {} vehicles",
+                    self.engine.len()
+                ),
+            ));
+        }
+        let t0 = self.t_s;
+        let engine = &mut self.engine;
+        py.detach(|| engine.step(steps, t0))
+            .map_err(|e| sim_err("batch step failed", &e))?;
+        self.t_s = t0 + steps as f64 * self.engine.step_s();
+        Ok(())
+    }
+}
