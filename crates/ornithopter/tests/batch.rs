@@ -74,6 +74,14 @@ fn val_batch_ends_within_1e9_of_the_single_vehicle_after_15_s() {
         };
         let run = fly_sagittal_batch(std::slice::from_ref(&v), &vehicles, &cfg).unwrap();
         assert_eq!(run.steps, 15_000);
+        // The largest difference, relative to max(|value|, 1), for the record.
+        let worst = (0..DUTIES.len())
+            .flat_map(|i| {
+                let (a, b) = (run.final_states[i].to_array(), want[i].to_array());
+                (0..6).map(move |k| (a[k] - b[k]).abs() / a[k].abs().max(b[k].abs()).max(1.0))
+            })
+            .fold(0.0f64, f64::max);
+        eprintln!("{math:?}: largest relative difference after 15 s {worst:e}");
         for (i, d) in DUTIES.iter().enumerate() {
             assert_eq!(run.status[i], VehicleStatus::Ok);
             if math == BatchMath::Exact {

@@ -23,8 +23,11 @@ use crate::models::aero::Axis;
 use crate::models::aero::OutOfGrid;
 use crate::sim::batch::vmath::atan2_poly;
 use crate::sim::batch::vmath::fmadd;
+use crate::sim::batch::vmath::sin_cos;
 use crate::sim::batch::vmath::sin_cos_in_range;
 use crate::sim::batch::vmath::sin_cos_poly;
+use crate::sim::batch::vmath::sin_cos_rotate;
+use crate::sim::batch::vmath::ROTATE_MAX_RAD;
 use crate::sim::batch::vmath::SHIFTER;
 
 /// Lanes of the wide block (the engine's working set: about 40 arrays of 64 doubles,
@@ -461,6 +464,8 @@ fn run_block<const B: usize, const FMA: bool, const EXACT: bool>(
     let mut flagged = false;
     let mut trig: [Trig<B>; 4] = [[[0.0; B]; 2]; 4];
     let mut th = [0.0; B];
+    // A later stage's turn from the step's pitch angle (its h/2 q or h q).
+    let mut dl = [0.0; B];
     sin_cos_lanes::<B, FMA, EXACT>(&y[4], &mut trig[0]);
     // The state and the step's result are two buffers reached through references, which
     // trade places after each step.
@@ -476,13 +481,18 @@ fn run_block<const B: usize, const FMA: bool, const EXACT: bool>(
         // q is the previous stage's state), so its sine and cosine are computed a stage
         // ahead: for a single vehicle two independent trigonometry chains overlap,
         // shortening the step's latency; the values (and bits) are the same as computed
-        // in place. Stage 1's (the step's start) was computed during the previous
+        // in place. On the fast paths stages 2 to 4 turn the step's own by angle
+        // addition (`stage_trig`). Stage 1's (the step's start) was computed during the previous
         // step's last stage (below); stage 2's theta is y + h/2 q (k1's theta component
         // is q itself).
         for i in 0..B {
+            dl[i] = half * y[5][i];
             th[i] = fmadd::<FMA>(half, y[5][i], y[4][i]);
         }
-        sin_cos_lanes::<B, FMA, EXACT>(&th, &mut trig[1]);
+        {
+            let (step, later) = trig.split_at_mut(1);
+            stage_trig::<B, FMA, EXACT>(&step[0], &dl, &th, &mut later[0]);
+        }
         flagged |= derivative::<B, FMA, EXACT>(
             lk, &c, &*y, &trig[0], &mut k1, &mut sc, &mut err, &mut cnt,
         );
@@ -493,9 +503,13 @@ fn run_block<const B: usize, const FMA: bool, const EXACT: bool>(
         }
         // Stage 3's theta: y + h/2 k2's theta component, which is stage 2's q.
         for i in 0..B {
+            dl[i] = half * tmp[5][i];
             th[i] = fmadd::<FMA>(half, tmp[5][i], y[4][i]);
         }
-        sin_cos_lanes::<B, FMA, EXACT>(&th, &mut trig[2]);
+        {
+            let (step, later) = trig.split_at_mut(1);
+            stage_trig::<B, FMA, EXACT>(&step[0], &dl, &th, &mut later[1]);
+        }
         flagged |= derivative::<B, FMA, EXACT>(
             lk, &c, &*tmp, &trig[1], &mut k2, &mut sc, &mut err, &mut cnt,
         );
@@ -506,9 +520,13 @@ fn run_block<const B: usize, const FMA: bool, const EXACT: bool>(
         }
         // Stage 4's theta: y + h k3's theta component, stage 3's q.
         for i in 0..B {
+            dl[i] = h * tmp[5][i];
             th[i] = fmadd::<FMA>(h, tmp[5][i], y[4][i]);
         }
-        sin_cos_lanes::<B, FMA, EXACT>(&th, &mut trig[3]);
+        {
+            let (step, later) = trig.split_at_mut(1);
+            stage_trig::<B, FMA, EXACT>(&step[0], &dl, &th, &mut later[2]);
+        }
         flagged |= derivative::<B, FMA, EXACT>(
             lk, &c, &*tmp, &trig[2], &mut kk, &mut sc, &mut err, &mut cnt,
         );
@@ -801,6 +819,40 @@ fn sin_cos_lanes<const B: usize, const FMA: bool, const EXACT: bool>(
                 if !sin_cos_in_range(theta[i]) {
                     (out[0][i], out[1][i]) = theta[i].sin_cos();
                 }
+            }
+        }
+    }
+}
+
+/// `(sin, cos)` of a later stage's pitch angle `theta` = the step's `theta0` + `delta`:
+/// on the fast paths by angle addition from the step's own (`base`, from
+/// [`sin_cos_lanes`]), which is a third of the operations; the lanes whose `delta` is
+/// beyond [`ROTATE_MAX_RAD`] (or NaN), and the exact path, compute it from `theta`. A
+/// lane's values depend only on its own numbers.
+#[inline(always)]
+fn stage_trig<const B: usize, const FMA: bool, const EXACT: bool>(
+    base: &Trig<B>,
+    delta: &[f64; B],
+    theta: &[f64; B],
+    out: &mut Trig<B>,
+) {
+    if EXACT {
+        sin_cos_lanes::<B, FMA, EXACT>(theta, out);
+        return;
+    }
+    for i in 0..B {
+        let (s, c) = sin_cos_rotate::<FMA>(base[0][i], base[1][i], delta[i]);
+        out[0][i] = s;
+        out[1][i] = c;
+    }
+    let mut all_small = true;
+    for i in 0..B {
+        all_small &= delta[i].abs() <= ROTATE_MAX_RAD;
+    }
+    if !all_small {
+        for i in 0..B {
+            if !(delta[i].abs() <= ROTATE_MAX_RAD) {
+                (out[0][i], out[1][i]) = sin_cos::<FMA>(theta[i]);
             }
         }
     }

@@ -130,6 +130,67 @@ pub fn sin_cos_poly<const FMA: bool>(x: f64) -> (f64, f64) {
     (sn, cn)
 }
 
+/// Largest `|delta|`, rad, for which [`sin_cos_rotate`] is used; beyond, the stage's
+/// sine and cosine are computed from its angle with [`sin_cos`].
+pub const ROTATE_MAX_RAD: f64 = 0.1;
+
+/// Largest difference between [`sin_cos_rotate`] and libm's `sin_cos` of the exact sum
+/// `theta0 + delta` (`|theta0| <= 50` rad, `|delta| <= ROTATE_MAX_RAD`), as measured by
+/// this module's tests over angles whose sum is exact in double precision: an absolute
+/// difference (the values are bounded by 1), one ulp of 1. The test fails above it.
+pub const ROTATE_MAX_ABS_ERROR: f64 = f64::EPSILON;
+
+// Taylor coefficients of sin d = d + d z (RS1 + z (RS2 + ...)) and cos d = 1 + z (RC1 + ...),
+// z = d^2: for |d| <= 0.1 the first omitted terms, d^13/13! and d^12/12!, are below 1e-21.
+const RS: [f64; 5] = [
+    -1.0 / 6.0,
+    1.0 / 120.0,
+    -1.0 / 5_040.0,
+    1.0 / 362_880.0,
+    -1.0 / 39_916_800.0,
+];
+const RC: [f64; 5] = [
+    -0.5,
+    1.0 / 24.0,
+    -1.0 / 720.0,
+    1.0 / 40_320.0,
+    -1.0 / 3_628_800.0,
+];
+
+/// `(sin, cos)` of `theta0 + delta` from `(sin theta0, cos theta0)` = `(s0, c0)` by the
+/// angle-addition formulas, with `sin delta` and `cos delta` by short polynomials: for
+/// `|delta| <= ROTATE_MAX_RAD` (the caller checks) about a third of [`sin_cos_poly`]'s
+/// operations. An RK4 stage's pitch angle is the step's plus `h/2 q` or `h q`, a small
+/// turn, so stages 2 to 4 take their trigonometry this way from the step's. Branch-free.
+#[inline(always)]
+pub fn sin_cos_rotate<const FMA: bool>(s0: f64, c0: f64, delta: f64) -> (f64, f64) {
+    let z = delta * delta;
+    let ps = fmadd::<FMA>(
+        z,
+        fmadd::<FMA>(
+            z,
+            fmadd::<FMA>(z, fmadd::<FMA>(z, RS[4], RS[3]), RS[2]),
+            RS[1],
+        ),
+        RS[0],
+    );
+    let pc = fmadd::<FMA>(
+        z,
+        fmadd::<FMA>(
+            z,
+            fmadd::<FMA>(z, fmadd::<FMA>(z, RC[4], RC[3]), RC[2]),
+            RC[1],
+        ),
+        RC[0],
+    );
+    let sd = fmadd::<FMA>(delta * z, ps, delta);
+    // cos d - 1, kept apart so that the rotation adds the small part last.
+    let cm1 = z * pc;
+    let s = fmadd::<FMA>(c0, sd, fmadd::<FMA>(s0, cm1, s0));
+    let c = fmadd::<FMA>(-s0, sd, fmadd::<FMA>(c0, cm1, c0));
+    (s, c)
+}
+
 const ATANHI: [f64; 4] = [
     4.636_476_090_008_060_935_15e-1,
     std::f64::consts::FRAC_PI_4,
@@ -301,6 +362,35 @@ mod tests {
         let a = sweep_sin_cos::<false>();
         let b = sweep_sin_cos::<true>();
         eprintln!("sin_cos worst: {a} ulp (no FMA), {b} ulp (FMA)");
+    }
+
+    fn sweep_rotate<const F: bool>() -> f64 {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(13);
+        let mut worst = 0.0f64;
+        for _ in 0..2_000_000 {
+            // theta0 a multiple of 2^-20 and delta of 2^-40 below 50 and 0.1: the sum is
+            // exact, so libm's sin_cos of it is the reference to within its own 0.5 ulp.
+            let t0 = rng.random_range(-50i64 << 20..=50i64 << 20) as f64 / (1u64 << 20) as f64;
+            let d = rng.random_range(-(1i64 << 40) / 10..=(1i64 << 40) / 10) as f64
+                / (1u64 << 40) as f64;
+            let (s0, c0) = t0.sin_cos();
+            let (s, c) = sin_cos_rotate::<F>(s0, c0, d);
+            let (ws, wc) = (t0 + d).sin_cos();
+            let e = (s - ws).abs().max((c - wc).abs());
+            assert!(
+                e <= ROTATE_MAX_ABS_ERROR,
+                "sin_cos_rotate::<{F}>({t0} + {d}) = ({s:e}, {c:e}), libm ({ws:e}, {wc:e}): {e:e}"
+            );
+            worst = worst.max(e);
+        }
+        worst
+    }
+
+    #[test]
+    fn val_sin_cos_rotate_within_the_stated_error_of_libm() {
+        let a = sweep_rotate::<false>();
+        let b = sweep_rotate::<true>();
+        eprintln!("sin_cos_rotate worst: {a:e} (no FMA), {b:e} (FMA)");
     }
 
     fn check_atan2<const F: bool>(y: f64, x: f64, worst: &mut f64) {
