@@ -851,7 +851,9 @@ fn stage_trig<const B: usize, const FMA: bool, const EXACT: bool>(
     }
     if !all_small {
         for i in 0..B {
-            if !(delta[i].abs() <= ROTATE_MAX_RAD) {
+            // A NaN turn is not small either.
+            let small = delta[i].abs() <= ROTATE_MAX_RAD;
+            if !small {
                 (out[0][i], out[1][i]) = sin_cos::<FMA>(theta[i]);
             }
         }
