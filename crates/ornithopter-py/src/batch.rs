@@ -2,15 +2,13 @@
 //! into numpy arrays allocated once; and the altitude-hold task computed in the same pass
 //! (the vector environment's observation, reward, termination and truncation).
 
-use numpy::{
-    PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods,
-};
+use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
 use ornithopter::models::sagittal::{BodyParams, SagittalState};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
 use crate::engine::{BatchEngine, Status};
-use crate::model::{bad_arg, check_body, check_positive, Model};
+use crate::model::{bad_arg, check_body, check_positive, indexed_rows, Model};
 
 /// The altitude-hold task's settings (see docs/python.md).
 #[derive(Debug, Clone, Copy)]
@@ -276,27 +274,8 @@ impl Batch {
         index: PyReadonlyArray1<'_, i64>,
         states: PyReadonlyArray2<'_, f64>,
     ) -> PyResult<()> {
-        let idx = index
-            .as_slice()
-            .map_err(|_| bad_arg("index", "must be a contiguous int64 array"))?;
-        let sh = states.shape();
-        if sh != [idx.len(), 6] {
-            return Err(bad_arg(
-                "states",
-                format!("expected shape ({}, 6), got {:?}", idx.len(), sh),
-            ));
-        }
-        let st = states
-            .as_slice()
-            .map_err(|_| bad_arg("states", "must be a C-contiguous float64 array"))?;
-        let n = self.engine.len();
-        for (k, &i) in idx.iter().enumerate() {
-            if i < 0 || i as usize >= n {
-                return Err(bad_arg(
-                    "index",
-                    format!("element {k} is {i}; indices must be 0 to {}", n - 1),
-                ));
-            }
+        let (idx, st) = indexed_rows(&index, &states, 6, self.engine.len())?;
+        for k in 0..idx.len() {
             let row = &st[6 * k..6 * k + 6];
             if !row.iter().all(|v| v.is_finite()) {
                 return Err(bad_arg(
@@ -307,7 +286,6 @@ impl Batch {
         }
         self.with_outputs(py, |e, task, out| {
             for (k, &i) in idx.iter().enumerate() {
-                let i = i as usize;
                 e.set_state(i, std::array::from_fn(|j| st[6 * k + j]));
                 out.write(e, task, i, false);
             }

@@ -3,8 +3,8 @@
 //! while it steps. No task of its own: it is the engine a Monte Carlo study or a vector
 //! environment over the 3-D body is written on.
 
+use numpy::ToPyArray;
 use numpy::{PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
-use numpy::{PyUntypedArrayMethods, ToPyArray};
 use ornithopter::limits::{MAX_BATCH_VEHICLES, MAX_BATCH_VEHICLE_STEPS, MAX_THREADS};
 use ornithopter::models::body3d::{Input3d, State3d, Vehicle3d};
 use ornithopter::models::sagittal::SagittalState;
@@ -13,7 +13,7 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
 use crate::engine::Status;
-use crate::model::{bad_arg, check_positive, sim_err, Model};
+use crate::model::{bad_arg, check_positive, indexed_rows, sim_err, Model};
 
 /// The state columns of `Batch3d.state`, in the library's `State3d` order.
 pub const STATE3D_COLUMNS: [&str; 13] = [
@@ -30,8 +30,17 @@ pub struct Batch3d {
     t_s: f64,
 }
 
-/// `value` as one float per vehicle: a number for every vehicle or an (n,) array.
-fn per_vehicle(name: &str, value: &Bound<'_, PyAny>, n: usize) -> PyResult<Vec<f64>> {
+/// `value` as one float per vehicle: a number for every vehicle or an (n,) array; left
+/// out (`None`), vehicle `i`'s is `keep(i)`.
+fn per_vehicle(
+    name: &str,
+    value: Option<&Bound<'_, PyAny>>,
+    n: usize,
+    keep: impl Fn(usize) -> f64,
+) -> PyResult<Vec<f64>> {
+    let Some(value) = value else {
+        return Ok((0..n).map(keep).collect());
+    };
     if let Ok(x) = value.extract::<f64>() {
         return Ok(vec![x; n]);
     }
@@ -53,6 +62,29 @@ fn per_vehicle(name: &str, value: &Bound<'_, PyAny>, n: usize) -> PyResult<Vec<f
     Ok(s.to_vec())
 }
 
+/// One held input per vehicle from the three arguments; an argument left out takes
+/// `keep(i)`'s component for vehicle `i`.
+fn inputs(
+    n: usize,
+    duty_pct: &Bound<'_, PyAny>,
+    heading_command_rad: Option<&Bound<'_, PyAny>>,
+    elevator_rad: Option<&Bound<'_, PyAny>>,
+    keep: impl Fn(usize) -> Input3d,
+) -> PyResult<Vec<Input3d>> {
+    let d = per_vehicle("duty_pct", Some(duty_pct), n, |i| keep(i).duty_pct)?;
+    let h = per_vehicle("heading_command_rad", heading_command_rad, n, |i| {
+        keep(i).heading_command_rad
+    })?;
+    let e = per_vehicle("elevator_rad", elevator_rad, n, |i| keep(i).elevator_rad)?;
+    Ok((0..n)
+        .map(|i| Input3d {
+            duty_pct: d[i],
+            heading_command_rad: h[i],
+            elevator_rad: e[i],
+        })
+        .collect())
+}
+
 fn parse_math(math: &str) -> PyResult<BatchMath> {
     Ok(match math {
         "auto" => BatchMath::Auto,
@@ -67,27 +99,6 @@ fn parse_math(math: &str) -> PyResult<BatchMath> {
             ))
         }
     })
-}
-
-impl Batch3d {
-    fn inputs(
-        &self,
-        duty_pct: &Bound<'_, PyAny>,
-        heading_command_rad: &Bound<'_, PyAny>,
-        elevator_rad: &Bound<'_, PyAny>,
-    ) -> PyResult<Vec<Input3d>> {
-        let n = self.engine.len();
-        let d = per_vehicle("duty_pct", duty_pct, n)?;
-        let h = per_vehicle("heading_command_rad", heading_command_rad, n)?;
-        let e = per_vehicle("elevator_rad", elevator_rad, n)?;
-        Ok((0..n)
-            .map(|i| Input3d {
-                duty_pct: d[i],
-                heading_command_rad: h[i],
-                elevator_rad: e[i],
-            })
-            .collect())
-    }
 }
 
 #[pymethods]
@@ -130,26 +141,16 @@ impl Batch3d {
         // `simulate3d`'s default start: 0.85 m/s level at 40 degrees pitch, wings
         // level, heading 0, at the origin.
         let start = State3d::from_sagittal(&SagittalState::report_initial());
-        let py = duty_pct.py();
-        let zero = 0.0f64.into_pyobject(py)?.into_any();
-        let n = num_vehicles;
-        let d = per_vehicle("duty_pct", duty_pct, n)?;
-        let h = per_vehicle(
-            "heading_command_rad",
-            heading_command_rad.unwrap_or(&zero),
-            n,
-        )?;
-        let e = per_vehicle("elevator_rad", elevator_rad.unwrap_or(&zero), n)?;
-        let vehicles: Vec<Batch3dVehicle> = (0..n)
-            .map(|i| {
-                let input = Input3d {
-                    duty_pct: d[i],
-                    heading_command_rad: h[i],
-                    elevator_rad: e[i],
-                };
-                Batch3dVehicle::new(0, input, start)
-            })
-            .collect();
+        let vehicles: Vec<Batch3dVehicle> = inputs(
+            num_vehicles,
+            duty_pct,
+            heading_command_rad,
+            elevator_rad,
+            |_| Input3d::default(),
+        )?
+        .into_iter()
+        .map(|input| Batch3dVehicle::new(0, input, start))
+        .collect();
         let engine = Engine::new(std::slice::from_ref(&vehicle), &vehicles, &cfg)
             .map_err(|e| PyValueError::new_err(e.to_string()))?;
         Ok(Self { engine, t_s: 0.0 })
@@ -229,22 +230,15 @@ impl Batch3d {
         heading_command_rad: Option<&Bound<'_, PyAny>>,
         elevator_rad: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<()> {
-        let py = duty_pct.py();
-        let n = self.engine.len();
         // An input left out keeps each vehicle's current one.
-        let keep = |f: fn(&Input3d) -> f64| -> PyResult<Bound<'_, PyAny>> {
-            let v: Vec<f64> = (0..n).map(|i| f(&self.engine.input(i))).collect();
-            Ok(PyArray1::from_vec(py, v).into_any())
-        };
-        let h = match heading_command_rad {
-            Some(h) => h.clone(),
-            None => keep(|i| i.heading_command_rad)?,
-        };
-        let e = match elevator_rad {
-            Some(e) => e.clone(),
-            None => keep(|i| i.elevator_rad)?,
-        };
-        let inputs = self.inputs(duty_pct, &h, &e)?;
+        let engine = &self.engine;
+        let inputs = inputs(
+            engine.len(),
+            duty_pct,
+            heading_command_rad,
+            elevator_rad,
+            |i| engine.input(i),
+        )?;
         // Every input is checked before the first is applied: all or none.
         for (i, inp) in inputs.iter().enumerate() {
             Engine::check_vehicle_input(i, inp)
@@ -267,33 +261,14 @@ impl Batch3d {
         index: PyReadonlyArray1<'_, i64>,
         states: PyReadonlyArray2<'_, f64>,
     ) -> PyResult<()> {
-        let idx = index
-            .as_slice()
-            .map_err(|_| bad_arg("index", "must be a contiguous int64 array"))?;
-        let sh = states.shape();
-        if sh != [idx.len(), 13] {
-            return Err(bad_arg(
-                "states",
-                format!("expected shape ({}, 13), got {:?}", idx.len(), sh),
-            ));
-        }
-        let st = states
-            .as_slice()
-            .map_err(|_| bad_arg("states", "must be a C-contiguous float64 array"))?;
-        let n = self.engine.len();
+        let (idx, st) = indexed_rows(&index, &states, 13, self.engine.len())?;
         let mut rows = Vec::with_capacity(idx.len());
         for (k, &i) in idx.iter().enumerate() {
-            if i < 0 || i as usize >= n {
-                return Err(bad_arg(
-                    "index",
-                    format!("element {k} is {i}; indices must be 0 to {}", n - 1),
-                ));
-            }
             let x: [f64; 13] = std::array::from_fn(|j| st[13 * k + j]);
             let s = State3d::from_array(&x);
-            Engine::check_reset_state(i as usize, &s)
+            Engine::check_reset_state(i, &s)
                 .map_err(|e| bad_arg("states", format!("row {k}: {e}")))?;
-            rows.push((i as usize, s));
+            rows.push((i, s));
         }
         for (i, s) in rows {
             self.engine

@@ -2,6 +2,7 @@
 
 use std::path::PathBuf;
 
+use numpy::{PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
 use ornithopter::models::aero::OutOfGrid;
 use ornithopter::models::sagittal::BodyParams;
 use ornithopter::models::Vehicle;
@@ -53,6 +54,41 @@ pub fn sim_err(context: &str, e: &dyn std::error::Error) -> PyErr {
 /// A ValueError naming argument `name`, the value and what was expected.
 pub fn bad_arg(name: &str, msg: impl std::fmt::Display) -> PyErr {
     PyValueError::new_err(format!("{name}: {msg}"))
+}
+
+/// The batches' `set_states` arguments checked: `index` (k,) a contiguous int64 array of
+/// vehicles of a batch of `n`, `states` a C-contiguous (k, `width`) float64 array. The
+/// indices as `usize` and the rows, flat.
+pub fn indexed_rows<'a>(
+    index: &'a PyReadonlyArray1<'_, i64>,
+    states: &'a PyReadonlyArray2<'_, f64>,
+    width: usize,
+    n: usize,
+) -> PyResult<(Vec<usize>, &'a [f64])> {
+    let idx = index
+        .as_slice()
+        .map_err(|_| bad_arg("index", "must be a contiguous int64 array"))?;
+    let sh = states.shape();
+    if sh != [idx.len(), width] {
+        return Err(bad_arg(
+            "states",
+            format!("expected shape ({}, {width}), got {:?}", idx.len(), sh),
+        ));
+    }
+    let st = states
+        .as_slice()
+        .map_err(|_| bad_arg("states", "must be a C-contiguous float64 array"))?;
+    let mut out = Vec::with_capacity(idx.len());
+    for (k, &i) in idx.iter().enumerate() {
+        if i < 0 || i as usize >= n {
+            return Err(bad_arg(
+                "index",
+                format!("element {k} is {i}; indices must be 0 to {}", n - 1),
+            ));
+        }
+        out.push(i as usize);
+    }
+    Ok((out, st))
 }
 
 /// Checks that `v` is finite and inside `[lo, hi]`.

@@ -552,7 +552,7 @@ fn val_a_reset_vehicle_flies_again_as_a_fresh_one() {
     let mut s = start();
     s.position_m[2] = f64::NAN;
     let e = b.reset_vehicle(3, s).unwrap_err().to_string();
-    assert!(e.contains("not finite"), "{e}");
+    assert!(e.contains("reset state must be finite"), "{e}");
     let mut s = start();
     s.position_m[0] = 2e4;
     let e = b.reset_vehicle(3, s).unwrap_err().to_string();

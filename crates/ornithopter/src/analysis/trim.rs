@@ -149,14 +149,7 @@ pub fn find_equilibria(v: &Vehicle, duty_pct: f64) -> Vec<TrimPoint> {
                 continue;
             }
             let (a0, s0) = at(i, j);
-            if let Some((a, s)) = newton(v, duty_pct, a0, s0) {
-                let dup = found
-                    .iter()
-                    .any(|p| (p.aoa_rad - a).abs() < 1e-6 && (p.airspeed_mps - s).abs() < 1e-6);
-                if !dup {
-                    found.push(build_point(v, duty_pct, a, s));
-                }
-            }
+            newton_into(&mut found, v, duty_pct, a0, s0);
         }
     }
     found.sort_by(|a, b| {
@@ -237,14 +230,7 @@ pub fn solve_trim_warm(
     if inside {
         let mut found: Vec<TrimPoint> = Vec::new();
         for &(a0, s0) in starts {
-            if let Some((a, s)) = newton(v, duty_pct, a0, s0) {
-                let dup = found
-                    .iter()
-                    .any(|p| (p.aoa_rad - a).abs() < 1e-6 && (p.airspeed_mps - s).abs() < 1e-6);
-                if !dup {
-                    found.push(build_point(v, duty_pct, a, s));
-                }
-            }
+            newton_into(&mut found, v, duty_pct, a0, s0);
         }
         if let Some(best) = found
             .into_iter()
@@ -302,6 +288,19 @@ fn newton(v: &Vehicle, duty: f64, mut a: f64, mut s: f64) -> Option<(f64, f64)> 
     }
     let (r, _, _) = residual(v, duty, a, s);
     (r[0].hypot(r[1]) < 1e-9 && inside(a, s)).then_some((a, s))
+}
+
+/// Newton from `(a0, s0)`; a converged equilibrium not already in `found` (within 1e-6
+/// in angle of attack and airspeed) is added to it.
+fn newton_into(found: &mut Vec<TrimPoint>, v: &Vehicle, duty_pct: f64, a0: f64, s0: f64) {
+    if let Some((a, s)) = newton(v, duty_pct, a0, s0) {
+        let dup = found
+            .iter()
+            .any(|p| (p.aoa_rad - a).abs() < 1e-6 && (p.airspeed_mps - s).abs() < 1e-6);
+        if !dup {
+            found.push(build_point(v, duty_pct, a, s));
+        }
+    }
 }
 
 fn build_point(v: &Vehicle, duty_pct: f64, aoa_rad: f64, airspeed_mps: f64) -> TrimPoint {

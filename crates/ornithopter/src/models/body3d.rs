@@ -236,6 +236,19 @@ pub struct State3d {
 }
 
 impl State3d {
+    /// Whether a flight can start from this state: finite, and the attitude a unit
+    /// quaternion within 1e-9. `what` names the state in the error ("initial", "reset").
+    pub fn check_start(&self, what: &str) -> Result<(), String> {
+        let x = self.to_array();
+        if x.iter().any(|v| !v.is_finite()) {
+            return Err(format!("the {what} state must be finite, got {self:?}"));
+        }
+        if (x[3] * x[3] + x[4] * x[4] + x[5] * x[5] + x[6] * x[6] - 1.0).abs() > 1e-9 {
+            return Err(format!("the {what} attitude must be a unit quaternion"));
+        }
+        Ok(())
+    }
+
     /// A state from the sagittal one: in the plane y = 0, wings level, heading 0.
     pub fn from_sagittal(s: &crate::models::sagittal::SagittalState) -> Self {
         let (sh, ch) = (0.5 * s.theta_rad).sin_cos();
@@ -550,16 +563,7 @@ impl VehicleModel<STATE_LEN> for Vehicle3d {
         State3d::from_array(x)
     }
     fn check_initial(&self, x: &[f64; STATE_LEN]) -> Result<(), String> {
-        if x.iter().any(|v| !v.is_finite()) {
-            return Err(format!(
-                "the initial state must be finite, got {:?}",
-                State3d::from_array(x)
-            ));
-        }
-        if (x[3] * x[3] + x[4] * x[4] + x[5] * x[5] + x[6] * x[6] - 1.0).abs() > 1e-9 {
-            return Err("the initial attitude must be a unit quaternion".into());
-        }
-        Ok(())
+        State3d::from_array(x).check_start("initial")
     }
     fn initial_memory(&self, x: &[f64; STATE_LEN]) -> f64 {
         State3d::from_array(x).euler_rad().2

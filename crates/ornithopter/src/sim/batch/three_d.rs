@@ -273,6 +273,27 @@ fn check_input(index: usize, input: &Input3d, duty_range: bool) -> Result<(), Ba
     Ok(())
 }
 
+/// A state a vehicle of a batch may start from ([`State3d::check_start`]) with its
+/// position within [`crate::limits::MAX_POSITION_M`]; `what` names it ("initial", "reset").
+fn check_start(index: usize, s: &State3d, what: &str) -> Result<(), BatchError> {
+    let bad = |what: String| Err(BatchError::Vehicle { index, what });
+    if let Err(e) = s.check_start(what) {
+        return bad(e);
+    }
+    if let Some(k) = s
+        .position_m
+        .iter()
+        .position(|p| p.abs() > crate::limits::MAX_POSITION_M)
+    {
+        return bad(format!(
+            "{what} position component {k} is {} m; the limit is +-{} m",
+            s.position_m[k],
+            crate::limits::MAX_POSITION_M
+        ));
+    }
+    Ok(())
+}
+
 fn check_vehicle3(i: usize, v: &Batch3dVehicle, models: &[Vehicle3d]) -> Result<(), BatchError> {
     use crate::limits::{MAX_IYY_KGM2, MAX_MASS_KG, MAX_PITCH_DAMPING_PER_S, MAX_TABLE_SCALE};
     use crate::models::wind::MAX_WIND_MPS;
@@ -285,21 +306,7 @@ fn check_vehicle3(i: usize, v: &Batch3dVehicle, models: &[Vehicle3d]) -> Result<
         ));
     }
     check_input(i, &v.input, true)?;
-    let x = v.initial.to_array();
-    models[v.model]
-        .check_initial(&x)
-        .map_err(|what| BatchError::Vehicle { index: i, what })?;
-    if let Some(k) = x
-        .iter()
-        .take(3)
-        .position(|p| p.abs() > crate::limits::MAX_POSITION_M)
-    {
-        return bad(format!(
-            "initial position component {k} is {} m; the limit is +-{} m",
-            x[k],
-            crate::limits::MAX_POSITION_M
-        ));
-    }
+    check_start(i, &v.initial, "initial")?;
     let p = &v.params;
     let [wx, wy, wz] = match p.wind_world_mps {
         Some(w) => w.map(Some),
@@ -663,26 +670,7 @@ impl Batch3d {
     /// Checks a state as [`Batch3d::reset_vehicle`] does (vehicle `index` in the error),
     /// for callers that check a whole set of resets before applying any.
     pub fn check_reset_state(index: usize, state: &State3d) -> Result<(), BatchError> {
-        let x = state.to_array();
-        let bad = |what: String| Err(BatchError::Vehicle { index, what });
-        if let Some(k) = x.iter().position(|v| !v.is_finite()) {
-            return bad(format!("reset state component {k} is not finite"));
-        }
-        if (x[3] * x[3] + x[4] * x[4] + x[5] * x[5] + x[6] * x[6] - 1.0).abs() > 1e-9 {
-            return bad("the reset attitude must be a unit quaternion (within 1e-9)".into());
-        }
-        if let Some(k) = x
-            .iter()
-            .take(3)
-            .position(|p| p.abs() > crate::limits::MAX_POSITION_M)
-        {
-            return bad(format!(
-                "reset position component {k} is {} m; the limit is +-{} m",
-                x[k],
-                crate::limits::MAX_POSITION_M
-            ));
-        }
-        Ok(())
+        check_start(index, state, "reset")
     }
 
     /// Checks a held input as [`Batch3d::new`] does (finite; duty 0 to 100 %; heading
@@ -695,9 +683,8 @@ impl Batch3d {
     /// Puts vehicle `i` at `state` and flies it again (a vector environment's reset):
     /// frozen or retired, it is flying afterwards, with its heading-loop memory read
     /// from the new attitude (as at the start of a flight), its event time and
-    /// out-of-grid count cleared. The state is checked as an initial state is (finite,
-    /// a unit quaternion within 1e-9, the position within
-    /// [`crate::limits::MAX_POSITION_M`]).
+    /// out-of-grid count cleared. The state is checked as an initial state is
+    /// ([`Batch3d::check_reset_state`]).
     pub fn reset_vehicle(&mut self, i: usize, state: State3d) -> Result<(), BatchError> {
         if i >= self.len() {
             return Err(BatchError::InvalidSetting(format!(
