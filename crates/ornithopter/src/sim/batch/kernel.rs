@@ -22,6 +22,7 @@ use crate::models::aero::AeroModel;
 use crate::models::aero::Axis;
 use crate::models::aero::OutOfGrid;
 use crate::sim::batch::vmath::atan2_poly;
+use crate::sim::batch::vmath::atan2_rotate;
 use crate::sim::batch::vmath::fmadd;
 use crate::sim::batch::vmath::sin_cos;
 use crate::sim::batch::vmath::sin_cos_in_range;
@@ -93,6 +94,30 @@ pub(crate) struct Uniform {
 }
 
 impl Uniform {
+    /// The coordinate the look-up uses (clamped to the axis unless it extrapolates) and
+    /// whether `x` is outside (1.0) or not (0.0). The clamp is a maximum then a minimum
+    /// in the form of the processor's own (`x > lo ? x : lo`, one instruction each, a NaN
+    /// to `lo`); the point is outside exactly when clamping moved it (a NaN included).
+    #[inline(always)]
+    fn coordinate(&self, x: f64) -> (f64, f64) {
+        let above_lo = if x > self.lo { x } else { self.lo };
+        let clamped = if above_lo < self.hi {
+            above_lo
+        } else {
+            self.hi
+        };
+        let outside = if clamped == x { 0.0 } else { 1.0 };
+        (if self.extrapolate { x } else { clamped }, outside)
+    }
+
+    /// The offset `c` of cell `idx`'s fraction `x inv + c` (`(x - x0) inv - idx`
+    /// rearranged, so that a cached cell's fraction is one fused multiply-add of the
+    /// coordinate).
+    #[inline(always)]
+    fn offset(&self, idx: f64) -> f64 {
+        -(self.x0 * self.inv) - idx
+    }
+
     fn of(a: &Axis) -> Option<Self> {
         let nodes = a.nodes();
         let n = nodes.len();
@@ -117,17 +142,7 @@ impl Uniform {
     /// `floor` would be a libm call). Both are exact, so the same bits.
     #[inline(always)]
     pub(crate) fn locate<const FLOOR: bool>(&self, x: f64) -> (f64, f64, f64) {
-        // Clamped to the axis (a NaN to `lo`) as a maximum then a minimum in the form of
-        // the processor's own (`x > lo ? x : lo`, one instruction each); the point is
-        // outside exactly when clamping moved it (a NaN included).
-        let above_lo = if x > self.lo { x } else { self.lo };
-        let clamped = if above_lo < self.hi {
-            above_lo
-        } else {
-            self.hi
-        };
-        let outside = if clamped == x { 0.0 } else { 1.0 };
-        let xc = if self.extrapolate { x } else { clamped };
+        let (xc, outside) = self.coordinate(x);
         let u = (xc - self.x0) * self.inv;
         // The cell's coordinate clamped to the cells (a NaN, only on an extrapolating
         // axis, to cell 0: its fraction stays NaN, so the result is NaN all the same).
@@ -240,6 +255,9 @@ pub(crate) struct Lanes<'a> {
     pub status: &'a mut [u8],
     pub event_t: &'a mut [f64],
     pub oog: &'a mut [u64],
+    pub ref_ua: &'a mut [f64],
+    pub ref_wa: &'a mut [f64],
+    pub ref_aoa: &'a mut [f64],
     pub duty: &'a [f64],
     pub duty_idx: &'a [usize],
     pub duty_frac: &'a [f64],
@@ -363,6 +381,9 @@ struct Consts<const B: usize> {
     gravity: [f64; B],
     damping: [f64; B],
     scale: [[f64; B]; 3],
+    /// The scale factors over the mass (thrust, lift) and the inertia (moment): what the
+    /// cached cell coefficients are multiplied by.
+    k_scale: [[f64; B]; 3],
     wind_x: [f64; B],
     wind_z: [f64; B],
 }
@@ -404,6 +425,7 @@ fn run_block<const B: usize, const FMA: bool, const EXACT: bool>(
         gravity: [0.0; B],
         damping: [0.0; B],
         scale: [[0.0; B]; 3],
+        k_scale: [[0.0; B]; 3],
         wind_x: [0.0; B],
         wind_z: [0.0; B],
     };
@@ -431,6 +453,9 @@ fn run_block<const B: usize, const FMA: bool, const EXACT: bool>(
         c.scale[0][i] = l.scale_t[j];
         c.scale[1][i] = l.scale_l[j];
         c.scale[2][i] = l.scale_m[j];
+        c.k_scale[0][i] = l.scale_t[j] * l.inv_mass[j];
+        c.k_scale[1][i] = l.scale_l[j] * l.inv_mass[j];
+        c.k_scale[2][i] = l.scale_m[j] * l.inv_iyy[j];
         c.wind_x[i] = l.wind_x[j];
         c.wind_z[i] = l.wind_z[j];
         y[0][i] = l.x[j];
@@ -444,6 +469,13 @@ fn run_block<const B: usize, const FMA: bool, const EXACT: bool>(
         oog[i] = l.oog[j];
         alive[i] = (status[i] == ST_OK) as u64;
     }
+    let mut sc = Scratch::<B>::new();
+    for i in 0..B {
+        let j = src(i);
+        sc.ref_ua[i] = l.ref_ua[j];
+        sc.ref_wa[i] = l.ref_wa[j];
+        sc.ref_aoa[i] = l.ref_aoa[j];
+    }
     let mut frozen = alive.iter().filter(|&&a| a == 0).count();
     let h = s.h_s;
     let half = 0.5 * h;
@@ -454,7 +486,6 @@ fn run_block<const B: usize, const FMA: bool, const EXACT: bool>(
     let tmp: Vec6<B> = [[0.0; B]; 6];
     let mut err = [0u8; B];
     let mut cnt = [0u64; B];
-    let mut sc = Scratch::<B>::new();
     let error_mask = match lk {
         Lookup::Cells(t) => t.error_mask,
         Lookup::Models(_, m) => m,
@@ -493,9 +524,18 @@ fn run_block<const B: usize, const FMA: bool, const EXACT: bool>(
             let (step, later) = trig.split_at_mut(1);
             stage_trig::<B, FMA, EXACT>(&step[0], &dl, &th, &mut later[0]);
         }
-        flagged |= derivative::<B, FMA, EXACT>(
-            lk, &c, &*y, &trig[0], &mut k1, &mut sc, &mut err, &mut cnt,
-        );
+        // Stage 1's angle of attack turns from the last step's stage 1 (`CHAIN`), and is
+        // computed in full every `ANCHOR_EVERY` steps of the flight (by the step's index,
+        // so whatever the calls' lengths), which bounds the rotations' rounding.
+        flagged |= if (s.first_step + step) % ANCHOR_EVERY == 0 {
+            derivative::<B, FMA, EXACT, FULL>(
+                lk, &c, &*y, &trig[0], &mut k1, &mut sc, &mut err, &mut cnt,
+            )
+        } else {
+            derivative::<B, FMA, EXACT, CHAIN>(
+                lk, &c, &*y, &trig[0], &mut k1, &mut sc, &mut err, &mut cnt,
+            )
+        };
         for n in FED_BACK {
             for i in 0..B {
                 tmp[n][i] = fmadd::<FMA>(half, k1[n][i], y[n][i]);
@@ -510,7 +550,7 @@ fn run_block<const B: usize, const FMA: bool, const EXACT: bool>(
             let (step, later) = trig.split_at_mut(1);
             stage_trig::<B, FMA, EXACT>(&step[0], &dl, &th, &mut later[1]);
         }
-        flagged |= derivative::<B, FMA, EXACT>(
+        flagged |= derivative::<B, FMA, EXACT, TURN>(
             lk, &c, &*tmp, &trig[1], &mut k2, &mut sc, &mut err, &mut cnt,
         );
         for n in FED_BACK {
@@ -527,7 +567,7 @@ fn run_block<const B: usize, const FMA: bool, const EXACT: bool>(
             let (step, later) = trig.split_at_mut(1);
             stage_trig::<B, FMA, EXACT>(&step[0], &dl, &th, &mut later[2]);
         }
-        flagged |= derivative::<B, FMA, EXACT>(
+        flagged |= derivative::<B, FMA, EXACT, TURN>(
             lk, &c, &*tmp, &trig[2], &mut kk, &mut sc, &mut err, &mut cnt,
         );
         for n in FED_BACK {
@@ -549,7 +589,7 @@ fn run_block<const B: usize, const FMA: bool, const EXACT: bool>(
             th[i] = fmadd::<FMA>(sixth, k1[4][i] + tmp[5][i], y[4][i]);
         }
         sin_cos_lanes::<B, FMA, EXACT>(&th, &mut trig[0]);
-        flagged |= derivative::<B, FMA, EXACT>(
+        flagged |= derivative::<B, FMA, EXACT, TURN>(
             lk, &c, &*tmp, &trig[3], &mut kk, &mut sc, &mut err, &mut cnt,
         );
         for n in 0..6 {
@@ -622,7 +662,13 @@ fn run_block<const B: usize, const FMA: bool, const EXACT: bool>(
                 }
             }
         }
-        std::mem::swap(&mut y, &mut tmp);
+        if B <= NARROW {
+            // A narrow block copies (a few doubles), which lets the compiler keep a lone
+            // vehicle's state in registers instead of behind two swapping pointers.
+            *y = *tmp;
+        } else {
+            std::mem::swap(&mut y, &mut tmp);
+        }
     }
     for i in 0..len {
         let j = off + i;
@@ -635,6 +681,9 @@ fn run_block<const B: usize, const FMA: bool, const EXACT: bool>(
         l.status[j] = status[i];
         l.event_t[j] = event_t[i];
         l.oog[j] = oog[i];
+        l.ref_ua[j] = sc.ref_ua[i];
+        l.ref_wa[j] = sc.ref_wa[i];
+        l.ref_aoa[j] = sc.ref_aoa[i];
     }
 }
 
@@ -860,16 +909,48 @@ fn stage_trig<const B: usize, const FMA: bool, const EXACT: bool>(
     }
 }
 
-/// Per-stage temporaries of a block.
+/// How a stage takes its angle of attack (fast paths): in full with [`atan2_poly`]
+/// (stage 1 of every `ANCHOR_EVERY`th step), turned from the last step's stage 1 (stage
+/// 1 otherwise), or turned from this step's stage 1 (stages 2 to 4); [`atan2_rotate`]
+/// falls back to the full computation lane by lane where the turn is large.
+const FULL: u8 = 0;
+const CHAIN: u8 = 1;
+const TURN: u8 = 2;
+
+/// Steps between full computations of stage 1's angle of attack (counted from the
+/// flight's start): at most this many rotations separate an angle from one computed in
+/// full, so their rounding (each within `ATAN_ROTATE_MAX_ABS_ERROR`) cannot accumulate.
+pub(crate) const ANCHOR_EVERY: u64 = 16;
+
+/// Per-stage temporaries of a block, and each lane's cached cell.
 struct Scratch<const B: usize> {
     aoa: [f64; B],
     v: [f64; B],
+    /// The air velocity (body axes) of the stage, kept for a lane whose angle is
+    /// recomputed.
+    ua: [f64; B],
+    wa: [f64; B],
+    /// Stage 1's air velocity and angle of attack, which stages 2 to 4 turn from.
+    ref_ua: [f64; B],
+    ref_wa: [f64; B],
+    ref_aoa: [f64; B],
+    /// The flat index of the cell whose coefficients `coef` holds (`u64::MAX`: none).
+    cache_cell: [u64; B],
+    /// That cell's fraction offsets (`Uniform::offset`) along angle of attack and
+    /// airspeed.
+    ca: [f64; B],
+    cv: [f64; B],
+    /// That cell's bilinear coefficients at the lane's duty, times `Consts::k_scale`:
+    /// per channel (thrust, lift, moment) `[c00, c_aoa, c_airspeed, c_both]`.
+    coef: [[f64; B]; 12],
     /// Thrust, lift and moment from the table (before the scale factors).
     f3: [[f64; B]; 3],
     /// Flat cell index.
     cell: [u64; B],
     fa: [f64; B],
     fv: [f64; B],
+    /// Whether any lane had a look-up flag in the stage (the cached-cell look-up's).
+    flagged: bool,
 }
 
 impl<const B: usize> Scratch<B> {
@@ -877,21 +958,43 @@ impl<const B: usize> Scratch<B> {
         Self {
             aoa: [0.0; B],
             v: [0.0; B],
+            ua: [0.0; B],
+            wa: [0.0; B],
+            ref_ua: [0.0; B],
+            ref_wa: [0.0; B],
+            ref_aoa: [0.0; B],
+            cache_cell: [u64::MAX; B],
+            ca: [0.0; B],
+            cv: [0.0; B],
+            coef: [[0.0; B]; 12],
             f3: [[0.0; B]; 3],
             cell: [0; B],
             fa: [0.0; B],
             fv: [0.0; B],
+            flagged: false,
         }
     }
 }
 
 /// Equation 1.1 for every lane of the block: trigonometry and airspeed (vector), the
-/// look-up (located in vector code, each lane's cell read and interpolated, four lanes
-/// transposed into vectors), the right-hand side (vector). Look-up flags of the stage
-/// are OR-ed into `err` and counted in `oog`; returns whether any lane had a flag.
+/// look-up, the right-hand side (vector). Look-up flags of the stage are OR-ed into `err`
+/// and counted in `oog`; returns whether any lane had a flag.
+///
+/// On the fast paths with evenly spaced axes (the bundled models' grids) the look-up is
+/// each lane's cached cell: its bilinear coefficients at the lane's duty, already times
+/// the scale factor over the mass or inertia, so that a look-up is two fused
+/// multiply-adds for the fractions and three a channel, with no load that waits on the
+/// angle of attack; the cell is located in vector code only to see whether it changed
+/// (rarely: a few times a flight), and a lane whose cell changed is refilled from the
+/// cell table. `AOA` says how the angle of attack is taken (in full, or by rotation
+/// from a stage 1's, [`atan2_rotate`]; see [`FULL`]). Both are a function of the lane's
+/// own numbers and the step's index only, so a vehicle's bits do not depend on its
+/// block, chunk, thread or the lengths of the calls. Other grids interpolate
+/// each lane's cell record and transpose (four lanes at a time); the exact path uses the
+/// models' own look-up and libm.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn derivative<const B: usize, const FMA: bool, const EXACT: bool>(
+fn derivative<const B: usize, const FMA: bool, const EXACT: bool, const AOA: u8>(
     lk: Lookup<'_>,
     c: &Consts<B>,
     y: &Vec6<B>,
@@ -904,6 +1007,7 @@ fn derivative<const B: usize, const FMA: bool, const EXACT: bool>(
     let mut any_flag = false;
     // Vector phase: the air-relative velocity, angle of attack, airspeed (the stage's
     // trigonometry `trig` was computed ahead, see `run_block`).
+    let mut all_rotated = true;
     for i in 0..B {
         let (st, ct) = (trig[0][i], trig[1][i]);
         // The steady wind seen in the body frame, subtracted from the body velocity.
@@ -914,63 +1018,54 @@ fn derivative<const B: usize, const FMA: bool, const EXACT: bool>(
         // here; the step's end flags the vehicle and discards the step.
         sc.aoa[i] = if EXACT {
             wa.atan2(ua)
-        } else {
+        } else if AOA == FULL {
             atan2_poly::<FMA>(wa, ua)
+        } else {
+            let (a, ok) = atan2_rotate::<FMA>(sc.ref_ua[i], sc.ref_wa[i], sc.ref_aoa[i], ua, wa);
+            all_rotated &= ok;
+            a
         };
+        sc.ua[i] = ua;
+        sc.wa[i] = wa;
         sc.v[i] = fmadd::<FMA>(ua, ua, wa * wa).sqrt();
+    }
+    if !EXACT && AOA != FULL && !all_rotated {
+        for i in 0..B {
+            let (ua, wa) = (sc.ua[i], sc.wa[i]);
+            let (_, ok) = atan2_rotate::<FMA>(sc.ref_ua[i], sc.ref_wa[i], sc.ref_aoa[i], ua, wa);
+            if !ok {
+                sc.aoa[i] = atan2_poly::<FMA>(wa, ua);
+            }
+        }
+    }
+    if !EXACT && AOA != TURN {
+        // This stage 1 is what the step's later stages, and the next step, turn from.
+        for i in 0..B {
+            sc.ref_ua[i] = sc.ua[i];
+            sc.ref_wa[i] = sc.wa[i];
+            sc.ref_aoa[i] = sc.aoa[i];
+        }
     }
     match lk {
         Lookup::Cells(t) => {
             if let Some([ua, uv]) = t.uniform {
-                // Vector phase: both cells and fractions, the flat cell index as a double.
-                // The flat index and the flag bits leave the doubles through the
-                // 1.5 * 2^52 shift (exact for these small whole numbers), which
-                // vectorises where a float-to-integer conversion does not.
-                let (n1c, n2c) = (t.n1c as f64, t.n2c as f64);
-                // Whether any lane is outside the grid: the OR of the bits of each
-                // lane's count of flags (+0.0 is the only double whose bits are 0); the
-                // flag bits are formed only in a stage where some lane has one
-                // (out-of-grid look-ups are rare).
-                let mut any = 0u64;
-                for i in 0..B {
-                    let (ia, fa, oa) = ua.locate::<FMA>(sc.aoa[i]);
-                    let (iv, fv, ov) = uv.locate::<FMA>(sc.v[i]);
-                    // Every term is a whole number >= 0 (a NaN coordinate locates in
-                    // cell 0), so the sum is exact and leaves the doubles by the shift.
-                    let cell = c.cell_base_f[i] + (c.duty_idx_f[i] * n1c + ia) * n2c + iv;
-                    sc.cell[i] = (cell + SHIFTER).to_bits() & INDEX_BITS;
-                    sc.fa[i] = fa;
-                    sc.fv[i] = fv;
-                    any |= (c.duty_out_f[i] + oa + ov).to_bits();
-                }
-                if any != 0 {
-                    any_flag = true;
-                    for i in 0..B {
-                        let (_, _, oa) = ua.locate::<FMA>(sc.aoa[i]);
-                        let (_, _, ov) = uv.locate::<FMA>(sc.v[i]);
-                        let flags = c.duty_out[i] | ((oa as u8) << 1) | ((ov as u8) << 2);
-                        err[i] |= flags;
-                        oog[i] += (flags != 0) as u64;
-                    }
-                }
-                interpolate_block::<B, FMA>(t, c, sc);
-            } else {
-                for i in 0..B {
-                    let la = t.axes[1].locate(sc.aoa[i]);
-                    let lv = t.axes[2].locate(sc.v[i]);
-                    let flags =
-                        c.duty_out[i] | ((la.outside as u8) << 1) | ((lv.outside as u8) << 2);
-                    err[i] |= flags;
-                    oog[i] += (flags != 0) as u64;
-                    any_flag |= flags != 0;
-                    let cell =
-                        c.cell_base[i] + (c.duty_idx[i] * t.n1c + la.index) * t.n2c + lv.index;
-                    let f = interpolate::<FMA>(&t.cells[cell], c.duty_frac[i], la.frac, lv.frac);
-                    sc.f3[0][i] = f[0];
-                    sc.f3[1][i] = f[1];
-                    sc.f3[2][i] = f[2];
-                }
+                cached_cell_rhs::<B, FMA>(t, [ua, uv], c, y, trig, d, sc, err, oog);
+                // The flags were OR-ed in; whether any lane had one this stage.
+                return sc.flagged;
             }
+            for i in 0..B {
+                let la = t.axes[1].locate(sc.aoa[i]);
+                let lv = t.axes[2].locate(sc.v[i]);
+                let flags = c.duty_out[i] | ((la.outside as u8) << 1) | ((lv.outside as u8) << 2);
+                err[i] |= flags;
+                oog[i] += (flags != 0) as u64;
+                any_flag |= flags != 0;
+                sc.cell[i] =
+                    (c.cell_base[i] + (c.duty_idx[i] * t.n1c + la.index) * t.n2c + lv.index) as u64;
+                sc.fa[i] = la.frac;
+                sc.fv[i] = lv.frac;
+            }
+            interpolate_block::<B, FMA>(t, c, sc);
         }
         Lookup::Models(models, _) => {
             for i in 0..B {
@@ -999,4 +1094,137 @@ fn derivative<const B: usize, const FMA: bool, const EXACT: bool>(
         d[5][i] = fmadd::<FMA>(moment, c.inv_iyy[i], -(c.damping[i] * q));
     }
     any_flag
+}
+
+/// The look-up from each lane's cached cell and the right-hand side (see [`derivative`]).
+/// Sets `sc.flagged` to whether any lane had a look-up flag this stage.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn cached_cell_rhs<const B: usize, const FMA: bool>(
+    t: &CellTable,
+    [ua, uv]: [Uniform; 2],
+    c: &Consts<B>,
+    y: &Vec6<B>,
+    trig: &Trig<B>,
+    d: &mut Vec6<B>,
+    sc: &mut Scratch<B>,
+    err: &mut [u8; B],
+    oog: &mut [u64; B],
+) {
+    // Vector phase: each lane's cell, as a flat index; the fractions from the cached
+    // cell. The flat index and the flag bits leave the doubles through the 1.5 * 2^52
+    // shift (exact for these small whole numbers), which vectorises where a
+    // float-to-integer conversion does not.
+    let (n1c, n2c) = (t.n1c as f64, t.n2c as f64);
+    // Whether any lane is outside the grid: the OR of the bits of each lane's count of
+    // flags (+0.0 is the only double whose bits are 0); whether any lane's cell changed:
+    // the OR of the differences of the indices.
+    let mut any = 0u64;
+    let mut changed = 0u64;
+    for i in 0..B {
+        let (ia, _, oa) = ua.locate::<FMA>(sc.aoa[i]);
+        let (iv, _, ov) = uv.locate::<FMA>(sc.v[i]);
+        // Every term is a whole number >= 0 (a NaN coordinate locates in cell 0), so the
+        // sum is exact and leaves the doubles by the shift.
+        let cell = c.cell_base_f[i] + (c.duty_idx_f[i] * n1c + ia) * n2c + iv;
+        let bits = (cell + SHIFTER).to_bits() & INDEX_BITS;
+        sc.cell[i] = bits;
+        changed |= bits ^ sc.cache_cell[i];
+        sc.fa[i] = fmadd::<FMA>(sc.aoa[i], ua.inv, sc.ca[i]);
+        sc.fv[i] = fmadd::<FMA>(sc.v[i], uv.inv, sc.cv[i]);
+        any |= (c.duty_out_f[i] + oa + ov).to_bits();
+    }
+    sc.flagged = any != 0;
+    if any != 0 {
+        for i in 0..B {
+            let (_, _, oa) = ua.locate::<FMA>(sc.aoa[i]);
+            let (_, _, ov) = uv.locate::<FMA>(sc.v[i]);
+            let flags = c.duty_out[i] | ((oa as u8) << 1) | ((ov as u8) << 2);
+            err[i] |= flags;
+            oog[i] += (flags != 0) as u64;
+        }
+    }
+    if (changed | any) != 0 {
+        // A lane whose cell changed takes the new cell's coefficients; every lane's
+        // fractions are then those of its look-up coordinate (the clamped one outside the
+        // grid, otherwise the same value as above).
+        for i in 0..B {
+            if sc.cell[i] != sc.cache_cell[i] {
+                let (coef, ca, cv) = fill_cache::<FMA>(
+                    &t.cells[sc.cell[i] as usize],
+                    [ua, uv],
+                    c.duty_frac[i],
+                    [c.k_scale[0][i], c.k_scale[1][i], c.k_scale[2][i]],
+                    [sc.aoa[i], sc.v[i]],
+                );
+                for (k, v) in coef.iter().enumerate() {
+                    sc.coef[k][i] = *v;
+                }
+                sc.ca[i] = ca;
+                sc.cv[i] = cv;
+                sc.cache_cell[i] = sc.cell[i];
+            }
+            let (xa, _) = ua.coordinate(sc.aoa[i]);
+            let (xv, _) = uv.coordinate(sc.v[i]);
+            sc.fa[i] = fmadd::<FMA>(xa, ua.inv, sc.ca[i]);
+            sc.fv[i] = fmadd::<FMA>(xv, uv.inv, sc.cv[i]);
+        }
+    }
+    for i in 0..B {
+        let (u, w, q) = (y[2][i], y[3][i], y[5][i]);
+        let (st, ct) = (trig[0][i], trig[1][i]);
+        let g = c.gravity[i];
+        let (fa, fv) = (sc.fa[i], sc.fv[i]);
+        let k = &sc.coef;
+        let bilinear = |ch: usize| {
+            fmadd::<FMA>(
+                fmadd::<FMA>(k[4 * ch + 3][i], fv, k[4 * ch + 1][i]),
+                fa,
+                fmadd::<FMA>(k[4 * ch + 2][i], fv, k[4 * ch][i]),
+            )
+        };
+        d[0][i] = fmadd::<FMA>(u, ct, w * st);
+        d[1][i] = fmadd::<FMA>(u, st, -(w * ct));
+        // The terms that do not wait on the look-up are summed first, so that the
+        // look-up's value is the last addition.
+        d[2][i] = bilinear(0) + fmadd::<FMA>(-w, q, -(g * st));
+        d[3][i] = fmadd::<FMA>(u, q, g * ct) - bilinear(1);
+        d[4][i] = q;
+        d[5][i] = bilinear(2) - c.damping[i] * q;
+    }
+}
+
+/// A lane's cache from its cell `r`: the duty lerps of the cell's corners at the lane's
+/// duty fraction `t0` (the first step of `Table3`'s interpolation along duty, done once a
+/// cell), the bilinear coefficients in angle of attack and airspeed times the lane's
+/// `k_scale`, and the fraction offsets of the cell that `[aoa, airspeed]` locates in.
+/// Returned by value (not written through the block's scratch) so that a lone vehicle's
+/// scratch can live in registers.
+#[inline(never)]
+fn fill_cache<const FMA: bool>(
+    r: &Cell,
+    [ua, uv]: [Uniform; 2],
+    t0: f64,
+    k_scale: [f64; 3],
+    [aoa, v]: [f64; 2],
+) -> ([f64; 12], f64, f64) {
+    let r = &r.0;
+    // Corners are stored (duty, angle of attack) = 00, 01, 10, 11 at the lower airspeed
+    // node, then the same four as upper - lower differences.
+    let lerp = |a: f64, b: f64| fmadd::<FMA>(b - a, t0, a);
+    let mut coef = [0.0; 12];
+    for ch in 0..3 {
+        let l0 = lerp(r[0][ch], r[2][ch]);
+        let l1 = lerp(r[1][ch], r[3][ch]);
+        let d0 = lerp(r[4][ch], r[6][ch]);
+        let d1 = lerp(r[5][ch], r[7][ch]);
+        let k = k_scale[ch];
+        coef[4 * ch] = l0 * k;
+        coef[4 * ch + 1] = (l1 - l0) * k;
+        coef[4 * ch + 2] = d0 * k;
+        coef[4 * ch + 3] = (d1 - d0) * k;
+    }
+    let (ia, _, _) = ua.locate::<FMA>(aoa);
+    let (iv, _, _) = uv.locate::<FMA>(v);
+    (coef, ua.offset(ia), uv.offset(iv))
 }

@@ -404,6 +404,12 @@ struct Soa {
     status: Vec<u8>,
     event_t: Vec<f64>,
     oog: Vec<u64>,
+    /// The air velocity (body axes) and angle of attack of each vehicle's last step's
+    /// first stage, which the next step turns from (NaN: none, the next step computes
+    /// its angle in full). See `kernel::ANCHOR_EVERY`.
+    ref_ua: Vec<f64>,
+    ref_wa: Vec<f64>,
+    ref_aoa: Vec<f64>,
     duty: Vec<f64>,
     duty_idx: Vec<usize>,
     duty_frac: Vec<f64>,
@@ -435,6 +441,7 @@ impl Soa {
         }
         let (mut x, mut z, mut u, mut w, mut theta, mut q, mut status, mut event_t, mut oog) =
             cut_mut!(x, z, u, w, theta, q, status, event_t, oog);
+        let (mut ref_ua, mut ref_wa, mut ref_aoa) = cut_mut!(ref_ua, ref_wa, ref_aoa);
         let (mut duty, mut duty_idx, mut duty_frac, mut duty_out, mut model, mut inv_mass) =
             cut!(duty, duty_idx, duty_frac, duty_out, model, inv_mass);
         let (mut inv_iyy, mut gravity, mut damping, mut scale_t, mut scale_l, mut scale_m) =
@@ -453,6 +460,9 @@ impl Soa {
                 status: status.next().unwrap_or_default(),
                 event_t: event_t.next().unwrap_or_default(),
                 oog: oog.next().unwrap_or_default(),
+                ref_ua: ref_ua.next().unwrap_or_default(),
+                ref_wa: ref_wa.next().unwrap_or_default(),
+                ref_aoa: ref_aoa.next().unwrap_or_default(),
                 duty: duty.next().unwrap_or_default(),
                 duty_idx: duty_idx.next().unwrap_or_default(),
                 duty_frac: duty_frac.next().unwrap_or_default(),
@@ -797,6 +807,9 @@ impl SagittalBatch {
         soa.status = vec![kernel::ST_OK; n];
         soa.event_t = vec![0.0; n];
         soa.oog = vec![0; n];
+        soa.ref_ua = vec![f64::NAN; n];
+        soa.ref_wa = vec![f64::NAN; n];
+        soa.ref_aoa = vec![f64::NAN; n];
         soa.duty = vec![0.0; n];
         soa.duty_idx = vec![0; n];
         soa.duty_frac = vec![0.0; n];
@@ -929,6 +942,8 @@ impl SagittalBatch {
         s.status[i] = kernel::ST_OK;
         s.event_t[i] = 0.0;
         s.oog[i] = 0;
+        // A fresh vehicle's first step computes its angle of attack in full.
+        (s.ref_ua[i], s.ref_wa[i], s.ref_aoa[i]) = (f64::NAN, f64::NAN, f64::NAN);
         Ok(())
     }
 

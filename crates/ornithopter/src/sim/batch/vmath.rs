@@ -191,6 +191,55 @@ pub fn sin_cos_rotate<const FMA: bool>(s0: f64, c0: f64, delta: f64) -> (f64, f6
     (s, c)
 }
 
+/// Largest `|t|`, the tangent of the turn, for which [`atan2_rotate`] is used; beyond (or
+/// for a turn of more than a right angle, or near the branch cut at +-pi), the stage's
+/// angle is computed with [`atan2_poly`]. An RK4 stage's air velocity turns from stage
+/// 1's by a few milliradians in ordinary flight (0.02 rad in 1 ms is a turn rate of
+/// 20 rad/s).
+pub const ATAN_ROTATE_MAX: f64 = 0.02;
+
+/// `|a0|` at or below which [`atan2_rotate`] is used: the sum stays inside (-pi, pi], so
+/// it takes the same branch as `atan2` of the new vector.
+pub const ATAN_ROTATE_MAX_BASE_RAD: f64 = 3.0;
+
+/// Largest difference, rad, between [`atan2_rotate`] and libm's `atan2` of the new vector,
+/// when the base angle is libm's own, as measured by this module's tests (random base
+/// vectors of magnitude 1e-3 to 1e3, base angles up to 3.1 rad and turns up to
+/// [`ATAN_ROTATE_MAX`]; 20 million pairs gave the same worst case as the test's 2
+/// million); the test fails above it. Two ulps of 1, one ulp of an angle beyond 2 rad.
+pub const ATAN_ROTATE_MAX_ABS_ERROR: f64 = 2.0 * f64::EPSILON;
+
+// Taylor coefficients of atan t = t + t z (AR0 + z (AR1 + ...)), z = t^2: for
+// |t| <= ATAN_ROTATE_MAX the first omitted term, t^11 / 11, is below 2e-20 (relative to t,
+// 1e-18).
+const AR: [f64; 4] = [-1.0 / 3.0, 1.0 / 5.0, -1.0 / 7.0, 1.0 / 9.0];
+
+/// `atan2(y, x)` from a nearby vector's angle: `a0 = atan2(y0, x0)` plus the turn from
+/// `(x0, y0)` to `(x, y)`, `atan(t)` with `t = (x0 y - y0 x) / (x0 x + y0 y)` by a short
+/// polynomial. Returns the angle and whether the rotation applies (the turn's tangent
+/// within [`ATAN_ROTATE_MAX`], the vectors less than a right angle apart, `|a0|` within
+/// [`ATAN_ROTATE_MAX_BASE_RAD`]; false for any NaN); where it does not, the caller
+/// computes the angle itself. One division against [`atan2_poly`]'s two, and a shorter
+/// polynomial: RK4's stages 2 to 4 take their angle of attack this way from stage 1's.
+/// Branch-free.
+#[inline(always)]
+pub fn atan2_rotate<const FMA: bool>(x0: f64, y0: f64, a0: f64, x: f64, y: f64) -> (f64, bool) {
+    let cross = fmadd::<FMA>(x0, y, -(y0 * x));
+    let dot = fmadd::<FMA>(x0, x, y0 * y);
+    let t = cross / dot;
+    let z = t * t;
+    // Estrin's scheme: two levels of multiply-adds instead of Horner's four (the angle is
+    // on a single vehicle's chain of dependent operations).
+    let p = fmadd::<FMA>(
+        z * z,
+        fmadd::<FMA>(z, AR[3], AR[2]),
+        fmadd::<FMA>(z, AR[1], AR[0]),
+    );
+    let a = a0 + fmadd::<FMA>(t * z, p, t);
+    let ok = (dot > 0.0) & (t.abs() <= ATAN_ROTATE_MAX) & (a0.abs() <= ATAN_ROTATE_MAX_BASE_RAD);
+    (a, ok)
+}
+
 const ATANHI: [f64; 4] = [
     4.636_476_090_008_060_935_15e-1,
     std::f64::consts::FRAC_PI_4,
@@ -391,6 +440,54 @@ mod tests {
         let a = sweep_rotate::<false>();
         let b = sweep_rotate::<true>();
         eprintln!("sin_cos_rotate worst: {a:e} (no FMA), {b:e} (FMA)");
+    }
+
+    fn sweep_atan2_rotate<const F: bool>() -> f64 {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(17);
+        let mut worst = 0.0f64;
+        let mut used = 0u32;
+        for _ in 0..2_000_000 {
+            let r0 = 10f64.powf(rng.random_range(-3.0..3.0));
+            let a0: f64 = rng.random_range(-3.1..3.1);
+            let (x0, y0) = (r0 * a0.cos(), r0 * a0.sin());
+            // A turn of up to 1.5 times the limit and a change of length of up to 10 %.
+            let d: f64 = rng.random_range(-0.03..0.03);
+            let r = r0 * rng.random_range(0.9..1.1);
+            let (x, y) = (r * (a0 + d).cos(), r * (a0 + d).sin());
+            let (a, ok) = atan2_rotate::<F>(x0, y0, y0.atan2(x0), x, y);
+            let want = y.atan2(x);
+            let t = (x0 * y - y0 * x) / (x0 * x + y0 * y);
+            assert_eq!(
+                ok,
+                t.abs() <= ATAN_ROTATE_MAX && y0.atan2(x0).abs() <= ATAN_ROTATE_MAX_BASE_RAD,
+                "applies exactly as documented at ({x0:e}, {y0:e}) -> ({x:e}, {y:e})"
+            );
+            if ok {
+                used += 1;
+                let e = (a - want).abs();
+                assert!(
+                    e <= ATAN_ROTATE_MAX_ABS_ERROR,
+                    "atan2_rotate::<{F}>(({x0:e}, {y0:e}) -> ({x:e}, {y:e})) = {a:e}, libm {want:e}: {e:e}"
+                );
+                worst = worst.max(e);
+            }
+        }
+        assert!(
+            used > 1_000_000,
+            "the sweep exercises the rotation ({used})"
+        );
+        // Refused: a turn of more than a right angle, NaN, the base near the branch cut.
+        assert!(!atan2_rotate::<F>(1.0, 0.0, 0.0, -1.0, 1e-3).1);
+        assert!(!atan2_rotate::<F>(1.0, 0.0, 0.0, f64::NAN, 0.0).1);
+        assert!(!atan2_rotate::<F>(-1.0, 1e-3, (1e-3f64).atan2(-1.0), -1.0, 2e-3).1);
+        worst
+    }
+
+    #[test]
+    fn val_atan2_rotate_within_the_stated_error_of_libm() {
+        let a = sweep_atan2_rotate::<false>();
+        let b = sweep_atan2_rotate::<true>();
+        eprintln!("atan2_rotate worst: {a:e} (no FMA), {b:e} (FMA)");
     }
 
     fn check_atan2<const F: bool>(y: f64, x: f64, worst: &mut f64) {
