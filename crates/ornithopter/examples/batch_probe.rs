@@ -6,9 +6,10 @@
 //! valgrind --tool=callgrind target/release/examples/batch_probe 1000 200 auto
 //! ```
 //!
-//! Arguments: vehicles N, RK4 steps S (one `step` call), math (`auto`, `baseline` or
-//! `exact`). Instructions a vehicle-step = (total - the same run with S = 0) / (N S).
-//! N = 1 is the fast single vehicle (a batch of one).
+//! Arguments: vehicles N, RK4 steps S, math (`auto`, `avx2_fma`, `baseline` or `exact`), and
+//! optionally the steps a `step` call K (default: all S in one call). Instructions a
+//! vehicle-step = (total - the same run with S = 0) / (N S). N = 1 is the fast single
+//! vehicle (a batch of one).
 
 use std::hint::black_box;
 use std::path::Path;
@@ -25,6 +26,7 @@ fn main() {
     let math = match args.get(3).map(String::as_str).unwrap_or("auto") {
         "baseline" => BatchMath::Baseline,
         "exact" => BatchMath::Exact,
+        "avx2_fma" => BatchMath::Avx2Fma,
         _ => BatchMath::Auto,
     };
     let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/h2bird/model.toml");
@@ -51,9 +53,17 @@ fn main() {
         math,
         ..BatchConfig::default()
     };
+    let per_call: u64 = args
+        .get(4)
+        .and_then(|a| a.parse().ok())
+        .unwrap_or(steps)
+        .max(1);
     let mut s = SagittalBatch::new(&models, &vehicles, &cfg).expect("batch");
-    if steps > 0 {
-        s.step(steps).expect("step");
+    let mut left = steps;
+    while left > 0 {
+        let k = left.min(per_call);
+        s.step(k).expect("step");
+        left -= k;
     }
     black_box(s.x_m()[0]);
     println!(

@@ -28,6 +28,8 @@ use crate::sim::batch::vmath::sin_cos;
 use crate::sim::batch::vmath::sin_cos_in_range;
 use crate::sim::batch::vmath::sin_cos_poly;
 use crate::sim::batch::vmath::sin_cos_rotate;
+use crate::sim::batch::vmath::turn_frac;
+use crate::sim::batch::vmath::turn_tangent;
 use crate::sim::batch::vmath::ROTATE_MAX_RAD;
 use crate::sim::batch::vmath::SHIFTER;
 
@@ -57,9 +59,6 @@ pub(crate) const ST_OUT_OF_GRID: u8 = 4;
 #[derive(Debug, Clone, Copy)]
 #[repr(C, align(64))]
 pub(crate) struct Cell(pub [[f64; 4]; 8]);
-
-/// The low 51 bits of `k + SHIFTER`'s representation: `k` for a whole number 0 <= k < 2^51.
-const INDEX_BITS: u64 = (1 << 51) - 1;
 
 /// Bytes of one [`Cell`].
 pub(crate) const CELL_BYTES: f64 = 256.0;
@@ -258,6 +257,7 @@ pub(crate) struct Lanes<'a> {
     pub ref_ua: &'a mut [f64],
     pub ref_wa: &'a mut [f64],
     pub ref_aoa: &'a mut [f64],
+    pub ref_turns: &'a mut [u32],
     pub duty: &'a [f64],
     pub duty_idx: &'a [usize],
     pub duty_frac: &'a [f64],
@@ -373,6 +373,8 @@ struct Consts<const B: usize> {
     duty_out: [u8; B],
     duty_idx_f: [f64; B],
     duty_out_f: [f64; B],
+    /// Whether any lane's duty is outside the grid (flagged at every stage).
+    any_duty_out: bool,
     cell_base_f: [f64; B],
     cell_base: [usize; B],
     model: [usize; B],
@@ -417,6 +419,7 @@ fn run_block<const B: usize, const FMA: bool, const EXACT: bool>(
         duty_out: [0; B],
         duty_idx_f: [0.0; B],
         duty_out_f: [0.0; B],
+        any_duty_out: false,
         cell_base_f: [0.0; B],
         cell_base: [0; B],
         model: [0; B],
@@ -446,6 +449,7 @@ fn run_block<const B: usize, const FMA: bool, const EXACT: bool>(
         c.cell_base_f[i] = c.cell_base[i] as f64;
         c.duty_idx_f[i] = c.duty_idx[i] as f64;
         c.duty_out_f[i] = c.duty_out[i] as f64;
+        c.any_duty_out |= c.duty_out[i] != 0;
         c.inv_mass[i] = l.inv_mass[j];
         c.inv_iyy[i] = l.inv_iyy[j];
         c.gravity[i] = l.gravity[j];
@@ -475,6 +479,7 @@ fn run_block<const B: usize, const FMA: bool, const EXACT: bool>(
         sc.ref_ua[i] = l.ref_ua[j];
         sc.ref_wa[i] = l.ref_wa[j];
         sc.ref_aoa[i] = l.ref_aoa[j];
+        sc.ref_turns[i] = l.ref_turns[j] as f64;
     }
     let mut frozen = alive.iter().filter(|&&a| a == 0).count();
     let h = s.h_s;
@@ -524,18 +529,9 @@ fn run_block<const B: usize, const FMA: bool, const EXACT: bool>(
             let (step, later) = trig.split_at_mut(1);
             stage_trig::<B, FMA, EXACT>(&step[0], &dl, &th, &mut later[0]);
         }
-        // Stage 1's angle of attack turns from the last step's stage 1 (`CHAIN`), and is
-        // computed in full every `ANCHOR_EVERY` steps of the flight (by the step's index,
-        // so whatever the calls' lengths), which bounds the rotations' rounding.
-        flagged |= if (s.first_step + step) % ANCHOR_EVERY == 0 {
-            derivative::<B, FMA, EXACT, FULL>(
-                lk, &c, &*y, &trig[0], &mut k1, &mut sc, &mut err, &mut cnt,
-            )
-        } else {
-            derivative::<B, FMA, EXACT, CHAIN>(
-                lk, &c, &*y, &trig[0], &mut k1, &mut sc, &mut err, &mut cnt,
-            )
-        };
+        flagged |= derivative::<B, FMA, EXACT, CHAIN>(
+            lk, &c, &*y, &trig[0], &mut k1, &mut sc, &mut err, &mut cnt,
+        );
         for n in FED_BACK {
             for i in 0..B {
                 tmp[n][i] = fmadd::<FMA>(half, k1[n][i], y[n][i]);
@@ -684,6 +680,8 @@ fn run_block<const B: usize, const FMA: bool, const EXACT: bool>(
         l.ref_ua[j] = sc.ref_ua[i];
         l.ref_wa[j] = sc.ref_wa[i];
         l.ref_aoa[j] = sc.ref_aoa[i];
+        // A whole number below ANCHOR_EVERY.
+        l.ref_turns[j] = sc.ref_turns[i] as u32;
     }
 }
 
@@ -909,17 +907,18 @@ fn stage_trig<const B: usize, const FMA: bool, const EXACT: bool>(
     }
 }
 
-/// How a stage takes its angle of attack (fast paths): in full with [`atan2_poly`]
-/// (stage 1 of every `ANCHOR_EVERY`th step), turned from the last step's stage 1 (stage
-/// 1 otherwise), or turned from this step's stage 1 (stages 2 to 4); [`atan2_rotate`]
-/// falls back to the full computation lane by lane where the turn is large.
-const FULL: u8 = 0;
+/// How a stage takes its angle of attack (fast paths): stage 1 turns from the last
+/// step's stage 1 (`CHAIN`), stages 2 to 4 from this step's (`TURN`), by
+/// [`atan2_rotate`]; a lane computes it in full with [`atan2_poly`] instead where the
+/// turn is large, at its first step (after a reset too), and at stage 1 once every
+/// [`ANCHOR_EVERY`] steps.
 const CHAIN: u8 = 1;
 const TURN: u8 = 2;
 
-/// Steps between full computations of stage 1's angle of attack (counted from the
-/// flight's start): at most this many rotations separate an angle from one computed in
-/// full, so their rounding (each within `ATAN_ROTATE_MAX_ABS_ERROR`) cannot accumulate.
+/// Steps between full computations of a vehicle's stage-1 angle of attack (counted per
+/// vehicle, from its first step): at most this many rotations separate an angle from one
+/// computed in full, so their rounding (each within `ATAN_ROTATE_MAX_ABS_ERROR`) cannot
+/// accumulate.
 pub(crate) const ANCHOR_EVERY: u64 = 16;
 
 /// Per-stage temporaries of a block, and each lane's cached cell.
@@ -934,6 +933,12 @@ struct Scratch<const B: usize> {
     ref_ua: [f64; B],
     ref_wa: [f64; B],
     ref_aoa: [f64; B],
+    /// Turns between `ref_aoa` and an angle computed in full (a whole number).
+    ref_turns: [f64; B],
+    /// 1.0 where this stage's angle was turned, 0.0 where it is computed in full.
+    turned: [f64; B],
+    /// 1.0 where the lane's fractions came from its turn and cached cell (the fast way).
+    fast: [f64; B],
     /// The flat index of the cell whose coefficients `coef` holds (`u64::MAX`: none).
     cache_cell: [u64; B],
     /// That cell's fraction offsets (`Uniform::offset`) along angle of attack and
@@ -949,8 +954,6 @@ struct Scratch<const B: usize> {
     cell: [u64; B],
     fa: [f64; B],
     fv: [f64; B],
-    /// Whether any lane had a look-up flag in the stage (the cached-cell look-up's).
-    flagged: bool,
 }
 
 impl<const B: usize> Scratch<B> {
@@ -963,15 +966,18 @@ impl<const B: usize> Scratch<B> {
             ref_ua: [0.0; B],
             ref_wa: [0.0; B],
             ref_aoa: [0.0; B],
+            ref_turns: [0.0; B],
+            turned: [0.0; B],
+            fast: [0.0; B],
             cache_cell: [u64::MAX; B],
-            ca: [0.0; B],
-            cv: [0.0; B],
+            // No cell yet: the first stage's fractions are NaN, so every lane is located.
+            ca: [f64::NAN; B],
+            cv: [f64::NAN; B],
             coef: [[0.0; B]; 12],
             f3: [[0.0; B]; 3],
             cell: [0; B],
             fa: [0.0; B],
             fv: [0.0; B],
-            flagged: false,
         }
     }
 }
@@ -980,18 +986,10 @@ impl<const B: usize> Scratch<B> {
 /// look-up, the right-hand side (vector). Look-up flags of the stage are OR-ed into `err`
 /// and counted in `oog`; returns whether any lane had a flag.
 ///
-/// On the fast paths with evenly spaced axes (the bundled models' grids) the look-up is
-/// each lane's cached cell: its bilinear coefficients at the lane's duty, already times
-/// the scale factor over the mass or inertia, so that a look-up is two fused
-/// multiply-adds for the fractions and three a channel, with no load that waits on the
-/// angle of attack; the cell is located in vector code only to see whether it changed
-/// (rarely: a few times a flight), and a lane whose cell changed is refilled from the
-/// cell table. `AOA` says how the angle of attack is taken (in full, or by rotation
-/// from a stage 1's, [`atan2_rotate`]; see [`FULL`]). Both are a function of the lane's
-/// own numbers and the step's index only, so a vehicle's bits do not depend on its
-/// block, chunk, thread or the lengths of the calls. Other grids interpolate
-/// each lane's cell record and transpose (four lanes at a time); the exact path uses the
-/// models' own look-up and libm.
+/// On the fast paths with evenly spaced axes (the bundled models' grids) this is
+/// [`cached_stage`]. Other grids interpolate each lane's cell record and transpose (four
+/// lanes at a time) after a full `atan2` a stage; the exact path uses the models' own
+/// look-up and libm.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn derivative<const B: usize, const FMA: bool, const EXACT: bool, const AOA: u8>(
@@ -1004,10 +1002,16 @@ fn derivative<const B: usize, const FMA: bool, const EXACT: bool, const AOA: u8>
     err: &mut [u8; B],
     oog: &mut [u64; B],
 ) -> bool {
+    if !EXACT {
+        if let Lookup::Cells(t) = lk {
+            if let Some(axes) = t.uniform {
+                return cached_stage::<B, FMA, AOA>(t, axes, c, y, trig, d, sc, err, oog);
+            }
+        }
+    }
     let mut any_flag = false;
     // Vector phase: the air-relative velocity, angle of attack, airspeed (the stage's
     // trigonometry `trig` was computed ahead, see `run_block`).
-    let mut all_rotated = true;
     for i in 0..B {
         let (st, ct) = (trig[0][i], trig[1][i]);
         // The steady wind seen in the body frame, subtracted from the body velocity.
@@ -1018,41 +1022,13 @@ fn derivative<const B: usize, const FMA: bool, const EXACT: bool, const AOA: u8>
         // here; the step's end flags the vehicle and discards the step.
         sc.aoa[i] = if EXACT {
             wa.atan2(ua)
-        } else if AOA == FULL {
-            atan2_poly::<FMA>(wa, ua)
         } else {
-            let (a, ok) = atan2_rotate::<FMA>(sc.ref_ua[i], sc.ref_wa[i], sc.ref_aoa[i], ua, wa);
-            all_rotated &= ok;
-            a
+            atan2_poly::<FMA>(wa, ua)
         };
-        sc.ua[i] = ua;
-        sc.wa[i] = wa;
         sc.v[i] = fmadd::<FMA>(ua, ua, wa * wa).sqrt();
-    }
-    if !EXACT && AOA != FULL && !all_rotated {
-        for i in 0..B {
-            let (ua, wa) = (sc.ua[i], sc.wa[i]);
-            let (_, ok) = atan2_rotate::<FMA>(sc.ref_ua[i], sc.ref_wa[i], sc.ref_aoa[i], ua, wa);
-            if !ok {
-                sc.aoa[i] = atan2_poly::<FMA>(wa, ua);
-            }
-        }
-    }
-    if !EXACT && AOA != TURN {
-        // This stage 1 is what the step's later stages, and the next step, turn from.
-        for i in 0..B {
-            sc.ref_ua[i] = sc.ua[i];
-            sc.ref_wa[i] = sc.wa[i];
-            sc.ref_aoa[i] = sc.aoa[i];
-        }
     }
     match lk {
         Lookup::Cells(t) => {
-            if let Some([ua, uv]) = t.uniform {
-                cached_cell_rhs::<B, FMA>(t, [ua, uv], c, y, trig, d, sc, err, oog);
-                // The flags were OR-ed in; whether any lane had one this stage.
-                return sc.flagged;
-            }
             for i in 0..B {
                 let la = t.axes[1].locate(sc.aoa[i]);
                 let lv = t.axes[2].locate(sc.v[i]);
@@ -1096,13 +1072,30 @@ fn derivative<const B: usize, const FMA: bool, const EXACT: bool, const AOA: u8>
     any_flag
 }
 
-/// The look-up from each lane's cached cell and the right-hand side (see [`derivative`]).
-/// Sets `sc.flagged` to whether any lane had a look-up flag this stage.
+/// A cached cell's fractions are used only this far inside (0, 1): far beyond their
+/// rounding (about 1e-15), so a lane that passes is in the cell that locating it would
+/// give, and inside the grid. Lanes nearer a cell's edge are located.
+const INSIDE_MARGIN: f64 = 1e-9;
+
+/// Equation 1.1 on the fast paths with evenly spaced axes. The look-up is each lane's
+/// cached cell: its bilinear coefficients at the lane's duty, already times the scale
+/// factor over the mass or inertia ([`fill_cache`]), so that a look-up is the fractions
+/// and three fused multiply-adds a channel, with no load that waits on the angle of
+/// attack. The angle of attack is not formed on the way: the fraction along it is the
+/// base angle's plus the turn from the base velocity ([`turn_frac`]), stage 1's base the
+/// last step's stage 1 (`CHAIN`), stages 2 to 4's this step's (`TURN`). Where a lane's
+/// turn is large, its base is missing (a vehicle's first step) or `ANCHOR_EVERY - 1`
+/// turns old, or either fraction is not inside its cell by [`INSIDE_MARGIN`], the lane
+/// takes the slow way: its angle (turned, or in full with [`atan2_poly`]), located on
+/// both axes (with the out-of-grid flags), the cell refilled if it changed, the
+/// fractions from the look-up coordinates. Every value is a function of the lane's own
+/// numbers, so a vehicle's bits do not depend on its block, chunk or thread, nor (the
+/// cache being used only where it is the located cell) on the lengths of the calls.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn cached_cell_rhs<const B: usize, const FMA: bool>(
+fn cached_stage<const B: usize, const FMA: bool, const AOA: u8>(
     t: &CellTable,
-    [ua, uv]: [Uniform; 2],
+    [ua_ax, uv_ax]: [Uniform; 2],
     c: &Consts<B>,
     y: &Vec6<B>,
     trig: &Trig<B>,
@@ -1110,64 +1103,109 @@ fn cached_cell_rhs<const B: usize, const FMA: bool>(
     sc: &mut Scratch<B>,
     err: &mut [u8; B],
     oog: &mut [u64; B],
-) {
-    // Vector phase: each lane's cell, as a flat index; the fractions from the cached
-    // cell. The flat index and the flag bits leave the doubles through the 1.5 * 2^52
-    // shift (exact for these small whole numbers), which vectorises where a
-    // float-to-integer conversion does not.
-    let (n1c, n2c) = (t.n1c as f64, t.n2c as f64);
-    // Whether any lane is outside the grid: the OR of the bits of each lane's count of
-    // flags (+0.0 is the only double whose bits are 0); whether any lane's cell changed:
-    // the OR of the differences of the indices.
-    let mut any = 0u64;
-    let mut changed = 0u64;
+) -> bool {
+    let (ka, kv) = (ua_ax.inv, uv_ax.inv);
+    let (lo, hi) = (INSIDE_MARGIN, 1.0 - INSIDE_MARGIN);
+    // Vector phase: the air-relative velocity, the turn, airspeed, fractions, and
+    // whether the lane may use them.
+    let mut all_fast = !c.any_duty_out;
     for i in 0..B {
-        let (ia, _, oa) = ua.locate::<FMA>(sc.aoa[i]);
-        let (iv, _, ov) = uv.locate::<FMA>(sc.v[i]);
-        // Every term is a whole number >= 0 (a NaN coordinate locates in cell 0), so the
-        // sum is exact and leaves the doubles by the shift.
-        let cell = c.cell_base_f[i] + (c.duty_idx_f[i] * n1c + ia) * n2c + iv;
-        let bits = (cell + SHIFTER).to_bits() & INDEX_BITS;
-        sc.cell[i] = bits;
-        changed |= bits ^ sc.cache_cell[i];
-        sc.fa[i] = fmadd::<FMA>(sc.aoa[i], ua.inv, sc.ca[i]);
-        sc.fv[i] = fmadd::<FMA>(sc.v[i], uv.inv, sc.cv[i]);
-        any |= (c.duty_out_f[i] + oa + ov).to_bits();
+        let (st, ct) = (trig[0][i], trig[1][i]);
+        // The steady wind seen in the body frame, subtracted from the body velocity.
+        let (wx, wz) = (c.wind_x[i], c.wind_z[i]);
+        let ua = y[2][i] - fmadd::<FMA>(wx, ct, wz * st);
+        let wa = y[3][i] - fmadd::<FMA>(wx, st, -(wz * ct));
+        sc.ua[i] = ua;
+        sc.wa[i] = wa;
+        let v = fmadd::<FMA>(ua, ua, wa * wa).sqrt();
+        sc.v[i] = v;
+        let (tt, ok) = turn_tangent::<FMA>(sc.ref_ua[i], sc.ref_wa[i], sc.ref_aoa[i], ua, wa);
+        // Stage 1 computes its angle in full once its base is ANCHOR_EVERY - 1 turns from
+        // one computed in full.
+        let ok = if AOA == CHAIN {
+            ok & (sc.ref_turns[i] < (ANCHOR_EVERY - 1) as f64)
+        } else {
+            ok
+        };
+        sc.turned[i] = if ok { 1.0 } else { 0.0 };
+        // The base angle's fraction in the cached cell, then the turn's.
+        let fa = turn_frac::<FMA>(tt, ka, fmadd::<FMA>(sc.ref_aoa[i], ka, sc.ca[i]));
+        let fv = fmadd::<FMA>(v, kv, sc.cv[i]);
+        sc.fa[i] = fa;
+        sc.fv[i] = fv;
+        let inside = (fa > lo) & (fa < hi) & (fv > lo) & (fv < hi);
+        sc.fast[i] = if ok & inside { 1.0 } else { 0.0 };
+        all_fast &= ok & inside;
     }
-    sc.flagged = any != 0;
-    if any != 0 {
+    let mut any_flag = false;
+    if !all_fast {
+        // Lane by lane: the lanes that take the slow way are few at any one stage.
         for i in 0..B {
-            let (_, _, oa) = ua.locate::<FMA>(sc.aoa[i]);
-            let (_, _, ov) = uv.locate::<FMA>(sc.v[i]);
+            if sc.fast[i] != 0.0 && c.duty_out[i] == 0 {
+                continue;
+            }
+            let (ua, wa) = (sc.ua[i], sc.wa[i]);
+            // A non-finite velocity (a vehicle diverging in this step) gives a NaN angle
+            // here; the step's end flags the vehicle and discards the step.
+            let aoa = if sc.turned[i] != 0.0 {
+                atan2_rotate::<FMA>(sc.ref_ua[i], sc.ref_wa[i], sc.ref_aoa[i], ua, wa).0
+            } else {
+                atan2_poly::<FMA>(wa, ua)
+            };
+            sc.aoa[i] = aoa;
+            let v = sc.v[i];
+            let (ia, _, oa) = ua_ax.locate::<FMA>(aoa);
+            let (iv, _, ov) = uv_ax.locate::<FMA>(v);
             let flags = c.duty_out[i] | ((oa as u8) << 1) | ((ov as u8) << 2);
             err[i] |= flags;
             oog[i] += (flags != 0) as u64;
-        }
-    }
-    if (changed | any) != 0 {
-        // A lane whose cell changed takes the new cell's coefficients; every lane's
-        // fractions are then those of its look-up coordinate (the clamped one outside the
-        // grid, otherwise the same value as above).
-        for i in 0..B {
-            if sc.cell[i] != sc.cache_cell[i] {
+            any_flag |= flags != 0;
+            // Every term is a whole number >= 0 (a NaN coordinate locates in cell 0), so
+            // the sum is exact.
+            let cell = (c.cell_base_f[i]
+                + (c.duty_idx_f[i] * t.n1c as f64 + ia) * t.n2c as f64
+                + iv) as u64;
+            if cell != sc.cache_cell[i] {
                 let (coef, ca, cv) = fill_cache::<FMA>(
-                    &t.cells[sc.cell[i] as usize],
-                    [ua, uv],
+                    &t.cells[cell as usize],
                     c.duty_frac[i],
                     [c.k_scale[0][i], c.k_scale[1][i], c.k_scale[2][i]],
-                    [sc.aoa[i], sc.v[i]],
+                    [ua_ax.offset(ia), uv_ax.offset(iv)],
                 );
-                for (k, v) in coef.iter().enumerate() {
-                    sc.coef[k][i] = *v;
+                for (k, x) in coef.iter().enumerate() {
+                    sc.coef[k][i] = *x;
                 }
                 sc.ca[i] = ca;
                 sc.cv[i] = cv;
-                sc.cache_cell[i] = sc.cell[i];
+                sc.cache_cell[i] = cell;
             }
-            let (xa, _) = ua.coordinate(sc.aoa[i]);
-            let (xv, _) = uv.coordinate(sc.v[i]);
-            sc.fa[i] = fmadd::<FMA>(xa, ua.inv, sc.ca[i]);
-            sc.fv[i] = fmadd::<FMA>(xv, uv.inv, sc.cv[i]);
+            // The fractions in the located cell, by the fast way's formulas where the
+            // lane is inside the grid (so that its values do not depend on whether its
+            // cache was filled before: a call's first stage fills every lane's), from the
+            // clamped coordinate outside.
+            let (xa, _) = ua_ax.coordinate(aoa);
+            let (xv, _) = uv_ax.coordinate(v);
+            sc.fa[i] = if sc.turned[i] != 0.0 && oa == 0.0 {
+                let (tt, _) =
+                    turn_tangent::<FMA>(sc.ref_ua[i], sc.ref_wa[i], sc.ref_aoa[i], ua, wa);
+                turn_frac::<FMA>(tt, ka, fmadd::<FMA>(sc.ref_aoa[i], ka, sc.ca[i]))
+            } else {
+                fmadd::<FMA>(xa, ka, sc.ca[i])
+            };
+            sc.fv[i] = fmadd::<FMA>(xv, kv, sc.cv[i]);
+        }
+    }
+    if AOA == CHAIN {
+        // This stage 1 is what the step's later stages, and the next step, turn from: its
+        // angle (the slow lanes have it already).
+        for i in 0..B {
+            let (ua, wa) = (sc.ua[i], sc.wa[i]);
+            let turned = atan2_rotate::<FMA>(sc.ref_ua[i], sc.ref_wa[i], sc.ref_aoa[i], ua, wa).0;
+            let slow = sc.fast[i] == 0.0 || c.duty_out[i] != 0;
+            sc.ref_aoa[i] = if slow { sc.aoa[i] } else { turned };
+            sc.ref_ua[i] = ua;
+            sc.ref_wa[i] = wa;
+            sc.ref_turns[i] = sc.turned[i] * (sc.ref_turns[i] + 1.0);
         }
     }
     for i in 0..B {
@@ -1192,21 +1230,21 @@ fn cached_cell_rhs<const B: usize, const FMA: bool>(
         d[4][i] = q;
         d[5][i] = bilinear(2) - c.damping[i] * q;
     }
+    any_flag
 }
 
 /// A lane's cache from its cell `r`: the duty lerps of the cell's corners at the lane's
 /// duty fraction `t0` (the first step of `Table3`'s interpolation along duty, done once a
 /// cell), the bilinear coefficients in angle of attack and airspeed times the lane's
-/// `k_scale`, and the fraction offsets of the cell that `[aoa, airspeed]` locates in.
-/// Returned by value (not written through the block's scratch) so that a lone vehicle's
-/// scratch can live in registers.
+/// `k_scale`, and the cell's fraction offsets (passed through). Returned by value (not
+/// written through the block's scratch) so that a lone vehicle's scratch can live in
+/// registers.
 #[inline(never)]
 fn fill_cache<const FMA: bool>(
     r: &Cell,
-    [ua, uv]: [Uniform; 2],
     t0: f64,
     k_scale: [f64; 3],
-    [aoa, v]: [f64; 2],
+    [ca, cv]: [f64; 2],
 ) -> ([f64; 12], f64, f64) {
     let r = &r.0;
     // Corners are stored (duty, angle of attack) = 00, 01, 10, 11 at the lower airspeed
@@ -1224,7 +1262,5 @@ fn fill_cache<const FMA: bool>(
         coef[4 * ch + 2] = d0 * k;
         coef[4 * ch + 3] = (d1 - d0) * k;
     }
-    let (ia, _, _) = ua.locate::<FMA>(aoa);
-    let (iv, _, _) = uv.locate::<FMA>(v);
-    (coef, ua.offset(ia), uv.offset(iv))
+    (coef, ca, cv)
 }

@@ -406,10 +406,12 @@ struct Soa {
     oog: Vec<u64>,
     /// The air velocity (body axes) and angle of attack of each vehicle's last step's
     /// first stage, which the next step turns from (NaN: none, the next step computes
-    /// its angle in full). See `kernel::ANCHOR_EVERY`.
+    /// its angle in full), and how many turns that angle is from one computed in full.
+    /// See `kernel::ANCHOR_EVERY`.
     ref_ua: Vec<f64>,
     ref_wa: Vec<f64>,
     ref_aoa: Vec<f64>,
+    ref_turns: Vec<u32>,
     duty: Vec<f64>,
     duty_idx: Vec<usize>,
     duty_frac: Vec<f64>,
@@ -427,6 +429,41 @@ struct Soa {
 }
 
 impl Soa {
+    /// All the arrays as one [`Lanes`]: what a call on one thread steps, without the
+    /// allocation and the cutting of [`Soa::chunks`] (a single vehicle stepped a few
+    /// steps a call would pay them at every call).
+    fn whole(&mut self) -> Lanes<'_> {
+        Lanes {
+            x: &mut self.x,
+            z: &mut self.z,
+            u: &mut self.u,
+            w: &mut self.w,
+            theta: &mut self.theta,
+            q: &mut self.q,
+            status: &mut self.status,
+            event_t: &mut self.event_t,
+            oog: &mut self.oog,
+            ref_ua: &mut self.ref_ua,
+            ref_wa: &mut self.ref_wa,
+            ref_aoa: &mut self.ref_aoa,
+            ref_turns: &mut self.ref_turns,
+            duty: &self.duty,
+            duty_idx: &self.duty_idx,
+            duty_frac: &self.duty_frac,
+            duty_out: &self.duty_out,
+            model: &self.model,
+            inv_mass: &self.inv_mass,
+            inv_iyy: &self.inv_iyy,
+            gravity: &self.gravity,
+            damping: &self.damping,
+            scale_t: &self.scale_t,
+            scale_l: &self.scale_l,
+            scale_m: &self.scale_m,
+            wind_x: &self.wind_x,
+            wind_z: &self.wind_z,
+        }
+    }
+
     /// The arrays cut into chunks of `chunk` vehicles, one [`Lanes`] each.
     fn chunks(&mut self, chunk: usize) -> Vec<Lanes<'_>> {
         macro_rules! cut_mut {
@@ -441,7 +478,8 @@ impl Soa {
         }
         let (mut x, mut z, mut u, mut w, mut theta, mut q, mut status, mut event_t, mut oog) =
             cut_mut!(x, z, u, w, theta, q, status, event_t, oog);
-        let (mut ref_ua, mut ref_wa, mut ref_aoa) = cut_mut!(ref_ua, ref_wa, ref_aoa);
+        let (mut ref_ua, mut ref_wa, mut ref_aoa, mut ref_turns) =
+            cut_mut!(ref_ua, ref_wa, ref_aoa, ref_turns);
         let (mut duty, mut duty_idx, mut duty_frac, mut duty_out, mut model, mut inv_mass) =
             cut!(duty, duty_idx, duty_frac, duty_out, model, inv_mass);
         let (mut inv_iyy, mut gravity, mut damping, mut scale_t, mut scale_l, mut scale_m) =
@@ -463,6 +501,7 @@ impl Soa {
                 ref_ua: ref_ua.next().unwrap_or_default(),
                 ref_wa: ref_wa.next().unwrap_or_default(),
                 ref_aoa: ref_aoa.next().unwrap_or_default(),
+                ref_turns: ref_turns.next().unwrap_or_default(),
                 duty: duty.next().unwrap_or_default(),
                 duty_idx: duty_idx.next().unwrap_or_default(),
                 duty_frac: duty_frac.next().unwrap_or_default(),
@@ -810,6 +849,7 @@ impl SagittalBatch {
         soa.ref_ua = vec![f64::NAN; n];
         soa.ref_wa = vec![f64::NAN; n];
         soa.ref_aoa = vec![f64::NAN; n];
+        soa.ref_turns = vec![0; n];
         soa.duty = vec![0.0; n];
         soa.duty_idx = vec![0; n];
         soa.duty_frac = vec![0.0; n];
@@ -944,6 +984,7 @@ impl SagittalBatch {
         s.oog[i] = 0;
         // A fresh vehicle's first step computes its angle of attack in full.
         (s.ref_ua[i], s.ref_wa[i], s.ref_aoa[i]) = (f64::NAN, f64::NAN, f64::NAN);
+        s.ref_turns[i] = 0;
         Ok(())
     }
 
@@ -994,16 +1035,18 @@ impl SagittalBatch {
             None => Lookup::Models(&self.exact_models, self.error_mask),
         };
         let path = self.path;
-        let mut chunks = self.soa.chunks(self.chunk_size);
         match &self.pool {
-            Some(pool) => pool.install(|| {
-                chunks
-                    .par_iter_mut()
-                    .for_each(|l| kernel::run_chunk(path, lk, &s, l))
-            }),
-            None => chunks
-                .iter_mut()
-                .for_each(|l| kernel::run_chunk(path, lk, &s, l)),
+            Some(pool) => {
+                let mut chunks = self.soa.chunks(self.chunk_size);
+                pool.install(|| {
+                    chunks
+                        .par_iter_mut()
+                        .for_each(|l| kernel::run_chunk(path, lk, &s, l))
+                })
+            }
+            // One thread: the chunks would run one after the other, and a vehicle's
+            // results do not depend on its chunk, so all of them are one.
+            None => kernel::run_chunk(path, lk, &s, &mut self.soa.whole()),
         }
         self.steps_done += n_steps;
         Ok(())

@@ -224,9 +224,7 @@ const AR: [f64; 4] = [-1.0 / 3.0, 1.0 / 5.0, -1.0 / 7.0, 1.0 / 9.0];
 /// Branch-free.
 #[inline(always)]
 pub fn atan2_rotate<const FMA: bool>(x0: f64, y0: f64, a0: f64, x: f64, y: f64) -> (f64, bool) {
-    let cross = fmadd::<FMA>(x0, y, -(y0 * x));
-    let dot = fmadd::<FMA>(x0, x, y0 * y);
-    let t = cross / dot;
+    let (t, ok) = turn_tangent::<FMA>(x0, y0, a0, x, y);
     let z = t * t;
     // Estrin's scheme: two levels of multiply-adds instead of Horner's four (the angle is
     // on a single vehicle's chain of dependent operations).
@@ -235,9 +233,36 @@ pub fn atan2_rotate<const FMA: bool>(x0: f64, y0: f64, a0: f64, x: f64, y: f64) 
         fmadd::<FMA>(z, AR[3], AR[2]),
         fmadd::<FMA>(z, AR[1], AR[0]),
     );
-    let a = a0 + fmadd::<FMA>(t * z, p, t);
+    (a0 + fmadd::<FMA>(t * z, p, t), ok)
+}
+
+/// The tangent of the turn from `(x0, y0)` to `(x, y)`, `(x0 y - y0 x) / (x0 x + y0 y)`,
+/// and whether [`turn_frac`] and [`atan2_rotate`] apply to it: the tangent within
+/// [`ATAN_ROTATE_MAX`], the vectors less than a right angle apart, the base angle `a0`
+/// within [`ATAN_ROTATE_MAX_BASE_RAD`] (false for any NaN). Branch-free.
+#[inline(always)]
+pub fn turn_tangent<const FMA: bool>(x0: f64, y0: f64, a0: f64, x: f64, y: f64) -> (f64, bool) {
+    let cross = fmadd::<FMA>(x0, y, -(y0 * x));
+    let dot = fmadd::<FMA>(x0, x, y0 * y);
+    let t = cross / dot;
     let ok = (dot > 0.0) & (t.abs() <= ATAN_ROTATE_MAX) & (a0.abs() <= ATAN_ROTATE_MAX_BASE_RAD);
-    (a, ok)
+    (t, ok)
+}
+
+/// `base + k atan(t)` for a turn's tangent `t` (`|t| <= ATAN_ROTATE_MAX`): a grid
+/// fraction (`k` the axis's inverse spacing) straight from the turn, without forming
+/// the angle first, which keeps the angle's addition off a single vehicle's chain of
+/// dependent operations. The same polynomial as [`atan2_rotate`], its coefficients
+/// times `k`.
+#[inline(always)]
+pub fn turn_frac<const FMA: bool>(t: f64, k: f64, base: f64) -> f64 {
+    let z = t * t;
+    let p = fmadd::<FMA>(
+        z * z,
+        fmadd::<FMA>(z, AR[3] * k, AR[2] * k),
+        fmadd::<FMA>(z, AR[1] * k, AR[0] * k),
+    );
+    fmadd::<FMA>(t * z, p, fmadd::<FMA>(t, k, base))
 }
 
 const ATANHI: [f64; 4] = [
@@ -476,6 +501,19 @@ mod tests {
             used > 1_000_000,
             "the sweep exercises the rotation ({used})"
         );
+        // The fraction form: base + k atan(t) against the same from libm's atan.
+        for _ in 0..200_000 {
+            let t: f64 = rng.random_range(-ATAN_ROTATE_MAX..=ATAN_ROTATE_MAX);
+            let k: f64 = rng.random_range(0.1..10.0);
+            let base: f64 = rng.random_range(-1.0..1.0);
+            let got = turn_frac::<F>(t, k, base);
+            let want = base + k * t.atan();
+            let e = (got - want).abs();
+            assert!(
+                e <= 4.0 * f64::EPSILON,
+                "turn_frac::<{F}>({t:e}, {k}, {base}) = {got:e}, libm {want:e}: {e:e}"
+            );
+        }
         // Refused: a turn of more than a right angle, NaN, the base near the branch cut.
         assert!(!atan2_rotate::<F>(1.0, 0.0, 0.0, -1.0, 1e-3).1);
         assert!(!atan2_rotate::<F>(1.0, 0.0, 0.0, f64::NAN, 0.0).1);
