@@ -550,3 +550,103 @@ fn regress_bad_inputs_are_refused_before_any_step() {
     assert!(s.step(u64::MAX).is_err());
     assert!(s.reset_vehicle(2, SagittalState::report_initial()).is_err());
 }
+
+/// Vehicles that exercise the fast look-up's slow way: wind, scaled channels, duties off
+/// the grid's nodes, fast pitching and a climb through many cells.
+fn mixed(n: usize) -> Vec<BatchVehicle> {
+    let mut v = varied(n);
+    for (i, b) in v.iter_mut().enumerate() {
+        if i % 3 == 1 {
+            b.params.wind_x_mps = Some(0.3 - 0.01 * i as f64);
+            b.params.wind_z_mps = Some(-0.1);
+        }
+        if i % 4 == 2 {
+            b.params.thrust_scale = Some(1.1);
+            b.params.moment_scale = Some(0.9);
+        }
+        if i % 5 == 3 {
+            b.initial.q_radps = 4.0;
+        }
+    }
+    v
+}
+
+#[test]
+fn val_any_call_lengths_give_the_same_bits_on_every_path() {
+    // The fast paths carry each vehicle's last stage-1 air velocity and angle from call to
+    // call (the next step turns from them) and refill their look-up caches at each call:
+    // neither may show in the results, whatever the calls' lengths.
+    let v = [model()];
+    let vehicles = mixed(37);
+    for math in maths() {
+        let cfg = BatchConfig {
+            duration_s: 2.0,
+            math,
+            ..BatchConfig::default()
+        };
+        let whole = fly_sagittal_batch(&v, &vehicles, &cfg).unwrap();
+        let mut b = SagittalBatch::new(&v, &vehicles, &cfg).unwrap();
+        let mut k = 0u64;
+        let mut calls = 0;
+        while b.steps_done() < 2000 {
+            // 1, 2, 3, 5, 8, 13, 21, 34 steps a call, over and over.
+            let n = [1, 2, 3, 5, 8, 13, 21, 34][calls % 8].min(2000 - b.steps_done());
+            b.step(n).unwrap();
+            k += n;
+            calls += 1;
+        }
+        assert_eq!(k, 2000);
+        for i in 0..vehicles.len() {
+            assert_eq!(b.state(i), whole.final_states[i], "{math:?} vehicle {i}");
+        }
+        assert_eq!(b.statuses(), whole.status, "{math:?}");
+    }
+}
+
+#[test]
+fn val_a_reset_vehicle_flies_as_a_fresh_one() {
+    // A reset vehicle starts over: its next steps are a fresh batch's first steps, bit for
+    // bit, on every path (the fast paths forget the turn they carried).
+    let v = [model()];
+    let vehicles = mixed(9);
+    for math in maths() {
+        let cfg = BatchConfig {
+            math,
+            ..BatchConfig::default()
+        };
+        let mut b = SagittalBatch::new(&v, &vehicles, &cfg).unwrap();
+        b.step(333).unwrap();
+        for (i, veh) in vehicles.iter().enumerate() {
+            b.reset_vehicle(i, veh.initial).unwrap();
+        }
+        b.step(517).unwrap();
+        let mut fresh = SagittalBatch::new(&v, &vehicles, &cfg).unwrap();
+        fresh.step(517).unwrap();
+        for i in 0..vehicles.len() {
+            assert_eq!(b.state(i), fresh.state(i), "{math:?} vehicle {i}");
+        }
+        // Reset where it is (a turn the fast paths could take from what they carried):
+        // a fresh vehicle started there all the same.
+        let here: Vec<BatchVehicle> = vehicles
+            .iter()
+            .enumerate()
+            .map(|(i, veh)| BatchVehicle {
+                initial: b.state(i),
+                ..veh.clone()
+            })
+            .collect();
+        for (i, veh) in here.iter().enumerate() {
+            b.reset_vehicle(i, veh.initial).unwrap();
+        }
+        b.step(211).unwrap();
+        let mut fresh = SagittalBatch::new(&v, &here, &cfg).unwrap();
+        fresh.step(211).unwrap();
+        for i in 0..vehicles.len() {
+            assert_eq!(
+                b.state(i),
+                fresh.state(i),
+                "{math:?} vehicle {i} reset in place"
+            );
+        }
+    }
+}
