@@ -632,7 +632,7 @@ fn val_a_reset_vehicle_flies_as_a_fresh_one() {
             .enumerate()
             .map(|(i, veh)| BatchVehicle {
                 initial: b.state(i),
-                ..veh.clone()
+                ..*veh
             })
             .collect();
         for (i, veh) in here.iter().enumerate() {
