@@ -1,8 +1,11 @@
 //! The batch engine's inner loop: RK4 steps of equation 1.1 over a block of vehicles
 //! held in stack arrays (structure of arrays, one array a state component), so that
 //! every arithmetic phase is a loop over the block that the compiler turns into vector
-//! instructions. The look-up runs lane by lane between the vector phases: each vehicle
-//! reads its cell's 24 corner values from one contiguous record ([`CellTable`]).
+//! instructions. On evenly spaced grids each lane keeps its cell's interpolation
+//! collapsed to a bilinear form at its duty and takes its angle of attack as a turn from
+//! a stage 1's ([`cached_stage`]); a lane that leaves its cell is located and refilled
+//! from the cells' records ([`CellTable`], each cell's 24 corner values contiguous) lane
+//! by lane between the vector phases.
 //!
 //! The same source is compiled three times: with AVX2 and FMA enabled (chosen at run
 //! time when the processor has them), for the baseline x86-64 target, and as the exact
@@ -28,6 +31,8 @@ use crate::sim::batch::vmath::sin_cos;
 use crate::sim::batch::vmath::sin_cos_in_range;
 use crate::sim::batch::vmath::sin_cos_poly;
 use crate::sim::batch::vmath::sin_cos_rotate;
+use crate::sim::batch::vmath::turn_angle;
+use crate::sim::batch::vmath::turn_coefs;
 use crate::sim::batch::vmath::turn_frac;
 use crate::sim::batch::vmath::turn_tangent;
 use crate::sim::batch::vmath::ROTATE_MAX_RAD;
@@ -90,6 +95,8 @@ pub(crate) struct Uniform {
     inv: f64,
     last_cell: f64,
     extrapolate: bool,
+    /// `vmath::turn_coefs(inv)`: a fraction along this axis straight from a turn.
+    turn: [f64; 5],
 }
 
 impl Uniform {
@@ -132,6 +139,7 @@ impl Uniform {
             inv: 1.0 / step,
             last_cell: (n - 2) as f64,
             extrapolate: a.policy() == OutOfGrid::Extrapolate,
+            turn: turn_coefs(1.0 / step),
         })
     }
 
@@ -1129,7 +1137,11 @@ fn cached_stage<const B: usize, const FMA: bool, const AOA: u8>(
         };
         sc.turned[i] = if ok { 1.0 } else { 0.0 };
         // The base angle's fraction in the cached cell, then the turn's.
-        let fa = turn_frac::<FMA>(tt, ka, fmadd::<FMA>(sc.ref_aoa[i], ka, sc.ca[i]));
+        let fa = turn_frac::<FMA>(tt, &ua_ax.turn, fmadd::<FMA>(sc.ref_aoa[i], ka, sc.ca[i]));
+        if AOA == CHAIN {
+            // The turned angle, the next stages' and step's base.
+            sc.aoa[i] = turn_angle::<FMA>(tt, sc.ref_aoa[i]);
+        }
         let fv = fmadd::<FMA>(v, kv, sc.cv[i]);
         sc.fa[i] = fa;
         sc.fv[i] = fv;
@@ -1147,7 +1159,9 @@ fn cached_stage<const B: usize, const FMA: bool, const AOA: u8>(
             let (ua, wa) = (sc.ua[i], sc.wa[i]);
             // A non-finite velocity (a vehicle diverging in this step) gives a NaN angle
             // here; the step's end flags the vehicle and discards the step.
-            let aoa = if sc.turned[i] != 0.0 {
+            let aoa = if AOA == CHAIN && sc.turned[i] != 0.0 {
+                sc.aoa[i]
+            } else if sc.turned[i] != 0.0 {
                 atan2_rotate::<FMA>(sc.ref_ua[i], sc.ref_wa[i], sc.ref_aoa[i], ua, wa).0
             } else {
                 atan2_poly::<FMA>(wa, ua)
@@ -1188,7 +1202,7 @@ fn cached_stage<const B: usize, const FMA: bool, const AOA: u8>(
             sc.fa[i] = if sc.turned[i] != 0.0 && oa == 0.0 {
                 let (tt, _) =
                     turn_tangent::<FMA>(sc.ref_ua[i], sc.ref_wa[i], sc.ref_aoa[i], ua, wa);
-                turn_frac::<FMA>(tt, ka, fmadd::<FMA>(sc.ref_aoa[i], ka, sc.ca[i]))
+                turn_frac::<FMA>(tt, &ua_ax.turn, fmadd::<FMA>(sc.ref_aoa[i], ka, sc.ca[i]))
             } else {
                 fmadd::<FMA>(xa, ka, sc.ca[i])
             };
@@ -1197,14 +1211,11 @@ fn cached_stage<const B: usize, const FMA: bool, const AOA: u8>(
     }
     if AOA == CHAIN {
         // This stage 1 is what the step's later stages, and the next step, turn from: its
-        // angle (the slow lanes have it already).
+        // angle (turned above, or computed in full on the slow way).
         for i in 0..B {
-            let (ua, wa) = (sc.ua[i], sc.wa[i]);
-            let turned = atan2_rotate::<FMA>(sc.ref_ua[i], sc.ref_wa[i], sc.ref_aoa[i], ua, wa).0;
-            let slow = sc.fast[i] == 0.0 || c.duty_out[i] != 0;
-            sc.ref_aoa[i] = if slow { sc.aoa[i] } else { turned };
-            sc.ref_ua[i] = ua;
-            sc.ref_wa[i] = wa;
+            sc.ref_aoa[i] = sc.aoa[i];
+            sc.ref_ua[i] = sc.ua[i];
+            sc.ref_wa[i] = sc.wa[i];
             sc.ref_turns[i] = sc.turned[i] * (sc.ref_turns[i] + 1.0);
         }
     }

@@ -225,15 +225,7 @@ const AR: [f64; 4] = [-1.0 / 3.0, 1.0 / 5.0, -1.0 / 7.0, 1.0 / 9.0];
 #[inline(always)]
 pub fn atan2_rotate<const FMA: bool>(x0: f64, y0: f64, a0: f64, x: f64, y: f64) -> (f64, bool) {
     let (t, ok) = turn_tangent::<FMA>(x0, y0, a0, x, y);
-    let z = t * t;
-    // Estrin's scheme: two levels of multiply-adds instead of Horner's four (the angle is
-    // on a single vehicle's chain of dependent operations).
-    let p = fmadd::<FMA>(
-        z * z,
-        fmadd::<FMA>(z, AR[3], AR[2]),
-        fmadd::<FMA>(z, AR[1], AR[0]),
-    );
-    (a0 + fmadd::<FMA>(t * z, p, t), ok)
+    (turn_angle::<FMA>(t, a0), ok)
 }
 
 /// The tangent of the turn from `(x0, y0)` to `(x, y)`, `(x0 y - y0 x) / (x0 x + y0 y)`,
@@ -249,20 +241,41 @@ pub fn turn_tangent<const FMA: bool>(x0: f64, y0: f64, a0: f64, x: f64, y: f64) 
     (t, ok)
 }
 
-/// `base + k atan(t)` for a turn's tangent `t` (`|t| <= ATAN_ROTATE_MAX`): a grid
-/// fraction (`k` the axis's inverse spacing) straight from the turn, without forming
-/// the angle first, which keeps the angle's addition off a single vehicle's chain of
-/// dependent operations. The same polynomial as [`atan2_rotate`], its coefficients
-/// times `k`.
+/// [`turn_frac`]'s coefficients for the factor `k`: `k`, then [`atan2_rotate`]'s
+/// polynomial's times `k` (computed once an axis).
+pub fn turn_coefs(k: f64) -> [f64; 5] {
+    [k, AR[0] * k, AR[1] * k, AR[2] * k, AR[3] * k]
+}
+
+/// `base + k atan(t)` for a turn's tangent `t` (`|t| <= ATAN_ROTATE_MAX`), with `c` =
+/// [`turn_coefs`]`(k)`: a grid fraction (`k` the axis's inverse spacing) straight from
+/// the turn, without forming the angle first, which keeps the angle's addition off a
+/// single vehicle's chain of dependent operations. The same polynomial as
+/// [`atan2_rotate`], its coefficients times `k`.
 #[inline(always)]
-pub fn turn_frac<const FMA: bool>(t: f64, k: f64, base: f64) -> f64 {
+pub fn turn_frac<const FMA: bool>(t: f64, c: &[f64; 5], base: f64) -> f64 {
     let z = t * t;
     let p = fmadd::<FMA>(
         z * z,
-        fmadd::<FMA>(z, AR[3] * k, AR[2] * k),
-        fmadd::<FMA>(z, AR[1] * k, AR[0] * k),
+        fmadd::<FMA>(z, c[4], c[3]),
+        fmadd::<FMA>(z, c[2], c[1]),
     );
-    fmadd::<FMA>(t * z, p, fmadd::<FMA>(t, k, base))
+    fmadd::<FMA>(t * z, p, fmadd::<FMA>(t, c[0], base))
+}
+
+/// The angle `a0 + atan(t)` for a turn's tangent `t` from [`turn_tangent`] (`|t| <=
+/// ATAN_ROTATE_MAX`): [`atan2_rotate`]'s value.
+#[inline(always)]
+pub fn turn_angle<const FMA: bool>(t: f64, a0: f64) -> f64 {
+    let z = t * t;
+    // Estrin's scheme: two levels of multiply-adds instead of Horner's four (the angle is
+    // on a single vehicle's chain of dependent operations).
+    let p = fmadd::<FMA>(
+        z * z,
+        fmadd::<FMA>(z, AR[3], AR[2]),
+        fmadd::<FMA>(z, AR[1], AR[0]),
+    );
+    a0 + fmadd::<FMA>(t * z, p, t)
 }
 
 const ATANHI: [f64; 4] = [
@@ -506,7 +519,7 @@ mod tests {
             let t: f64 = rng.random_range(-ATAN_ROTATE_MAX..=ATAN_ROTATE_MAX);
             let k: f64 = rng.random_range(0.1..10.0);
             let base: f64 = rng.random_range(-1.0..1.0);
-            let got = turn_frac::<F>(t, k, base);
+            let got = turn_frac::<F>(t, &turn_coefs(k), base);
             let want = base + k * t.atan();
             let e = (got - want).abs();
             assert!(
