@@ -19,18 +19,58 @@ use ornithopter::models::Vehicle;
 use ornithopter::pipeline::load_model;
 use ornithopter::sim::batch::{BatchConfig, BatchMath, BatchVehicle, SagittalBatch};
 
+/// Argument `k` as a whole number in `lo..=hi`, or `default` when it is not given.
+fn whole(
+    args: &[String],
+    k: usize,
+    name: &str,
+    default: u64,
+    lo: u64,
+    hi: u64,
+) -> Result<u64, String> {
+    match args.get(k) {
+        None => Ok(default),
+        Some(a) => match a.parse::<u64>() {
+            Ok(v) if (lo..=hi).contains(&v) => Ok(v),
+            _ => Err(format!(
+                "{name} must be a whole number from {lo} to {hi}, got {a:?}"
+            )),
+        },
+    }
+}
+
 fn main() {
+    if let Err(e) = run() {
+        eprintln!("batch_probe: {e}");
+        std::process::exit(2);
+    }
+}
+
+fn run() -> Result<(), String> {
     let args: Vec<String> = std::env::args().collect();
-    let n: usize = args.get(1).and_then(|a| a.parse().ok()).unwrap_or(1000);
-    let steps: u64 = args.get(2).and_then(|a| a.parse().ok()).unwrap_or(200);
+    if args.len() > 5 {
+        return Err(format!(
+            "at most 4 arguments (N S math K), got {}",
+            args.len() - 1
+        ));
+    }
+    // The batch itself refuses N S beyond limits::MAX_BATCH_VEHICLE_STEPS a call.
+    let n = whole(&args, 1, "vehicles N", 1000, 1, 1_000_000)? as usize;
+    let steps = whole(&args, 2, "steps S", 200, 0, 1_000_000_000)?;
     let math = match args.get(3).map(String::as_str).unwrap_or("auto") {
+        "auto" => BatchMath::Auto,
         "baseline" => BatchMath::Baseline,
         "exact" => BatchMath::Exact,
         "avx2_fma" => BatchMath::Avx2Fma,
-        _ => BatchMath::Auto,
+        m => {
+            return Err(format!(
+                "math must be auto, avx2_fma, baseline or exact, got {m:?}"
+            ))
+        }
     };
+    let per_call = whole(&args, 4, "steps a call K", steps.max(1), 1, 1_000_000_000)?;
     let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/h2bird/model.toml");
-    let m = load_model(&p).expect("bundled model");
+    let m = load_model(&p).map_err(|e| e.to_string())?;
     let models = [Vehicle {
         body: m.body,
         aero: m.aero,
@@ -53,16 +93,11 @@ fn main() {
         math,
         ..BatchConfig::default()
     };
-    let per_call: u64 = args
-        .get(4)
-        .and_then(|a| a.parse().ok())
-        .unwrap_or(steps)
-        .max(1);
-    let mut s = SagittalBatch::new(&models, &vehicles, &cfg).expect("batch");
+    let mut s = SagittalBatch::new(&models, &vehicles, &cfg).map_err(|e| e.to_string())?;
     let mut left = steps;
     while left > 0 {
         let k = left.min(per_call);
-        s.step(k).expect("step");
+        s.step(k).map_err(|e| e.to_string())?;
         left -= k;
     }
     black_box(s.x_m()[0]);
@@ -72,4 +107,5 @@ fn main() {
         s.statuses()[0],
         s.x_m()[0]
     );
+    Ok(())
 }

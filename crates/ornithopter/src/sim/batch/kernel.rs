@@ -25,7 +25,6 @@ use crate::models::aero::AeroModel;
 use crate::models::aero::Axis;
 use crate::models::aero::OutOfGrid;
 use crate::sim::batch::vmath::atan2_poly;
-use crate::sim::batch::vmath::atan2_rotate;
 use crate::sim::batch::vmath::fmadd;
 use crate::sim::batch::vmath::sin_cos;
 use crate::sim::batch::vmath::sin_cos_in_range;
@@ -917,7 +916,7 @@ fn stage_trig<const B: usize, const FMA: bool, const EXACT: bool>(
 
 /// How a stage takes its angle of attack (fast paths): stage 1 turns from the last
 /// step's stage 1 (`CHAIN`), stages 2 to 4 from this step's (`TURN`), by
-/// [`atan2_rotate`]; a lane computes it in full with [`atan2_poly`] instead where the
+/// [`turn_tangent`] and [`turn_angle`] (`vmath::atan2_rotate`'s two halves); a lane computes it in full with [`atan2_poly`] instead where the
 /// turn is large, at its first step (after a reset too), and at stage 1 once every
 /// [`ANCHOR_EVERY`] steps.
 const CHAIN: u8 = 1;
@@ -1157,12 +1156,20 @@ fn cached_stage<const B: usize, const FMA: bool, const AOA: u8>(
                 continue;
             }
             let (ua, wa) = (sc.ua[i], sc.wa[i]);
+            let turned = sc.turned[i] != 0.0;
+            // A turned lane's tangent again (the same operations, so the same value).
+            let tt = if turned {
+                turn_tangent::<FMA>(sc.ref_ua[i], sc.ref_wa[i], sc.ref_aoa[i], ua, wa).0
+            } else {
+                0.0
+            };
             // A non-finite velocity (a vehicle diverging in this step) gives a NaN angle
-            // here; the step's end flags the vehicle and discards the step.
-            let aoa = if AOA == CHAIN && sc.turned[i] != 0.0 {
+            // here; the step's end flags the vehicle and discards the step. Stage 1 turned
+            // its lanes' angles in the vector phase already.
+            let aoa = if AOA == CHAIN && turned {
                 sc.aoa[i]
-            } else if sc.turned[i] != 0.0 {
-                atan2_rotate::<FMA>(sc.ref_ua[i], sc.ref_wa[i], sc.ref_aoa[i], ua, wa).0
+            } else if turned {
+                turn_angle::<FMA>(tt, sc.ref_aoa[i])
             } else {
                 atan2_poly::<FMA>(wa, ua)
             };
@@ -1199,9 +1206,7 @@ fn cached_stage<const B: usize, const FMA: bool, const AOA: u8>(
             // clamped coordinate outside.
             let (xa, _) = ua_ax.coordinate(aoa);
             let (xv, _) = uv_ax.coordinate(v);
-            sc.fa[i] = if sc.turned[i] != 0.0 && oa == 0.0 {
-                let (tt, _) =
-                    turn_tangent::<FMA>(sc.ref_ua[i], sc.ref_wa[i], sc.ref_aoa[i], ua, wa);
+            sc.fa[i] = if turned && oa == 0.0 {
                 turn_frac::<FMA>(tt, &ua_ax.turn, fmadd::<FMA>(sc.ref_aoa[i], ka, sc.ca[i]))
             } else {
                 fmadd::<FMA>(xa, ka, sc.ca[i])
@@ -1244,12 +1249,14 @@ fn cached_stage<const B: usize, const FMA: bool, const AOA: u8>(
     any_flag
 }
 
-/// A lane's cache from its cell `r`: the duty lerps of the cell's corners at the lane's
-/// duty fraction `t0` (the first step of `Table3`'s interpolation along duty, done once a
-/// cell), the bilinear coefficients in angle of attack and airspeed times the lane's
-/// `k_scale`, and the cell's fraction offsets (passed through). Returned by value (not
-/// written through the block's scratch) so that a lone vehicle's scratch can live in
-/// registers.
+/// A lane's cached coefficients from its cell `r`: the duty lerps of the cell's corners at
+/// the lane's duty fraction `t0` (the first step of `Table3`'s interpolation along duty,
+/// done once a cell), then the bilinear coefficients in angle of attack and airspeed
+/// times the lane's `k_scale`; the fraction offsets `[ca, cv]` pass through. Returned by
+/// value (not written through the block's scratch) so that a lone vehicle's scratch can
+/// live in registers. (Passing the offsets through rather than storing them in the caller
+/// is what the compiler handles best: 381 instructions a vehicle-step in 4-lane blocks
+/// against 399, callgrind.)
 #[inline(never)]
 fn fill_cache<const FMA: bool>(
     r: &Cell,
