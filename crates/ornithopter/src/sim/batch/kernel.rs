@@ -265,6 +265,9 @@ pub(crate) struct Lanes<'a> {
     pub ref_wa: &'a mut [f64],
     pub ref_aoa: &'a mut [f64],
     pub ref_turns: &'a mut [u32],
+    pub ref_sin: &'a mut [f64],
+    pub ref_cos: &'a mut [f64],
+    pub ref_trig_turns: &'a mut [u32],
     pub duty: &'a [f64],
     pub duty_idx: &'a [usize],
     pub duty_frac: &'a [f64],
@@ -509,7 +512,29 @@ fn run_block<const B: usize, const FMA: bool, const EXACT: bool>(
     let mut th = [0.0; B];
     // A later stage's turn from the step's pitch angle (its h/2 q or h q).
     let mut dl = [0.0; B];
-    sin_cos_lanes::<B, FMA, EXACT>(&y[4], &mut trig[0]);
+    // The step's pitch trigonometry: carried from the vehicle's last step on the fast
+    // paths (see `step_trig`), computed in full where there is none (a vehicle's first
+    // step, after a reset) and on the exact path.
+    let mut trig_turns = [0.0; B];
+    let mut carried = !EXACT;
+    for i in 0..B {
+        let j = src(i);
+        trig[0][0][i] = l.ref_sin[j];
+        trig[0][1][i] = l.ref_cos[j];
+        trig_turns[i] = l.ref_trig_turns[j] as f64;
+        carried &= !l.ref_sin[j].is_nan();
+    }
+    if !carried {
+        let mut fresh: Trig<B> = [[0.0; B]; 2];
+        sin_cos_lanes::<B, FMA, EXACT>(&y[4], &mut fresh);
+        for i in 0..B {
+            if EXACT || trig[0][0][i].is_nan() {
+                trig[0][0][i] = fresh[0][i];
+                trig[0][1][i] = fresh[1][i];
+                trig_turns[i] = 0.0;
+            }
+        }
+    }
     // The state and the step's result are two buffers reached through references, which
     // trade places after each step.
     let (mut y_buf, mut tmp_buf) = (y, tmp);
@@ -590,8 +615,9 @@ fn run_block<const B: usize, const FMA: bool, const EXACT: bool>(
         // stages from then on are discarded, so its stale sine does not matter.
         for i in 0..B {
             th[i] = fmadd::<FMA>(sixth, k1[4][i] + tmp[5][i], y[4][i]);
+            dl[i] = th[i] - y[4][i];
         }
-        sin_cos_lanes::<B, FMA, EXACT>(&th, &mut trig[0]);
+        step_trig::<B, FMA, EXACT>(&mut trig[0], &dl, &th, &mut trig_turns);
         flagged |= derivative::<B, FMA, EXACT, TURN>(
             lk, &c, &*tmp, &trig[3], &mut kk, &mut sc, &mut err, &mut cnt,
         );
@@ -689,6 +715,9 @@ fn run_block<const B: usize, const FMA: bool, const EXACT: bool>(
         l.ref_aoa[j] = sc.ref_aoa[i];
         // A whole number below ANCHOR_EVERY.
         l.ref_turns[j] = sc.ref_turns[i] as u32;
+        l.ref_sin[j] = trig[0][0][i];
+        l.ref_cos[j] = trig[0][1][i];
+        l.ref_trig_turns[j] = trig_turns[i] as u32;
     }
 }
 
@@ -909,6 +938,45 @@ fn stage_trig<const B: usize, const FMA: bool, const EXACT: bool>(
             let small = delta[i].abs() <= ROTATE_MAX_RAD;
             if !small {
                 (out[0][i], out[1][i]) = sin_cos::<FMA>(theta[i]);
+            }
+        }
+    }
+}
+
+/// The next step's `(sin, cos)` of pitch, in place of `trig` (this step's), for the
+/// step's new pitch angle `theta` = this step's + `delta`. On the fast paths turned from
+/// this step's by angle addition ([`sin_cos_rotate`]): the full `sin_cos` of the next
+/// step's angle would be the last thing a lone vehicle's step waits on (its reduction
+/// and polynomials are longer than the last stage), the turn is not. A lane computes
+/// them in full instead once they are `ANCHOR_EVERY - 1` turns from ones computed in
+/// full (counted in `turns`, carried from call to call like the angle of attack's base,
+/// so the rotations' rounding cannot accumulate), where `delta` is beyond
+/// [`ROTATE_MAX_RAD`] (or NaN), and on the exact path.
+#[inline(always)]
+fn step_trig<const B: usize, const FMA: bool, const EXACT: bool>(
+    trig: &mut Trig<B>,
+    delta: &[f64; B],
+    theta: &[f64; B],
+    turns: &mut [f64; B],
+) {
+    if EXACT {
+        sin_cos_lanes::<B, FMA, EXACT>(theta, trig);
+        return;
+    }
+    let mut all_turned = true;
+    for i in 0..B {
+        let (s, c) = sin_cos_rotate::<FMA>(trig[0][i], trig[1][i], delta[i]);
+        trig[0][i] = s;
+        trig[1][i] = c;
+        // A NaN turn is not small either.
+        let turned = (delta[i].abs() <= ROTATE_MAX_RAD) & (turns[i] < (ANCHOR_EVERY - 1) as f64);
+        turns[i] = if turned { turns[i] + 1.0 } else { 0.0 };
+        all_turned &= turned;
+    }
+    if !all_turned {
+        for i in 0..B {
+            if turns[i] == 0.0 {
+                (trig[0][i], trig[1][i]) = sin_cos::<FMA>(theta[i]);
             }
         }
     }

@@ -412,6 +412,12 @@ struct Soa {
     ref_wa: Vec<f64>,
     ref_aoa: Vec<f64>,
     ref_turns: Vec<u32>,
+    /// The sine and cosine of each vehicle's pitch angle, which its next step turns from
+    /// (NaN: none, the next step computes them in full), and how many turns they are from
+    /// ones computed in full. See `kernel::step_trig`.
+    ref_sin: Vec<f64>,
+    ref_cos: Vec<f64>,
+    ref_trig_turns: Vec<u32>,
     duty: Vec<f64>,
     duty_idx: Vec<usize>,
     duty_frac: Vec<f64>,
@@ -447,6 +453,9 @@ impl Soa {
             ref_wa: &mut self.ref_wa,
             ref_aoa: &mut self.ref_aoa,
             ref_turns: &mut self.ref_turns,
+            ref_sin: &mut self.ref_sin,
+            ref_cos: &mut self.ref_cos,
+            ref_trig_turns: &mut self.ref_trig_turns,
             duty: &self.duty,
             duty_idx: &self.duty_idx,
             duty_frac: &self.duty_frac,
@@ -480,6 +489,8 @@ impl Soa {
             cut_mut!(x, z, u, w, theta, q, status, event_t, oog);
         let (mut ref_ua, mut ref_wa, mut ref_aoa, mut ref_turns) =
             cut_mut!(ref_ua, ref_wa, ref_aoa, ref_turns);
+        let (mut ref_sin, mut ref_cos, mut ref_trig_turns) =
+            cut_mut!(ref_sin, ref_cos, ref_trig_turns);
         let (mut duty, mut duty_idx, mut duty_frac, mut duty_out, mut model, mut inv_mass) =
             cut!(duty, duty_idx, duty_frac, duty_out, model, inv_mass);
         let (mut inv_iyy, mut gravity, mut damping, mut scale_t, mut scale_l, mut scale_m) =
@@ -502,6 +513,9 @@ impl Soa {
                 ref_wa: ref_wa.next().unwrap_or_default(),
                 ref_aoa: ref_aoa.next().unwrap_or_default(),
                 ref_turns: ref_turns.next().unwrap_or_default(),
+                ref_sin: ref_sin.next().unwrap_or_default(),
+                ref_cos: ref_cos.next().unwrap_or_default(),
+                ref_trig_turns: ref_trig_turns.next().unwrap_or_default(),
                 duty: duty.next().unwrap_or_default(),
                 duty_idx: duty_idx.next().unwrap_or_default(),
                 duty_frac: duty_frac.next().unwrap_or_default(),
@@ -850,6 +864,9 @@ impl SagittalBatch {
         soa.ref_wa = vec![f64::NAN; n];
         soa.ref_aoa = vec![f64::NAN; n];
         soa.ref_turns = vec![0; n];
+        soa.ref_sin = vec![f64::NAN; n];
+        soa.ref_cos = vec![f64::NAN; n];
+        soa.ref_trig_turns = vec![0; n];
         soa.duty = vec![0.0; n];
         soa.duty_idx = vec![0; n];
         soa.duty_frac = vec![0.0; n];
@@ -985,6 +1002,8 @@ impl SagittalBatch {
         // A fresh vehicle's first step computes its angle of attack in full.
         (s.ref_ua[i], s.ref_wa[i], s.ref_aoa[i]) = (f64::NAN, f64::NAN, f64::NAN);
         s.ref_turns[i] = 0;
+        (s.ref_sin[i], s.ref_cos[i]) = (f64::NAN, f64::NAN);
+        s.ref_trig_turns[i] = 0;
         Ok(())
     }
 
