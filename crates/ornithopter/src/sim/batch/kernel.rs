@@ -990,11 +990,16 @@ fn step_trig<const B: usize, const FMA: bool, const EXACT: bool>(
 const CHAIN: u8 = 1;
 const TURN: u8 = 2;
 
-/// Steps between full computations of a vehicle's stage-1 angle of attack (counted per
-/// vehicle, from its first step): at most this many rotations separate an angle from one
-/// computed in full, so their rounding (each within `ATAN_ROTATE_MAX_ABS_ERROR`) cannot
-/// accumulate.
-pub(crate) const ANCHOR_EVERY: u64 = 16;
+/// Steps between full computations of a vehicle's stage-1 angle of attack, and of its
+/// pitch angle's sine and cosine (each counted per vehicle, from its first step): fewer
+/// than this many rotations separate a carried value from one computed in full, so
+/// their rounding (each within `ATAN_ROTATE_MAX_ABS_ERROR` or `ROTATE_MAX_ABS_ERROR`)
+/// cannot accumulate beyond 63 of those bounds (about 3e-14; the trigonometry's
+/// measured worst is 1.8e-15, see the test of `step_trig`). A full computation lies on a
+/// lone vehicle's chain of dependent operations: every 16 steps they cost it 2.7 ns a
+/// step, every 64 nothing measurable (`examples/batch_probe 1 2000000 auto`: 0.144 s
+/// and 0.138 s, against 0.138 s every 1,000 steps).
+pub(crate) const ANCHOR_EVERY: u64 = 64;
 
 /// Per-stage temporaries of a block, and each lane's cached cell.
 struct Scratch<const B: usize> {
@@ -1349,4 +1354,66 @@ fn fill_cache<const FMA: bool>(
         coef[4 * ch + 3] = (d1 - d0) * k;
     }
     (coef, ca, cv)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::batch::vmath::ROTATE_MAX_RAD;
+    use rand::Rng;
+    use rand::SeedableRng;
+
+    /// Largest difference between a pitch angle's carried `(sin, cos)` ([`step_trig`]) and
+    /// libm's `sin_cos` of the angle that the test below allows (random pitch turns up
+    /// to the rotation's limit, lanes of 20,000 steps): 16 ulps of 1. At most
+    /// `ANCHOR_EVERY - 1` rotations, each within `ROTATE_MAX_ABS_ERROR` of its exact value,
+    /// separate the carried values from ones computed in full; their rounding mostly
+    /// cancels: the worst measured on 80 million steps (1,000 flights of four lanes, seed 7)
+    /// is 8 ulps of 1, 1.8e-15, the test's 4 million (seed 2013) reach the same.
+    const STEP_TRIG_MAX_ABS_ERROR: f64 = 16.0 * f64::EPSILON;
+
+    /// The carried pitch trigonometry stays within its stated bound of libm over long
+    /// flights: random pitch rates (each step's turn up to the rotation's limit, and
+    /// now and then beyond it, where a lane computes in full), four lanes at a time.
+    #[test]
+    fn val_carried_pitch_trig_stays_within_its_bound_of_libm() {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(2013);
+        let mut worst = 0.0f64;
+        for _ in 0..50 {
+            let mut theta = [0.0; 4];
+            for t in theta.iter_mut() {
+                *t = rng.random_range(-3.0..3.0);
+            }
+            let mut trig: Trig<4> = [[0.0; 4]; 2];
+            sin_cos_lanes::<4, true, false>(&theta, &mut trig);
+            let mut turns = [0.0; 4];
+            for _ in 0..20_000 {
+                let mut next = [0.0; 4];
+                let mut delta = [0.0; 4];
+                for i in 0..4 {
+                    let d = if rng.random_range(0..1000) == 0 {
+                        3.0 * ROTATE_MAX_RAD
+                    } else {
+                        rng.random_range(-ROTATE_MAX_RAD..ROTATE_MAX_RAD)
+                    };
+                    next[i] = theta[i] + d;
+                    delta[i] = next[i] - theta[i];
+                }
+                step_trig::<4, true, false>(&mut trig, &delta, &next, &mut turns);
+                theta = next;
+                for i in 0..4 {
+                    let (s, c) = theta[i].sin_cos();
+                    worst = worst
+                        .max((trig[0][i] - s).abs())
+                        .max((trig[1][i] - c).abs());
+                    assert!(turns[i] < ANCHOR_EVERY as f64);
+                }
+            }
+        }
+        eprintln!("carried pitch sin/cos: worst difference from libm {worst:e}");
+        assert!(
+            worst <= STEP_TRIG_MAX_ABS_ERROR,
+            "carried sin/cos {worst:e} from libm, bound {STEP_TRIG_MAX_ABS_ERROR:e}"
+        );
+    }
 }
