@@ -48,6 +48,8 @@ use crate::sim::batch::kernel::ST_OK;
 use crate::sim::batch::kernel::ST_OUT_OF_GRID;
 use crate::sim::batch::vmath::atan2_poly;
 use crate::sim::batch::vmath::fmadd;
+use crate::sim::batch::vmath::turn_angle;
+use crate::sim::batch::vmath::turn_tangent;
 use crate::sim::batch::vmath::SHIFTER;
 
 /// Lanes of the wide 3-D block: about 75 arrays of 32 doubles (19 KB) stay in L1.
@@ -217,6 +219,19 @@ struct Scratch<const B: usize> {
     fa: [f64; B],
     fv: [f64; B],
     flags: [f64; B],
+    /// Per lane, set once a block: 1 / Ixx, 1 / Iyy, 1 / Izz and 1 / the heading loop's
+    /// time constant, so that the fast paths multiply where the exact path divides (a
+    /// division on a lone vehicle's chain of dependent operations costs 13 cycles, a
+    /// multiplication 3).
+    inv: [[f64; B]; 4],
+    /// Stage 1's air velocity (x, z body components) and angle of attack, and its
+    /// rotation matrix's (R00, R10) and heading, which stages 2 to 4 turn from
+    /// (`vmath::turn_tangent`; the sagittal kernel's "angle of attack by turns", within
+    /// a step).
+    ref_aoa: [[f64; B]; 3],
+    ref_yaw: [[f64; B]; 3],
+    /// 1.0 where both of a later stage's angles were turned.
+    turned: [f64; B],
 }
 
 impl<const B: usize> Scratch<B> {
@@ -237,6 +252,10 @@ impl<const B: usize> Scratch<B> {
             fa: [0.0; B],
             fv: [0.0; B],
             flags: [0.0; B],
+            inv: [[0.0; B]; 4],
+            ref_aoa: [[0.0; B]; 3],
+            ref_yaw: [[0.0; B]; 3],
+            turned: [0.0; B],
         }
     }
 }
@@ -281,6 +300,11 @@ fn run_block<const B: usize, const FMA: bool, const EXACT: bool>(
     let mut err = [0u8; B];
     let mut cnt = [0u64; B];
     let mut sc = Scratch::<B>::new();
+    for i in 0..B {
+        for (k, p) in [P_IXX, P_IYY, P_IZZ, P_HR].into_iter().enumerate() {
+            sc.inv[k][i] = 1.0 / c[p][i];
+        }
+    }
     let href = y[HREF];
     let mut href = href;
     let mut new_href = [0.0; B];
@@ -296,7 +320,7 @@ fn run_block<const B: usize, const FMA: bool, const EXACT: bool>(
         err.fill(0);
         cnt.fill(0);
         let ys: &Vec13<B> = (&y[..13]).try_into().expect("13 state arrays");
-        deriv::<B, FMA, EXACT>(
+        deriv::<B, FMA, EXACT, true>(
             lk, &c, &model, ys, &href, &mut k1, &mut sc, &mut err, &mut cnt,
         );
         for n in 0..13 {
@@ -304,7 +328,7 @@ fn run_block<const B: usize, const FMA: bool, const EXACT: bool>(
                 tmp[n][i] = fmadd::<FMA>(half, k1[n][i], ys[n][i]);
             }
         }
-        deriv::<B, FMA, EXACT>(
+        deriv::<B, FMA, EXACT, false>(
             lk, &c, &model, &tmp, &href, &mut k2, &mut sc, &mut err, &mut cnt,
         );
         for n in 0..13 {
@@ -312,7 +336,7 @@ fn run_block<const B: usize, const FMA: bool, const EXACT: bool>(
                 tmp[n][i] = fmadd::<FMA>(half, k2[n][i], ys[n][i]);
             }
         }
-        deriv::<B, FMA, EXACT>(
+        deriv::<B, FMA, EXACT, false>(
             lk, &c, &model, &tmp, &href, &mut kk, &mut sc, &mut err, &mut cnt,
         );
         for n in 0..13 {
@@ -322,7 +346,7 @@ fn run_block<const B: usize, const FMA: bool, const EXACT: bool>(
                 k1[n][i] += 2.0 * (k2[n][i] + kk[n][i]);
             }
         }
-        deriv::<B, FMA, EXACT>(
+        deriv::<B, FMA, EXACT, false>(
             lk, &c, &model, &tmp, &href, &mut kk, &mut sc, &mut err, &mut cnt,
         );
         for n in 0..13 {
@@ -520,7 +544,7 @@ fn rotation(w: f64, i: f64, j: f64, k: f64) -> [f64; 9] {
 /// OR-ed into `err` and counted in `oog`.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn deriv<const B: usize, const FMA: bool, const EXACT: bool>(
+fn deriv<const B: usize, const FMA: bool, const EXACT: bool, const STAGE1: bool>(
     lk: Lookup<'_>,
     c: &[[f64; B]; NP],
     model: &[usize; B],
@@ -548,6 +572,7 @@ fn deriv<const B: usize, const FMA: bool, const EXACT: bool>(
     }
     // Vector phase: attitude, the air-relative velocity, angle of attack, airspeed, the
     // heading and the roll and pitch terms the heading loop needs.
+    let mut all_turned = true;
     for i in 0..B {
         let (qw, qx, qy, qz) = (y[3][i], y[4][i], y[5][i], y[6][i]);
         let n2 = fmadd::<FMA>(qw, qw, fmadd::<FMA>(qx, qx, fmadd::<FMA>(qy, qy, qz * qz)));
@@ -565,16 +590,45 @@ fn deriv<const B: usize, const FMA: bool, const EXACT: bool>(
         sc.va[i] = va;
         sc.wa[i] = wa;
         sc.v[i] = fmadd::<FMA>(ua, ua, fmadd::<FMA>(va, va, wa * wa)).sqrt();
-        sc.aoa[i] = atan2_poly::<FMA>(wa, ua);
-        sc.yaw[i] = atan2_poly::<FMA>(r[3], r[0]);
+        if STAGE1 {
+            sc.aoa[i] = atan2_poly::<FMA>(wa, ua);
+            sc.yaw[i] = atan2_poly::<FMA>(r[3], r[0]);
+            sc.ref_aoa[0][i] = ua;
+            sc.ref_aoa[1][i] = wa;
+            sc.ref_aoa[2][i] = sc.aoa[i];
+            sc.ref_yaw[0][i] = r[0];
+            sc.ref_yaw[1][i] = r[3];
+            sc.ref_yaw[2][i] = sc.yaw[i];
+        } else {
+            // Turned from stage 1's; `turned` is 0 where a lane must compute in full.
+            let ra = &sc.ref_aoa;
+            let (ta, oka) = turn_tangent::<FMA>(ra[0][i], ra[1][i], ra[2][i], ua, wa);
+            sc.aoa[i] = turn_angle::<FMA>(ta, ra[2][i]);
+            let ry = &sc.ref_yaw;
+            let (ty, oky) = turn_tangent::<FMA>(ry[0][i], ry[1][i], ry[2][i], r[0], r[3]);
+            sc.yaw[i] = turn_angle::<FMA>(ty, ry[2][i]);
+            sc.turned[i] = if oka & oky { 1.0 } else { 0.0 };
+            all_turned &= oka & oky;
+        }
         let ct = fmadd::<FMA>(r[7], r[7], r[8] * r[8]).sqrt();
         // At pitch +-90 degrees (cos theta = 0, roll undefined) the heading loop's
         // `cphi` test below falls back to the held yaw rate, as the exact path's does
         // for |cos phi| <= 1e-6.
         let gimbal = ct == 0.0;
         sc.ct[i] = ct;
-        sc.sphi[i] = if gimbal { 0.0 } else { r[7] / ct };
-        sc.cphi[i] = if gimbal { 0.0 } else { r[8] / ct };
+        let inv_ct = 1.0 / ct;
+        sc.sphi[i] = if gimbal { 0.0 } else { r[7] * inv_ct };
+        sc.cphi[i] = if gimbal { 0.0 } else { r[8] * inv_ct };
+    }
+    if !STAGE1 && !all_turned {
+        // Lane by lane, the rare lanes whose turn is large (or whose base is near the
+        // branch cut): both angles in full, as stage 1 computes them.
+        for i in 0..B {
+            if sc.turned[i] == 0.0 {
+                sc.aoa[i] = atan2_poly::<FMA>(sc.wa[i], sc.ua[i]);
+                sc.yaw[i] = atan2_poly::<FMA>(sc.r[3][i], sc.r[0][i]);
+            }
+        }
     }
     let Lookup::Cells(t) = lk else {
         unreachable!("the fast paths read the cell table")
@@ -627,7 +681,7 @@ fn deriv<const B: usize, const FMA: bool, const EXACT: bool>(
         d[9][i] = fmadd::<FMA>(-lift, inv_m, r(8) * g) - fmadd::<FMA>(p, v, -(q * u));
         // The heading loop.
         let psi = unwrap_fast::<FMA>(sc.yaw[i], href[i]);
-        let psi_dot_des = fmadd::<FMA>(c[P_HK][i], c[P_CMD][i], -psi) / c[P_HR][i];
+        let psi_dot_des = fmadd::<FMA>(c[P_HK][i], c[P_CMD][i], -psi) * sc.inv[3][i];
         let (sphi, cphi) = (sc.sphi[i], sc.cphi[i]);
         let r_des = if cphi.abs() > 1e-6 {
             fmadd::<FMA>(psi_dot_des, sc.ct[i], -(q * sphi)) / cphi
@@ -654,9 +708,9 @@ fn deriv<const B: usize, const FMA: bool, const EXACT: bool>(
             fmadd::<FMA>(-(iyy * c[P_CQ][i]), q, table_moment),
         );
         let mz = fmadd::<FMA>(-izz_cr, rr, n_tail);
-        d[10][i] = (mx - gx) / ixx;
-        d[11][i] = (my - gy) / iyy;
-        d[12][i] = (mz - gz) / izz;
+        d[10][i] = (mx - gx) * sc.inv[0][i];
+        d[11][i] = (my - gy) * sc.inv[1][i];
+        d[12][i] = (mz - gz) * sc.inv[2][i];
         // Position: the level-frame velocity R v_b, to the world's y left, z up.
         d[0][i] = fmadd::<FMA>(r(0), u, fmadd::<FMA>(r(1), v, r(2) * w));
         d[1][i] = -fmadd::<FMA>(r(3), u, fmadd::<FMA>(r(4), v, r(5) * w));
