@@ -12,7 +12,11 @@
 //! phases over the block (vector instructions) around a lane-by-lane look-up in the
 //! [`CellTable`]:
 //! - the rotation matrix from the normalised quaternion (nalgebra's formula);
-//! - the angle of attack and the heading by [`atan2_poly`];
+//! - the angle of attack and the heading by [`atan2_poly`] at stage 1, and at stages 2
+//!   to 4 as turns from stage 1's (`vmath::turn_tangent`, one division and a short
+//!   series), in full where a lane's turn is large;
+//! - products with per-lane reciprocals of the inertias and the heading loop's time
+//!   constant where the exact path divides;
 //! - no `asin`, `sin` or `cos` at all: the right-hand side needs the roll angle only
 //!   through `sin(phi)`, `cos(phi)` and the pitch only through `cos(theta)`, and with
 //!   `R` the body-to-level matrix, `cos(theta) = sqrt(R21^2 + R22^2)`,
