@@ -1329,9 +1329,41 @@ fn cached_stage<const B: usize, const FMA: bool, const AOA: u8>(
 /// value (not written through the block's scratch) so that a lone vehicle's scratch can
 /// live in registers. (Passing the offsets through rather than storing them in the caller
 /// is what the compiler handles best: 381 instructions a vehicle-step in 4-lane blocks
-/// against 399, callgrind.)
+/// against 399, callgrind.) Out of line, so compiled apart from the kernel's
+/// `#[target_feature]` functions: the FMA copy hands over to one that carries the feature
+/// ([`fill_cache_fma`]), or each of its twelve fused multiply-adds would be a call to the
+/// software `fma` (the same bits, about 240 instructions a refill against 100). The call
+/// sites stay as they were (a direct call of the FMA body from the kernel made a lone
+/// vehicle's step 20 % slower: the compiler laid the kernel out differently).
 #[inline(never)]
 fn fill_cache<const FMA: bool>(
+    r: &Cell,
+    t0: f64,
+    k_scale: [f64; 3],
+    offsets: [f64; 2],
+) -> ([f64; 12], f64, f64) {
+    #[cfg(target_arch = "x86_64")]
+    if FMA {
+        // SAFETY: `FMA` is true only inside the AVX2 + FMA (or AVX-512) functions, which
+        // run only where the processor has the features.
+        return unsafe { fill_cache_fma(r, t0, k_scale, offsets) };
+    }
+    fill_cache_body::<FMA>(r, t0, k_scale, offsets)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "fma")]
+unsafe fn fill_cache_fma(
+    r: &Cell,
+    t0: f64,
+    k_scale: [f64; 3],
+    offsets: [f64; 2],
+) -> ([f64; 12], f64, f64) {
+    fill_cache_body::<true>(r, t0, k_scale, offsets)
+}
+
+#[inline(always)]
+fn fill_cache_body<const FMA: bool>(
     r: &Cell,
     t0: f64,
     k_scale: [f64; 3],
