@@ -13,17 +13,52 @@ use ornithopter::models::sagittal::SagittalState;
 use ornithopter::pipeline::load_model;
 use ornithopter::sim::batch::{Batch3d, Batch3dConfig, Batch3dVehicle, BatchMath};
 
+/// Argument `k` as a whole number in `lo..=hi`, or `default` when it is not given.
+fn whole(
+    args: &[String],
+    k: usize,
+    name: &str,
+    default: u64,
+    lo: u64,
+    hi: u64,
+) -> Result<u64, String> {
+    match args.get(k) {
+        None => Ok(default),
+        Some(a) => match a.parse::<u64>() {
+            Ok(v) if (lo..=hi).contains(&v) => Ok(v),
+            _ => Err(format!(
+                "{name} must be a whole number from {lo} to {hi}, got {a:?}"
+            )),
+        },
+    }
+}
+
 fn main() {
+    if let Err(e) = run() {
+        eprintln!("batch3d_callgrind: {e}");
+        std::process::exit(2);
+    }
+}
+
+fn run() -> Result<(), String> {
     let args: Vec<String> = std::env::args().collect();
-    let n: usize = args.get(1).and_then(|a| a.parse().ok()).unwrap_or(1000);
-    let steps: u64 = args.get(2).and_then(|a| a.parse().ok()).unwrap_or(20);
-    let math = match args.get(3).map(String::as_str) {
-        Some("exact") => BatchMath::Exact,
-        Some("baseline") => BatchMath::Baseline,
-        _ => BatchMath::Auto,
+    if args.len() > 4 {
+        return Err(format!(
+            "at most 3 arguments (N S MATH), got {}",
+            args.len() - 1
+        ));
+    }
+    // The batch itself refuses N S beyond limits::MAX_BATCH_VEHICLE_STEPS a call.
+    let n = whole(&args, 1, "vehicles N", 1000, 1, 1_000_000)? as usize;
+    let steps = whole(&args, 2, "steps S", 20, 0, 1_000_000_000)?;
+    let math = match args.get(3).map(String::as_str).unwrap_or("auto") {
+        "auto" => BatchMath::Auto,
+        "baseline" => BatchMath::Baseline,
+        "exact" => BatchMath::Exact,
+        m => return Err(format!("MATH must be auto, baseline or exact, got {m:?}")),
     };
     let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/h2bird/model.toml");
-    let m = load_model(&p).expect("bundled model");
+    let m = load_model(&p).map_err(|e| e.to_string())?;
     let models = [Vehicle3d::with_default_lateral(m.body, m.aero)];
     let vehicles: Vec<Batch3dVehicle> = (0..n)
         .map(|i| {
@@ -48,7 +83,8 @@ fn main() {
         math,
         ..Batch3dConfig::default()
     };
-    let mut b = Batch3d::new(&models, &vehicles, &cfg).expect("batch");
-    b.step(steps, 0.0).expect("step");
+    let mut b = Batch3d::new(&models, &vehicles, &cfg).map_err(|e| e.to_string())?;
+    b.step(steps, 0.0).map_err(|e| e.to_string())?;
     println!("{} {}", b.path(), b.state(0)[0]);
+    Ok(())
 }
