@@ -292,10 +292,10 @@ fn val_fast_paths_agree_with_simulate3d_within_1e_9_after_15_s() {
 /// single-vehicle step, tested above). The bound is the straight flights' 1e-9: the
 /// heading loop is a stable first-order lag (1/R = 1.6 1/s) closed by a fast, damped
 /// rate servo, and every lateral mode of the default body is damped, so nothing grows a
-/// 1-ulp difference exponentially. Measured (`--nocapture` prints it): at most 6.0e-15
-/// relative in the state and 8.9e-16 rad in the heading memory after 15 s, baseline,
-/// AVX2+FMA and AVX-512, on the development machine (8.0e-15 before the kernel turned its
-/// later stages' angles).
+/// 1-ulp difference exponentially. Measured (`--nocapture` prints it): at most 9.0e-15
+/// relative in the state and 4.4e-16 rad in the heading memory after 15 s, baseline,
+/// AVX2+FMA and AVX-512, on the development machine (8.0e-15 and 8.9e-16 before the kernel
+/// turned its later stages' angles and cached its cells).
 #[test]
 fn val_fast_paths_agree_with_the_exact_path_in_turns_and_wind() {
     let v = model();

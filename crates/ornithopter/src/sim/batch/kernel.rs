@@ -91,7 +91,7 @@ pub(crate) struct Uniform {
     lo: f64,
     hi: f64,
     x0: f64,
-    inv: f64,
+    pub(crate) inv: f64,
     last_cell: f64,
     extrapolate: bool,
     /// `vmath::turn_coefs(inv)`: a fraction along this axis straight from a turn.
@@ -104,7 +104,7 @@ impl Uniform {
     /// in the form of the processor's own (`x > lo ? x : lo`, one instruction each, a NaN
     /// to `lo`); the point is outside exactly when clamping moved it (a NaN included).
     #[inline(always)]
-    fn coordinate(&self, x: f64) -> (f64, f64) {
+    pub(crate) fn coordinate(&self, x: f64) -> (f64, f64) {
         let above_lo = if x > self.lo { x } else { self.lo };
         let clamped = if above_lo < self.hi {
             above_lo
@@ -119,7 +119,7 @@ impl Uniform {
     /// rearranged, so that a cached cell's fraction is one fused multiply-add of the
     /// coordinate).
     #[inline(always)]
-    fn offset(&self, idx: f64) -> f64 {
+    pub(crate) fn offset(&self, idx: f64) -> f64 {
         -(self.x0 * self.inv) - idx
     }
 
@@ -1155,7 +1155,7 @@ fn derivative<const B: usize, const FMA: bool, const EXACT: bool, const AOA: u8>
 /// A cached cell's fractions are used only this far inside (0, 1): far beyond their
 /// rounding (about 1e-15), so a lane that passes is in the cell that locating it would
 /// give, and inside the grid. Lanes nearer a cell's edge are located.
-const INSIDE_MARGIN: f64 = 1e-9;
+pub(crate) const INSIDE_MARGIN: f64 = 1e-9;
 
 /// Equation 1.1 on the fast paths with evenly spaced axes. The look-up is each lane's
 /// cached cell: its bilinear coefficients at the lane's duty, already times the scale
@@ -1336,7 +1336,7 @@ fn cached_stage<const B: usize, const FMA: bool, const AOA: u8>(
 /// sites stay as they were (a direct call of the FMA body from the kernel made a lone
 /// vehicle's step 20 % slower: the compiler laid the kernel out differently).
 #[inline(never)]
-fn fill_cache<const FMA: bool>(
+pub(crate) fn fill_cache<const FMA: bool>(
     r: &Cell,
     t0: f64,
     k_scale: [f64; 3],

@@ -17,6 +17,10 @@
 //!   series), in full where a lane's turn is large;
 //! - products with per-lane reciprocals of the inertias and the heading loop's time
 //!   constant where the exact path divides;
+//! - on evenly spaced grids, each lane's cached cell as bilinear coefficients at its
+//!   duty (times its scale factors), used where both fractions are inside it, the other
+//!   lanes located, flagged and refilled one by one (the sagittal kernel's
+//!   `cached_stage`);
 //! - no `asin`, `sin` or `cos` at all: the right-hand side needs the roll angle only
 //!   through `sin(phi)`, `cos(phi)` and the pitch only through `cos(theta)`, and with
 //!   `R` the body-to-level matrix, `cos(theta) = sqrt(R21^2 + R22^2)`,
@@ -42,9 +46,11 @@ use nalgebra::Vector3;
 
 use crate::models::aero::AeroModel;
 use crate::models::body3d::heading_and_airspeed;
+use crate::sim::batch::kernel::fill_cache;
 use crate::sim::batch::kernel::interpolate;
 use crate::sim::batch::kernel::Lookup;
 use crate::sim::batch::kernel::Path;
+use crate::sim::batch::kernel::INSIDE_MARGIN;
 use crate::sim::batch::kernel::NARROW;
 use crate::sim::batch::kernel::ST_AIRSPEED;
 use crate::sim::batch::kernel::ST_NON_FINITE;
@@ -219,10 +225,8 @@ struct Scratch<const B: usize> {
     sphi: [f64; B],
     cphi: [f64; B],
     f4: [[f64; 4]; B],
-    cell: [f64; B],
     fa: [f64; B],
     fv: [f64; B],
-    flags: [f64; B],
     /// Per lane, set once a block: 1 / Ixx, 1 / Iyy, 1 / Izz and 1 / the heading loop's
     /// time constant, so that the fast paths multiply where the exact path divides (a
     /// division on a lone vehicle's chain of dependent operations costs 13 cycles, a
@@ -236,6 +240,16 @@ struct Scratch<const B: usize> {
     ref_yaw: [[f64; B]; 3],
     /// 1.0 where both of a later stage's angles were turned.
     turned: [f64; B],
+    /// Each lane's cached cell (evenly spaced grids; the sagittal kernel's, see
+    /// `kernel::cached_stage`): its flat index (`u64::MAX`: none), its fraction offsets
+    /// along angle of attack and airspeed, and its bilinear coefficients at the lane's
+    /// duty times the lane's scale factors, per channel `[c00, c_aoa, c_airspeed, c_both]`.
+    cache_cell: [u64; B],
+    ca: [f64; B],
+    cv: [f64; B],
+    coef: [[f64; B]; 12],
+    /// 1.0 where the lane's fractions are inside its cached cell.
+    fast: [f64; B],
 }
 
 impl<const B: usize> Scratch<B> {
@@ -252,14 +266,18 @@ impl<const B: usize> Scratch<B> {
             sphi: [0.0; B],
             cphi: [0.0; B],
             f4: [[0.0; 4]; B],
-            cell: [0.0; B],
             fa: [0.0; B],
             fv: [0.0; B],
-            flags: [0.0; B],
             inv: [[0.0; B]; 4],
             ref_aoa: [[0.0; B]; 3],
             ref_yaw: [[0.0; B]; 3],
             turned: [0.0; B],
+            cache_cell: [u64::MAX; B],
+            // No cell yet: the first stage's fractions are NaN, so every lane is located.
+            ca: [f64::NAN; B],
+            cv: [f64::NAN; B],
+            coef: [[0.0; B]; 12],
+            fast: [0.0; B],
         }
     }
 }
@@ -637,22 +655,68 @@ fn deriv<const B: usize, const FMA: bool, const EXACT: bool, const STAGE1: bool>
     let Lookup::Cells(t) = lk else {
         unreachable!("the fast paths read the cell table")
     };
-    if let Some([ua, uv]) = t.uniform {
+    if let Some([ua_ax, uv_ax]) = t.uniform {
+        // Each lane's cached cell where both fractions are inside it by INSIDE_MARGIN (so
+        // it is the cell locating would give, inside the grid); the others located,
+        // flagged and refilled lane by lane, their fractions by the same formulas.
         let (n1c, n2c) = (t.n1c as f64, t.n2c as f64);
+        let (ka, kv) = (ua_ax.inv, uv_ax.inv);
+        let (lo, hi) = (INSIDE_MARGIN, 1.0 - INSIDE_MARGIN);
+        let mut all_fast = true;
         for i in 0..B {
-            let (ia, fa, oa) = ua.locate::<FMA>(sc.aoa[i]);
-            let (iv, fv, ov) = uv.locate::<FMA>(sc.v[i]);
-            sc.cell[i] = c[P_CELL_BASE][i] + (c[P_DUTY_IDX][i] * n1c + ia) * n2c + iv;
+            let fa = fmadd::<FMA>(sc.aoa[i], ka, sc.ca[i]);
+            let fv = fmadd::<FMA>(sc.v[i], kv, sc.cv[i]);
             sc.fa[i] = fa;
             sc.fv[i] = fv;
-            sc.flags[i] = c[P_DUTY_OUT][i] + 2.0 * oa + 4.0 * ov;
+            let fast = (fa > lo) & (fa < hi) & (fv > lo) & (fv < hi) & (c[P_DUTY_OUT][i] == 0.0);
+            sc.fast[i] = if fast { 1.0 } else { 0.0 };
+            all_fast &= fast;
         }
+        if !all_fast {
+            for i in 0..B {
+                if sc.fast[i] != 0.0 {
+                    continue;
+                }
+                let (aoa, v) = (sc.aoa[i], sc.v[i]);
+                let (ia, _, oa) = ua_ax.locate::<FMA>(aoa);
+                let (iv, _, ov) = uv_ax.locate::<FMA>(v);
+                let flags = (c[P_DUTY_OUT][i] + 2.0 * oa + 4.0 * ov) as u8;
+                err[i] |= flags;
+                oog[i] += (flags != 0) as u64;
+                // Whole numbers >= 0, so the sum is exact.
+                let cell = (c[P_CELL_BASE][i] + (c[P_DUTY_IDX][i] * n1c + ia) * n2c + iv) as u64;
+                if cell != sc.cache_cell[i] {
+                    let (coef, ca, cv) = fill_cache::<FMA>(
+                        &t.cells[cell as usize],
+                        c[P_DUTY_FRAC][i],
+                        [c[P_ST][i], c[P_SL][i], c[P_SM][i]],
+                        [ua_ax.offset(ia), uv_ax.offset(iv)],
+                    );
+                    for (k, x) in coef.iter().enumerate() {
+                        sc.coef[k][i] = *x;
+                    }
+                    sc.ca[i] = ca;
+                    sc.cv[i] = cv;
+                    sc.cache_cell[i] = cell;
+                }
+                let (xa, _) = ua_ax.coordinate(aoa);
+                let (xv, _) = uv_ax.coordinate(v);
+                sc.fa[i] = fmadd::<FMA>(xa, ka, sc.ca[i]);
+                sc.fv[i] = fmadd::<FMA>(xv, kv, sc.cv[i]);
+            }
+        }
+        // Thrust, lift and moment, already times the lane's scale factors.
         for i in 0..B {
-            let flags = sc.flags[i] as u8;
-            err[i] |= flags;
-            oog[i] += (flags != 0) as u64;
-            let r = &t.cells[sc.cell[i] as usize];
-            sc.f4[i] = interpolate::<FMA>(r, c[P_DUTY_FRAC][i], sc.fa[i], sc.fv[i]);
+            let (fa, fv) = (sc.fa[i], sc.fv[i]);
+            let k = &sc.coef;
+            let bilinear = |ch: usize| {
+                fmadd::<FMA>(
+                    fmadd::<FMA>(k[4 * ch + 3][i], fv, k[4 * ch + 1][i]),
+                    fa,
+                    fmadd::<FMA>(k[4 * ch + 2][i], fv, k[4 * ch][i]),
+                )
+            };
+            sc.f4[i] = [bilinear(0), bilinear(1), bilinear(2), 0.0];
         }
     } else {
         for i in 0..B {
@@ -665,7 +729,8 @@ fn deriv<const B: usize, const FMA: bool, const EXACT: bool, const STAGE1: bool>
             let cell = c[P_CELL_BASE][i] as usize
                 + (c[P_DUTY_IDX][i] as usize * t.n1c + la.index) * t.n2c
                 + lv.index;
-            sc.f4[i] = interpolate::<FMA>(&t.cells[cell], c[P_DUTY_FRAC][i], la.frac, lv.frac);
+            let f = interpolate::<FMA>(&t.cells[cell], c[P_DUTY_FRAC][i], la.frac, lv.frac);
+            sc.f4[i] = [f[0] * c[P_ST][i], f[1] * c[P_SL][i], f[2] * c[P_SM][i], 0.0];
         }
     }
     // Vector phase: forces, moments, the heading loop, kinematics.
@@ -676,9 +741,8 @@ fn deriv<const B: usize, const FMA: bool, const EXACT: bool, const STAGE1: bool>
         let (va, vair) = (sc.va[i], sc.v[i]);
         let g = c[P_G][i];
         let inv_m = c[P_INV_MASS][i];
-        let thrust = sc.f4[i][0] * c[P_ST][i];
-        let lift = sc.f4[i][1] * c[P_SL][i];
-        let table_moment = sc.f4[i][2] * c[P_SM][i];
+        // Times the scale factors already (both look-ups above).
+        let [thrust, lift, table_moment, _] = sc.f4[i];
         // Body acceleration: forces per unit mass + R^T (0, 0, g) - w x v.
         d[7][i] = fmadd::<FMA>(thrust, inv_m, r(6) * g) - fmadd::<FMA>(q, w, -(rr * v));
         d[8][i] = fmadd::<FMA>(-c[P_CV][i], va, r(7) * g) - fmadd::<FMA>(rr, u, -(p * w));
