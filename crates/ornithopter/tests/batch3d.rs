@@ -1,18 +1,20 @@
 //! The 3-D batch engine against the single-vehicle simulator: bit for bit on the exact
 //! path (steady, turning, in wind, with the elevator), agreement of the fast paths after
 //! 15 s, independence of threads, chunk size, piecewise stepping and the other vehicles,
-//! freezing on divergence, retirement, and per-vehicle parameters.
+//! freezing on divergence and out of the grid (with the look-up counts of the exact path),
+//! retirement, and per-vehicle parameters.
 
 use std::path::Path;
 
 use ornithopter::integrate::Integrator;
+use ornithopter::models::aero::{AeroModel, OutOfGrid};
 use ornithopter::models::body3d::{Input3d, State3d, Vehicle3d};
 use ornithopter::models::sagittal::SagittalState;
 use ornithopter::models::wind::WindField;
 use ornithopter::pipeline::load_model;
 use ornithopter::sim::batch::{
     avx2_fma_available, avx512_available, fly_batch3d, Batch3d, Batch3dConfig, Batch3dVehicle,
-    BatchError, BatchMath, Divergence, Vehicle3dParams, VehicleStatus,
+    BatchError, BatchMath, Divergence, GridAxis, Vehicle3dParams, VehicleStatus,
 };
 use ornithopter::sim::flight::Stepper;
 use ornithopter::sim::three_d::{simulate3d, Sim3dConfig};
@@ -668,4 +670,74 @@ fn val_bad_inputs_are_refused_with_the_vehicle_and_field() {
         ..Batch3dConfig::default()
     };
     assert!(Batch3d::new(std::slice::from_ref(&v), &[ok], &bad_cfg).is_err());
+}
+
+/// Look-ups outside the grid are counted, and freeze a vehicle on an `error` axis, as on
+/// the exact path: the fast paths use a lane's cached cell only where both fractions are
+/// inside it, so a lane outside the grid is located and flagged at every stage.
+#[test]
+fn val_out_of_grid_lookups_are_counted_and_frozen_as_on_the_exact_path() {
+    let v = model();
+    let vmax = v.aero.table().axes()[2].max();
+    // Starts beyond the airspeed axis that slow into the grid, at pitch angles whose angle
+    // of attack moves across cells.
+    let vehicles: Vec<Batch3dVehicle> = (0..6)
+        .map(|k| {
+            let k = k as f64;
+            let s = State3d::from_sagittal(&SagittalState::from_world_velocity(
+                0.0,
+                0.0,
+                vmax + 0.1 * (k + 1.0),
+                0.0,
+                0.2 + 0.1 * k,
+                0.0,
+            ));
+            Batch3dVehicle::new(0, input(70.0 + 5.0 * k, 20.0 * k, 0.0), s)
+        })
+        .collect();
+    let fly = |math| {
+        let cfg = Batch3dConfig {
+            math,
+            ..Batch3dConfig::default()
+        };
+        fly_batch3d(std::slice::from_ref(&v), &vehicles, 1.0, &cfg).unwrap()
+    };
+    let exact = fly(BatchMath::Exact);
+    assert!(
+        exact.out_of_grid_lookups.iter().all(|&n| n > 0 && n < 4000),
+        "{:?}",
+        exact.out_of_grid_lookups
+    );
+    for math in fast_maths() {
+        let run = fly(math);
+        assert_eq!(
+            run.out_of_grid_lookups, exact.out_of_grid_lookups,
+            "{math:?}"
+        );
+        assert_eq!(run.status, exact.status, "{math:?}");
+    }
+    // On an axis whose policy is `error`: frozen at its first look-up, with the axis.
+    let mut strict = v.clone();
+    let mut table = strict.aero.table().clone();
+    table.axes_mut()[2].set_policy(OutOfGrid::Error);
+    strict.aero = AeroModel::from_effective(table);
+    let fast = vehicles[4];
+    let fine = Batch3dVehicle::new(0, input(85.0, 0.0, 0.0), start());
+    for math in maths() {
+        let cfg = Batch3dConfig {
+            math,
+            ..Batch3dConfig::default()
+        };
+        let run = fly_batch3d(std::slice::from_ref(&strict), &[fine, fast], 0.5, &cfg).unwrap();
+        assert_eq!(
+            run.status[1],
+            VehicleStatus::OutOfGrid {
+                t_s: 0.0,
+                axis: GridAxis::Airspeed
+            },
+            "{math:?}"
+        );
+        assert_eq!(run.final_states[1], fast.initial, "{math:?}");
+        assert_eq!(run.status[0], VehicleStatus::Ok, "{math:?}");
+    }
 }
