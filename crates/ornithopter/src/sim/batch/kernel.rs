@@ -104,7 +104,7 @@ impl Uniform {
     /// in the form of the processor's own (`x > lo ? x : lo`, one instruction each, a NaN
     /// to `lo`); the point is outside exactly when clamping moved it (a NaN included).
     #[inline(always)]
-    pub(crate) fn coordinate(&self, x: f64) -> (f64, f64) {
+    fn coordinate(&self, x: f64) -> (f64, f64) {
         let above_lo = if x > self.lo { x } else { self.lo };
         let clamped = if above_lo < self.hi {
             above_lo
@@ -119,7 +119,7 @@ impl Uniform {
     /// rearranged, so that a cached cell's fraction is one fused multiply-add of the
     /// coordinate).
     #[inline(always)]
-    pub(crate) fn offset(&self, idx: f64) -> f64 {
+    fn offset(&self, idx: f64) -> f64 {
         -(self.x0 * self.inv) - idx
     }
 
@@ -1019,15 +1019,8 @@ struct Scratch<const B: usize> {
     turned: [f64; B],
     /// 1.0 where the lane's fractions came from its turn and cached cell (the fast way).
     fast: [f64; B],
-    /// The flat index of the cell whose coefficients `coef` holds (`u64::MAX`: none).
-    cache_cell: [u64; B],
-    /// That cell's fraction offsets (`Uniform::offset`) along angle of attack and
-    /// airspeed.
-    ca: [f64; B],
-    cv: [f64; B],
-    /// That cell's bilinear coefficients at the lane's duty, times `Consts::k_scale`:
-    /// per channel (thrust, lift, moment) `[c00, c_aoa, c_airspeed, c_both]`.
-    coef: [[f64; B]; 12],
+    /// Each lane's cached cell.
+    cache: CellCache<B>,
     /// Thrust, lift and moment from the table (before the scale factors).
     f3: [[f64; B]; 3],
     /// Flat cell index.
@@ -1049,11 +1042,7 @@ impl<const B: usize> Scratch<B> {
             ref_turns: [0.0; B],
             turned: [0.0; B],
             fast: [0.0; B],
-            cache_cell: [u64::MAX; B],
-            // No cell yet: the first stage's fractions are NaN, so every lane is located.
-            ca: [f64::NAN; B],
-            cv: [f64::NAN; B],
-            coef: [[0.0; B]; 12],
+            cache: CellCache::new(),
             f3: [[0.0; B]; 3],
             cell: [0; B],
             fa: [0.0; B],
@@ -1209,12 +1198,16 @@ fn cached_stage<const B: usize, const FMA: bool, const AOA: u8>(
         };
         sc.turned[i] = if ok { 1.0 } else { 0.0 };
         // The base angle's fraction in the cached cell, then the turn's.
-        let fa = turn_frac::<FMA>(tt, &ua_ax.turn, fmadd::<FMA>(sc.ref_aoa[i], ka, sc.ca[i]));
+        let fa = turn_frac::<FMA>(
+            tt,
+            &ua_ax.turn,
+            fmadd::<FMA>(sc.ref_aoa[i], ka, sc.cache.ca[i]),
+        );
         if AOA == CHAIN {
             // The turned angle, the next stages' and step's base.
             sc.aoa[i] = turn_angle::<FMA>(tt, sc.ref_aoa[i]);
         }
-        let fv = fmadd::<FMA>(v, kv, sc.cv[i]);
+        let fv = fmadd::<FMA>(v, kv, sc.cache.cv[i]);
         sc.fa[i] = fa;
         sc.fv[i] = fv;
         let inside = (fa > lo) & (fa < hi) & (fv > lo) & (fv < hi);
@@ -1247,44 +1240,27 @@ fn cached_stage<const B: usize, const FMA: bool, const AOA: u8>(
                 atan2_poly::<FMA>(wa, ua)
             };
             sc.aoa[i] = aoa;
-            let v = sc.v[i];
-            let (ia, _, oa) = ua_ax.locate::<FMA>(aoa);
-            let (iv, _, ov) = uv_ax.locate::<FMA>(v);
-            let flags = c.duty_out[i] | ((oa as u8) << 1) | ((ov as u8) << 2);
+            let (flags, fa, fv) = sc.cache.locate::<FMA>(
+                t,
+                [ua_ax, uv_ax],
+                i,
+                [aoa, sc.v[i]],
+                [c.cell_base_f[i], c.duty_idx_f[i], c.duty_frac[i]],
+                c.duty_out[i],
+                [c.k_scale[0][i], c.k_scale[1][i], c.k_scale[2][i]],
+            );
             err[i] |= flags;
             oog[i] += (flags != 0) as u64;
             any_flag |= flags != 0;
-            // Every term is a whole number >= 0 (a NaN coordinate locates in cell 0), so
-            // the sum is exact.
-            let cell = (c.cell_base_f[i]
-                + (c.duty_idx_f[i] * t.n1c as f64 + ia) * t.n2c as f64
-                + iv) as u64;
-            if cell != sc.cache_cell[i] {
-                let (coef, ca, cv) = fill_cache::<FMA>(
-                    &t.cells[cell as usize],
-                    c.duty_frac[i],
-                    [c.k_scale[0][i], c.k_scale[1][i], c.k_scale[2][i]],
-                    [ua_ax.offset(ia), uv_ax.offset(iv)],
-                );
-                for (k, x) in coef.iter().enumerate() {
-                    sc.coef[k][i] = *x;
-                }
-                sc.ca[i] = ca;
-                sc.cv[i] = cv;
-                sc.cache_cell[i] = cell;
-            }
-            // The fractions in the located cell, by the fast way's formulas where the
-            // lane is inside the grid (so that its values do not depend on whether its
-            // cache was filled before: a call's first stage fills every lane's), from the
-            // clamped coordinate outside.
-            let (xa, _) = ua_ax.coordinate(aoa);
-            let (xv, _) = uv_ax.coordinate(v);
-            sc.fa[i] = if turned && oa == 0.0 {
-                turn_frac::<FMA>(tt, &ua_ax.turn, fmadd::<FMA>(sc.ref_aoa[i], ka, sc.ca[i]))
+            // Inside the grid a turned lane's fraction comes from its turn, by the fast
+            // way's formula.
+            sc.fa[i] = if turned && flags & 2 == 0 {
+                let base = fmadd::<FMA>(sc.ref_aoa[i], ka, sc.cache.ca[i]);
+                turn_frac::<FMA>(tt, &ua_ax.turn, base)
             } else {
-                fmadd::<FMA>(xa, ka, sc.ca[i])
+                fa
             };
-            sc.fv[i] = fmadd::<FMA>(xv, kv, sc.cv[i]);
+            sc.fv[i] = fv;
         }
     }
     if AOA == CHAIN {
@@ -1302,14 +1278,7 @@ fn cached_stage<const B: usize, const FMA: bool, const AOA: u8>(
         let (st, ct) = (trig[0][i], trig[1][i]);
         let g = c.gravity[i];
         let (fa, fv) = (sc.fa[i], sc.fv[i]);
-        let k = &sc.coef;
-        let bilinear = |ch: usize| {
-            fmadd::<FMA>(
-                fmadd::<FMA>(k[4 * ch + 3][i], fv, k[4 * ch + 1][i]),
-                fa,
-                fmadd::<FMA>(k[4 * ch + 2][i], fv, k[4 * ch][i]),
-            )
-        };
+        let bilinear = |ch: usize| sc.cache.bilinear::<FMA>(i, ch, fa, fv);
         d[0][i] = fmadd::<FMA>(u, ct, w * st);
         d[1][i] = fmadd::<FMA>(u, st, -(w * ct));
         // The terms that do not wait on the look-up are summed first, so that the
@@ -1320,6 +1289,96 @@ fn cached_stage<const B: usize, const FMA: bool, const AOA: u8>(
         d[5][i] = bilinear(2) - c.damping[i] * q;
     }
     any_flag
+}
+
+/// Each lane's cached cell on the fast paths with evenly spaced axes (the sagittal and
+/// the 3-D kernels'): its interpolation collapsed to a bilinear form at the lane's duty.
+/// The kernels use a lane's cache only where both fractions, `coordinate * inv + ca` and
+/// `... + cv`, are inside (0, 1) by [`INSIDE_MARGIN`], so that it is the cell locating would
+/// give; [`CellCache::locate`] serves every other lane.
+pub(crate) struct CellCache<const B: usize> {
+    /// The flat index of the cell whose coefficients `coef` holds (`u64::MAX`: none).
+    pub(crate) cell: [u64; B],
+    /// That cell's fraction offsets (`Uniform::offset`) along angle of attack and
+    /// airspeed (NaN before the first fill, so that a call's first stage locates every
+    /// lane).
+    pub(crate) ca: [f64; B],
+    pub(crate) cv: [f64; B],
+    /// That cell's bilinear coefficients at the lane's duty, times the lane's scale
+    /// factors (see [`fill_cache`]): per channel (thrust, lift, moment) `[c00, c_aoa,
+    /// c_airspeed, c_both]`.
+    pub(crate) coef: [[f64; B]; 12],
+}
+
+impl<const B: usize> CellCache<B> {
+    pub(crate) fn new() -> Self {
+        Self {
+            cell: [u64::MAX; B],
+            ca: [f64::NAN; B],
+            cv: [f64::NAN; B],
+            coef: [[0.0; B]; 12],
+        }
+    }
+
+    /// Lane `i` at `[aoa, airspeed]` the slow way: located on both axes (the same
+    /// arithmetic as `Axis::locate`), its cell refilled if it changed (`cell` = `[cell
+    /// base, duty index, duty fraction]` of the lane, `k_scale` its scale factors), and
+    /// the fractions in the located cell by the fast way's formulas inside the grid, from
+    /// the clamped coordinate outside, so that a lane's values do not depend on what its
+    /// cache held. Returns the look-up flags (`duty_out`, then bit 1 angle of attack and
+    /// bit 2 airspeed outside) and the two fractions.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn locate<const FMA: bool>(
+        &mut self,
+        t: &CellTable,
+        [ua_ax, uv_ax]: [Uniform; 2],
+        i: usize,
+        [aoa, v]: [f64; 2],
+        [cell_base, duty_idx, duty_frac]: [f64; 3],
+        duty_out: u8,
+        k_scale: [f64; 3],
+    ) -> (u8, f64, f64) {
+        let (ia, _, oa) = ua_ax.locate::<FMA>(aoa);
+        let (iv, _, ov) = uv_ax.locate::<FMA>(v);
+        let flags = duty_out | ((oa as u8) << 1) | ((ov as u8) << 2);
+        // Every term is a whole number >= 0 (a NaN coordinate locates in cell 0), so
+        // the sum is exact.
+        let cell = (cell_base + (duty_idx * t.n1c as f64 + ia) * t.n2c as f64 + iv) as u64;
+        if cell != self.cell[i] {
+            let (coef, ca, cv) = fill_cache::<FMA>(
+                &t.cells[cell as usize],
+                duty_frac,
+                k_scale,
+                [ua_ax.offset(ia), uv_ax.offset(iv)],
+            );
+            for (k, x) in coef.iter().enumerate() {
+                self.coef[k][i] = *x;
+            }
+            self.ca[i] = ca;
+            self.cv[i] = cv;
+            self.cell[i] = cell;
+        }
+        let (xa, _) = ua_ax.coordinate(aoa);
+        let (xv, _) = uv_ax.coordinate(v);
+        (
+            flags,
+            fmadd::<FMA>(xa, ua_ax.inv, self.ca[i]),
+            fmadd::<FMA>(xv, uv_ax.inv, self.cv[i]),
+        )
+    }
+
+    /// Channel `ch` (thrust, lift, moment) of lane `i`'s cached cell at fractions `fa`,
+    /// `fv`: three fused multiply-adds.
+    #[inline(always)]
+    pub(crate) fn bilinear<const FMA: bool>(&self, i: usize, ch: usize, fa: f64, fv: f64) -> f64 {
+        let k = &self.coef;
+        fmadd::<FMA>(
+            fmadd::<FMA>(k[4 * ch + 3][i], fv, k[4 * ch + 1][i]),
+            fa,
+            fmadd::<FMA>(k[4 * ch + 2][i], fv, k[4 * ch][i]),
+        )
+    }
 }
 
 /// A lane's cached coefficients from its cell `r`: the duty lerps of the cell's corners at
@@ -1336,7 +1395,7 @@ fn cached_stage<const B: usize, const FMA: bool, const AOA: u8>(
 /// sites stay as they were (a direct call of the FMA body from the kernel made a lone
 /// vehicle's step 20 % slower: the compiler laid the kernel out differently).
 #[inline(never)]
-pub(crate) fn fill_cache<const FMA: bool>(
+fn fill_cache<const FMA: bool>(
     r: &Cell,
     t0: f64,
     k_scale: [f64; 3],

@@ -46,8 +46,8 @@ use nalgebra::Vector3;
 
 use crate::models::aero::AeroModel;
 use crate::models::body3d::heading_and_airspeed;
-use crate::sim::batch::kernel::fill_cache;
 use crate::sim::batch::kernel::interpolate;
+use crate::sim::batch::kernel::CellCache;
 use crate::sim::batch::kernel::Lookup;
 use crate::sim::batch::kernel::Path;
 use crate::sim::batch::kernel::INSIDE_MARGIN;
@@ -240,14 +240,8 @@ struct Scratch<const B: usize> {
     ref_yaw: [[f64; B]; 3],
     /// 1.0 where both of a later stage's angles were turned.
     turned: [f64; B],
-    /// Each lane's cached cell (evenly spaced grids; the sagittal kernel's, see
-    /// `kernel::cached_stage`): its flat index (`u64::MAX`: none), its fraction offsets
-    /// along angle of attack and airspeed, and its bilinear coefficients at the lane's
-    /// duty times the lane's scale factors, per channel `[c00, c_aoa, c_airspeed, c_both]`.
-    cache_cell: [u64; B],
-    ca: [f64; B],
-    cv: [f64; B],
-    coef: [[f64; B]; 12],
+    /// Each lane's cached cell (evenly spaced grids; see `kernel::cached_stage`).
+    cache: CellCache<B>,
     /// 1.0 where the lane's fractions are inside its cached cell.
     fast: [f64; B],
 }
@@ -272,11 +266,7 @@ impl<const B: usize> Scratch<B> {
             ref_aoa: [[0.0; B]; 3],
             ref_yaw: [[0.0; B]; 3],
             turned: [0.0; B],
-            cache_cell: [u64::MAX; B],
-            // No cell yet: the first stage's fractions are NaN, so every lane is located.
-            ca: [f64::NAN; B],
-            cv: [f64::NAN; B],
-            coef: [[0.0; B]; 12],
+            cache: CellCache::new(),
             fast: [0.0; B],
         }
     }
@@ -659,13 +649,12 @@ fn deriv<const B: usize, const FMA: bool, const EXACT: bool, const STAGE1: bool>
         // Each lane's cached cell where both fractions are inside it by INSIDE_MARGIN (so
         // it is the cell locating would give, inside the grid); the others located,
         // flagged and refilled lane by lane, their fractions by the same formulas.
-        let (n1c, n2c) = (t.n1c as f64, t.n2c as f64);
         let (ka, kv) = (ua_ax.inv, uv_ax.inv);
         let (lo, hi) = (INSIDE_MARGIN, 1.0 - INSIDE_MARGIN);
         let mut all_fast = true;
         for i in 0..B {
-            let fa = fmadd::<FMA>(sc.aoa[i], ka, sc.ca[i]);
-            let fv = fmadd::<FMA>(sc.v[i], kv, sc.cv[i]);
+            let fa = fmadd::<FMA>(sc.aoa[i], ka, sc.cache.ca[i]);
+            let fv = fmadd::<FMA>(sc.v[i], kv, sc.cache.cv[i]);
             sc.fa[i] = fa;
             sc.fv[i] = fv;
             let fast = (fa > lo) & (fa < hi) & (fv > lo) & (fv < hi) & (c[P_DUTY_OUT][i] == 0.0);
@@ -677,46 +666,26 @@ fn deriv<const B: usize, const FMA: bool, const EXACT: bool, const STAGE1: bool>
                 if sc.fast[i] != 0.0 {
                     continue;
                 }
-                let (aoa, v) = (sc.aoa[i], sc.v[i]);
-                let (ia, _, oa) = ua_ax.locate::<FMA>(aoa);
-                let (iv, _, ov) = uv_ax.locate::<FMA>(v);
-                let flags = (c[P_DUTY_OUT][i] + 2.0 * oa + 4.0 * ov) as u8;
+                let (flags, fa, fv) = sc.cache.locate::<FMA>(
+                    t,
+                    [ua_ax, uv_ax],
+                    i,
+                    [sc.aoa[i], sc.v[i]],
+                    [c[P_CELL_BASE][i], c[P_DUTY_IDX][i], c[P_DUTY_FRAC][i]],
+                    c[P_DUTY_OUT][i] as u8,
+                    [c[P_ST][i], c[P_SL][i], c[P_SM][i]],
+                );
                 err[i] |= flags;
                 oog[i] += (flags != 0) as u64;
-                // Whole numbers >= 0, so the sum is exact.
-                let cell = (c[P_CELL_BASE][i] + (c[P_DUTY_IDX][i] * n1c + ia) * n2c + iv) as u64;
-                if cell != sc.cache_cell[i] {
-                    let (coef, ca, cv) = fill_cache::<FMA>(
-                        &t.cells[cell as usize],
-                        c[P_DUTY_FRAC][i],
-                        [c[P_ST][i], c[P_SL][i], c[P_SM][i]],
-                        [ua_ax.offset(ia), uv_ax.offset(iv)],
-                    );
-                    for (k, x) in coef.iter().enumerate() {
-                        sc.coef[k][i] = *x;
-                    }
-                    sc.ca[i] = ca;
-                    sc.cv[i] = cv;
-                    sc.cache_cell[i] = cell;
-                }
-                let (xa, _) = ua_ax.coordinate(aoa);
-                let (xv, _) = uv_ax.coordinate(v);
-                sc.fa[i] = fmadd::<FMA>(xa, ka, sc.ca[i]);
-                sc.fv[i] = fmadd::<FMA>(xv, kv, sc.cv[i]);
+                sc.fa[i] = fa;
+                sc.fv[i] = fv;
             }
         }
         // Thrust, lift and moment, already times the lane's scale factors.
         for i in 0..B {
             let (fa, fv) = (sc.fa[i], sc.fv[i]);
-            let k = &sc.coef;
-            let bilinear = |ch: usize| {
-                fmadd::<FMA>(
-                    fmadd::<FMA>(k[4 * ch + 3][i], fv, k[4 * ch + 1][i]),
-                    fa,
-                    fmadd::<FMA>(k[4 * ch + 2][i], fv, k[4 * ch][i]),
-                )
-            };
-            sc.f4[i] = [bilinear(0), bilinear(1), bilinear(2), 0.0];
+            let f = |ch: usize| sc.cache.bilinear::<FMA>(i, ch, fa, fv);
+            sc.f4[i] = [f(0), f(1), f(2), 0.0];
         }
     } else {
         for i in 0..B {
