@@ -19,25 +19,8 @@ use ornithopter::models::Vehicle;
 use ornithopter::pipeline::load_model;
 use ornithopter::sim::batch::{BatchConfig, BatchMath, BatchVehicle, SagittalBatch};
 
-/// Argument `k` as a whole number in `lo..=hi`, or `default` when it is not given.
-fn whole(
-    args: &[String],
-    k: usize,
-    name: &str,
-    default: u64,
-    lo: u64,
-    hi: u64,
-) -> Result<u64, String> {
-    match args.get(k) {
-        None => Ok(default),
-        Some(a) => match a.parse::<u64>() {
-            Ok(v) if (lo..=hi).contains(&v) => Ok(v),
-            _ => Err(format!(
-                "{name} must be a whole number from {lo} to {hi}, got {a:?}"
-            )),
-        },
-    }
-}
+mod common;
+use common::whole;
 
 fn main() {
     if let Err(e) = run() {
