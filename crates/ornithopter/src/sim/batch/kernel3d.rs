@@ -9,8 +9,9 @@
 //! nalgebra's quaternion normalisation, rotation matrix and Euler angles, libm's `atan2`,
 //! `asin`, `sin_cos` and `cos`, the model's own `Table3` look-up, and `rk4_step`'s
 //! combination, so it is bit for bit `Stepper<Vehicle3d>`. The fast paths are branch-free
-//! phases over the block (vector instructions) around a lane-by-lane look-up in the
-//! [`CellTable`]:
+//! phases over the block (vector instructions), with lane-by-lane work in the
+//! [`CellTable`] only for the lanes that change cells (all lanes on grids that are not
+//! evenly spaced):
 //! - the rotation matrix from the normalised quaternion (nalgebra's formula);
 //! - the angle of attack and the heading by [`atan2_poly`] at stage 1, and at stages 2
 //!   to 4 as turns from stage 1's (`vmath::turn_tangent`, one division and a short
