@@ -1,9 +1,10 @@
 //! Figures for the reproduced report: line plots, 3-D surfaces and heat maps.
 //!
 //! Every writer renders the same figure twice, as SVG (for the HTML report) and as PNG
-//! (for quick viewing), entirely in memory, and stages both in the command's output set
-//! (`crate::output`), so a drawing error surfaces before anything is written and an
-//! interrupted or failing run never leaves a half-drawn figure next to good ones.
+//! (for quick viewing), entirely in memory, and only then hands both files to the caller's
+//! sink (the command line stages them in its all-or-nothing output set), so a drawing
+//! error surfaces before anything is written and a failing run never leaves a half-drawn
+//! figure next to good ones.
 //!
 //! Legends sit in a column to the right of the plot area (the figure widens for it), so
 //! they never cover data; series with the same label and look share one entry. Models,
@@ -163,9 +164,7 @@ pub use style::family_look;
 pub use style::looks;
 pub use style::sentence_case;
 
-#[cfg(test)]
-#[cfg(test)]
-pub(crate) use legend::legend_labels;
+pub use legend::legend_labels;
 use legend::*;
 use line::*;
 
@@ -328,9 +327,9 @@ pub enum PlotError {
     /// Creating or renaming an output file failed.
     #[error("cannot write figure")]
     Io(#[from] std::io::Error),
-    /// Staging the figure's files in the command's output set failed.
-    #[error("{0:#}")]
-    Output(anyhow::Error),
+    /// The sink refused the figure's files (its message).
+    #[error("{0}")]
+    Output(String),
     /// The plotting library failed while drawing or encoding.
     #[error("drawing failed: {0}")]
     Draw(String),
@@ -348,9 +347,17 @@ impl<E: std::error::Error + Send + Sync> From<DrawingAreaErrorKind<E>> for PlotE
     }
 }
 
-/// Writes `{stem}.svg` and `{stem}.png` and returns the two paths (SVG first).
-pub fn write_line_plot(p: &LinePlot, stem: &Path) -> Result<Vec<PathBuf>, PlotError> {
-    write_figure(p, stem)
+/// Where a figure's two files go: called with each path and its bytes, after both are
+/// drawn; an `Err` is the sink's message.
+pub type Sink<'a> = dyn FnMut(&Path, &[u8]) -> Result<(), String> + 'a;
+
+/// Hands `{stem}.svg` and `{stem}.png` to `sink` and returns the two paths (SVG first).
+pub fn write_line_plot(
+    p: &LinePlot,
+    stem: &Path,
+    sink: &mut Sink,
+) -> Result<Vec<PathBuf>, PlotError> {
+    write_figure(p, stem, sink)
 }
 
 /// Line plots stacked vertically under one title, sharing nothing but the figure (each
@@ -404,19 +411,31 @@ impl Figure for PanelPlot {
     }
 }
 
-/// Writes `{stem}.svg` and `{stem}.png` and returns the two paths (SVG first).
-pub fn write_panel_plot(p: &PanelPlot, stem: &Path) -> Result<Vec<PathBuf>, PlotError> {
-    write_figure(p, stem)
+/// Hands `{stem}.svg` and `{stem}.png` to `sink` and returns the two paths (SVG first).
+pub fn write_panel_plot(
+    p: &PanelPlot,
+    stem: &Path,
+    sink: &mut Sink,
+) -> Result<Vec<PathBuf>, PlotError> {
+    write_figure(p, stem, sink)
 }
 
-/// Writes `{stem}.svg` and `{stem}.png` and returns the two paths (SVG first).
-pub fn write_surface_plot(p: &SurfacePlot, stem: &Path) -> Result<Vec<PathBuf>, PlotError> {
-    write_figure(p, stem)
+/// Hands `{stem}.svg` and `{stem}.png` to `sink` and returns the two paths (SVG first).
+pub fn write_surface_plot(
+    p: &SurfacePlot,
+    stem: &Path,
+    sink: &mut Sink,
+) -> Result<Vec<PathBuf>, PlotError> {
+    write_figure(p, stem, sink)
 }
 
-/// Writes `{stem}.svg` and `{stem}.png` and returns the two paths (SVG first).
-pub fn write_heatmap(p: &HeatmapPlot, stem: &Path) -> Result<Vec<PathBuf>, PlotError> {
-    write_figure(p, stem)
+/// Hands `{stem}.svg` and `{stem}.png` to `sink` and returns the two paths (SVG first).
+pub fn write_heatmap(
+    p: &HeatmapPlot,
+    stem: &Path,
+    sink: &mut Sink,
+) -> Result<Vec<PathBuf>, PlotError> {
+    write_figure(p, stem, sink)
 }
 
 // ---------------------------------------------------------------------------------------
@@ -437,7 +456,7 @@ fn ensure_font() -> Result<(), PlotError> {
         plotters::style::register_font(
             FONT,
             FontStyle::Normal,
-            include_bytes!("../../assets/DejaVuSans.ttf"),
+            include_bytes!("../assets/DejaVuSans.ttf"),
         )
         .is_ok()
     });
@@ -458,14 +477,16 @@ fn with_suffix(stem: &Path, ext: &str) -> PathBuf {
     PathBuf::from(s)
 }
 
-fn write_figure<F: Figure>(fig: &F, stem: &Path) -> Result<Vec<PathBuf>, PlotError> {
+fn write_figure<F: Figure>(
+    fig: &F,
+    stem: &Path,
+    sink: &mut Sink,
+) -> Result<Vec<PathBuf>, PlotError> {
     let svg_path = with_suffix(stem, "svg");
     let png_path = with_suffix(stem, "png");
     let (svg, png) = render_figure(fig)?;
-    // Staged in the command's output set: the pair appears with the command's other
-    // outputs at its end, or not at all.
-    crate::output::write(&svg_path, svg.as_bytes()).map_err(PlotError::Output)?;
-    crate::output::write(&png_path, &png).map_err(PlotError::Output)?;
+    sink(&svg_path, svg.as_bytes()).map_err(PlotError::Output)?;
+    sink(&png_path, &png).map_err(PlotError::Output)?;
     Ok(vec![svg_path, png_path])
 }
 

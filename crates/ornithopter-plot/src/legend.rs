@@ -57,9 +57,9 @@ pub(super) fn legend_entries(series: &[Series]) -> Vec<LegendEntry> {
     out
 }
 
-/// The legend's labels, in order: what a reader finds in the legend of these series.
-#[cfg(test)]
-pub(crate) fn legend_labels(series: &[Series]) -> Vec<String> {
+/// The legend's labels, in order: what a reader finds in the legend of these series
+/// (for callers' tests of their figures).
+pub fn legend_labels(series: &[Series]) -> Vec<String> {
     legend_entries(series)
         .into_iter()
         .map(|e| e.label)
