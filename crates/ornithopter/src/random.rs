@@ -1,7 +1,11 @@
 //! Random numbers shared by the labs and the Monte Carlo studies (foundation layer).
 //!
 //! Every study draws from a seeded generator it owns; this module only turns uniform
-//! draws into the distributions they need, the same way on every platform.
+//! draws into the distributions they need, the same way on every platform. It is the
+//! project's one normal sampler (labs, Monte Carlo launches, turbulence): written out
+//! here rather than taken from `rand_distr`, whose ziggurat tables and draw counts are
+//! free to change between its versions, because a seed must give the same flights and the
+//! same bundled data after a dependency update.
 
 use rand::Rng;
 

@@ -276,7 +276,12 @@ fn no_two_command_line_files_import_each_other() {
 fn no_source_file_has_more_than_1000_lines_before_its_tests() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
     let mut all = Vec::new();
-    for krate in ["ornithopter", "ornithopter-cli", "ornithopter-py"] {
+    for krate in [
+        "ornithopter",
+        "ornithopter-plot",
+        "ornithopter-cli",
+        "ornithopter-py",
+    ] {
         files(&root.join(krate).join("src"), &mut all);
     }
     assert!(all.len() > 100, "found only {} source files", all.len());

@@ -52,7 +52,6 @@
 
 use nalgebra::{Matrix2, Matrix4, Vector2};
 use rand::SeedableRng;
-use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
 /// Metres per foot (the standard's formulas are in feet).
@@ -384,7 +383,7 @@ impl TurbulenceSeries {
         let v = params.effective_speed_mps(airspeed_mps);
         let n = (duration_s / dt_s).ceil() as usize + 2;
         let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
-        let mut normal = || -> f64 { StandardNormal.sample(&mut rng) };
+        let mut normal = || -> f64 { crate::random::gaussian(&mut rng) };
         let filters: Vec<DiscreteFilter> = (0..3)
             .map(|i| {
                 DiscreteFilter::new(
