@@ -69,36 +69,37 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
     pb.set_prefix("reproduce");
     pb.enable_steady_tick(std::time::Duration::from_millis(250));
     let mut r = crate::report::sagittal::Report {
-        out: &staging,
-        figures: Vec::new(),
-        note: m.reconstructed.then(|| RECONSTRUCTED_NOTE.to_string()),
+        figures: crate::report::Figures::new(
+            &staging,
+            m.reconstructed.then_some(RECONSTRUCTED_NOTE),
+        ),
         pb,
     };
     let summary = crate::report::sagittal::sagittal(&m, &ff, &mut r)?;
     r.pb.inc(1);
     r.pb.set_message("the virtual lab, the pipeline and the validation (Figures L.1 to V.10)");
     let (lab_figures, validation) = crate::report::lab::chapter(&staging)?;
-    r.figures.extend(lab_figures);
+    r.figures.list.extend(lab_figures);
     r.pb.inc(1);
     let mut summary = summary;
     if !a.sagittal_only {
         r.pb.set_message("the yaw plane (Figures 4.1 to 4.5)");
         let (figs, yaw) = crate::commands::yaw::reproduce(&staging)?;
-        r.figures.extend(figs);
+        r.figures.list.extend(figs);
         summary["yaw"] = yaw;
         r.pb.inc(1);
     }
     if !a.sagittal_only {
         r.pb.set_message("the controller comparison (Figures C.1 to C.5)");
         let (figs, control) = crate::commands::control::reproduce(&m, &staging)?;
-        r.figures.extend(figs);
+        r.figures.list.extend(figs);
         summary["control"] = control;
         r.pb.inc(1);
     }
     if !a.sagittal_only {
         r.pb.set_message("the 3-D body (Figures 3D.1 to 3D.6)");
         let (figs, three_d) = crate::report::body3d::reproduce(&m, &staging)?;
-        r.figures.extend(figs);
+        r.figures.list.extend(figs);
         summary["three_d"] = three_d;
         r.pb.inc(1);
     }
@@ -115,12 +116,12 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
     if !a.sagittal_only {
         r.pb.set_message("the blade-element truth (Figures T.1 to T.8)");
         let (figs, truth) = crate::report::truth::reproduce(&staging)?;
-        r.figures.extend(figs);
+        r.figures.list.extend(figs);
         summary["blade_element_truth"] = truth;
         r.pb.inc(1);
     }
     r.pb.finish_and_clear();
-    let figure_ids: Vec<&str> = r.figures.iter().map(|f| f.id.as_str()).collect();
+    let figure_ids: Vec<&str> = r.figures.list.iter().map(|f| f.id.as_str()).collect();
     summary["figures"] = json!(figure_ids);
     summary["validation"] = validation;
     summary["model"]["path"] = json!(crate::report::model_label(&m));
@@ -130,14 +131,14 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
     )?;
     crate::output::write(
         &staging.join("index.html"),
-        crate::report::index_html(&m, &r.figures, &sections).as_bytes(),
+        crate::report::index_html(&m, &r.figures.list, &sections).as_bytes(),
     )?;
     let files = count_files(&staging);
     crate::output::commit()?;
     println!(
         "wrote {} figures (SVG + PNG), their CSV data{also}, summary.json, index.html and the \
          virtual lab's logs and models (lab/): {files} files in {}",
-        r.figures.len(),
+        r.figures.list.len(),
         a.out.display()
     );
     Ok(())

@@ -31,6 +31,7 @@ use crate::plot::Series;
 
 use crate::plot::Style;
 use crate::report::FigureEntry;
+use crate::report::Figures;
 
 use crate::commands::lab::{validation_json, validation_text, SYNTHETIC_NOTE};
 
@@ -61,60 +62,6 @@ fn model_look(name: &str) -> (String, Option<Look>) {
         ),
         "calibrated" => ("Simulation, calibrated".into(), Some(looks::CALIBRATED)),
         other => (format!("Simulation, {other}"), None),
-    }
-}
-
-struct Figures<'a> {
-    out: &'a Path,
-    list: Vec<FigureEntry>,
-}
-
-impl Figures<'_> {
-    fn csv(&self, name: &str, header: &str, rows: &[Vec<f64>]) -> Result<String> {
-        // No comment line: summary.json says the lab data are synthetic (docs/files.md).
-        let mut s = format!("{header}\n");
-        for r in rows {
-            let cells: Vec<String> = r
-                .iter()
-                .map(|v| {
-                    if v.is_finite() {
-                        format!("{}", (v * 1e9).round() / 1e9)
-                    } else {
-                        String::new()
-                    }
-                })
-                .collect();
-            s.push_str(&cells.join(","));
-            s.push('\n');
-        }
-        let p = self.out.join(name);
-        crate::output::write(&p, s.as_bytes())?;
-        Ok(name.into())
-    }
-
-    #[allow(clippy::too_many_arguments)]
-    fn line(
-        &mut self,
-        id: &str,
-        title: &str,
-        caption: &str,
-        x: &str,
-        y: &str,
-        s: Vec<Series>,
-        csv: &str,
-    ) -> Result<()> {
-        let f = crate::report::line_figure(
-            self.out,
-            SYNTHETIC_NOTE,
-            id,
-            title,
-            caption,
-            (x, y),
-            s,
-            csv,
-        )?;
-        self.list.push(f);
-        Ok(())
     }
 }
 
@@ -155,10 +102,9 @@ pub fn chapter(out: &Path) -> Result<(Vec<FigureEntry>, serde_json::Value)> {
         &ff,
         &ReportOptions::default(),
     )?;
-    let mut f = Figures {
-        out,
-        list: Vec::new(),
-    };
+    // No comment line in the tables: summary.json says the lab data are synthetic
+    // (docs/files.md).
+    let mut f = Figures::new(out, Some(SYNTHETIC_NOTE));
     raw_figures(&mut f, &wt, &b.free_flight)?;
     validation_figures(&mut f, &v, &ff)?;
     crate::output::write(&out.join("validation.txt"), validation_text(&v).as_bytes())?;

@@ -40,38 +40,14 @@ pub fn figure_stem(id: &str) -> String {
     }
 }
 
-/// Draws a one-panel line figure `fig{id}` (title "Figure {id}: {title}", footnote
-/// `note`, axis labels `(x, y)`) into `out` and returns its entry, with `csv` as its data.
-#[allow(clippy::too_many_arguments)]
-pub fn line_figure(
-    out: &std::path::Path,
-    note: &str,
-    id: &str,
-    title: &str,
-    caption: &str,
-    (x, y): (&str, &str),
-    series: Vec<crate::plot::Series>,
-    csv: &str,
-) -> anyhow::Result<FigureEntry> {
-    let p = crate::plot::LinePlot {
-        x_label: x.into(),
-        y_label: y.into(),
-        series,
-        ..crate::plot::LinePlot::default()
-    };
-    figure(out, note, id, (title, caption), vec![p], csv)
-}
-
 /// Draws Figure `id` (title "Figure {id}: {title}", footnote `note`) into `out`: one line
-/// plot, or several stacked as panels of one figure, and returns its entry with `csv`
-/// as its data.
-pub fn figure(
+/// plot, or several stacked as panels of one figure, and returns its entry (no data yet).
+fn draw(
     out: &std::path::Path,
-    note: &str,
+    note: Option<&str>,
     id: &str,
     (title, caption): (&str, &str),
     mut panels: Vec<crate::plot::LinePlot>,
-    csv: &str,
 ) -> anyhow::Result<FigureEntry> {
     use anyhow::Context as _;
     let stem = figure_stem(id);
@@ -80,13 +56,13 @@ pub fn figure(
     if panels.len() == 1 {
         let mut p = panels.remove(0);
         p.title = full_title;
-        p.note = Some(note.into());
+        p.note = note.map(str::to_string);
         crate::plot::write_line_plot(&p, &path)
     } else {
         let p = crate::plot::PanelPlot {
             title: full_title,
             panels,
-            note: Some(note.into()),
+            note: note.map(str::to_string),
         };
         crate::plot::write_panel_plot(&p, &path)
     }
@@ -96,8 +72,126 @@ pub fn figure(
         title: title.into(),
         caption: caption.into(),
         stem,
-        csv: vec![csv.into()],
+        csv: Vec::new(),
     })
+}
+
+/// The figures of one chapter as they are drawn into the report's folder: each figure's
+/// files staged in the output set, its entry kept for `index.html`, every figure with the
+/// chapter's footnote (the data set's label, `None` for a user's own measured model).
+pub struct Figures<'a> {
+    /// The report's folder.
+    pub out: &'a std::path::Path,
+    /// Footnote of every figure.
+    pub note: Option<String>,
+    /// The entries, in the order drawn.
+    pub list: Vec<FigureEntry>,
+}
+
+impl<'a> Figures<'a> {
+    /// No figures yet, into `out`, with footnote `note`.
+    pub fn new(out: &'a std::path::Path, note: Option<&str>) -> Self {
+        Figures {
+            out,
+            note: note.map(str::to_string),
+            list: Vec::new(),
+        }
+    }
+
+    /// Stages the table `name` (the header line, then one row per line, numbers rounded
+    /// to 1e-9, non-finite cells empty so pandas reads them as NaN) and returns its name.
+    pub fn csv(&self, name: &str, header: &str, rows: &[Vec<f64>]) -> anyhow::Result<String> {
+        let mut s = String::with_capacity(header.len() + 1 + rows.len() * 64);
+        s.push_str(header);
+        s.push('\n');
+        for r in rows {
+            for (i, v) in r.iter().enumerate() {
+                if i > 0 {
+                    s.push(',');
+                }
+                if v.is_finite() {
+                    s.push_str(&format!("{}", (v * 1e9).round() / 1e9));
+                }
+            }
+            s.push('\n');
+        }
+        crate::output::write(&self.out.join(name), s.as_bytes())?;
+        Ok(name.to_string())
+    }
+
+    /// Figure `id`: one line plot, or several stacked as panels, titled "Figure {id}:
+    /// {title}", with `csv` as its data.
+    pub fn panels(
+        &mut self,
+        id: &str,
+        (title, caption): (&str, &str),
+        panels: Vec<crate::plot::LinePlot>,
+        csv: Vec<String>,
+    ) -> anyhow::Result<()> {
+        let mut f = draw(self.out, self.note.as_deref(), id, (title, caption), panels)?;
+        f.csv = csv;
+        self.list.push(f);
+        Ok(())
+    }
+
+    /// Figure `id`: one line plot of `series` against axes `(x, y)`, with `csv` as its data.
+    #[allow(clippy::too_many_arguments)]
+    pub fn line(
+        &mut self,
+        id: &str,
+        title: &str,
+        caption: &str,
+        x: &str,
+        y: &str,
+        series: Vec<crate::plot::Series>,
+        csv: &str,
+    ) -> anyhow::Result<()> {
+        let p = crate::plot::LinePlot {
+            x_label: x.into(),
+            y_label: y.into(),
+            series,
+            ..crate::plot::LinePlot::default()
+        };
+        self.panels(id, (title, caption), vec![p], vec![csv.into()])
+    }
+
+    /// Figure `id`: the line plot `plot` as given (its title and note set here), with
+    /// `csv` as its data.
+    pub fn plot(
+        &mut self,
+        id: &str,
+        title: &str,
+        caption: &str,
+        plot: crate::plot::LinePlot,
+        csv: Vec<String>,
+    ) -> anyhow::Result<()> {
+        self.panels(id, (title, caption), vec![plot], csv)
+    }
+
+    /// Figure `id`: a 3-D surface, with `csv` as its data.
+    pub fn surface(
+        &mut self,
+        id: &str,
+        title: &str,
+        caption: &str,
+        mut plot: crate::plot::SurfacePlot,
+        csv: Vec<String>,
+    ) -> anyhow::Result<()> {
+        use anyhow::Context as _;
+        let stem = figure_stem(id);
+        plot.title = format!("Figure {id}: {title}");
+        plot.note = self.note.clone();
+        crate::plot::write_surface_plot(&plot, &self.out.join(&stem))
+            .with_context(|| format!("Figure {id}"))?;
+        self.list.push(FigureEntry {
+            id: id.into(),
+            title: title.into(),
+            caption: caption.into(),
+            stem,
+            csv,
+        });
+        Ok(())
+    }
 }
 
 /// How a report names its model file: the bundled one by its place in the source tree,

@@ -1,9 +1,6 @@
 //! The sagittal-plane chapters of the report (Chapters 2 and 3): trims, open-loop
 //! flights and sweeps against the free-flight reference, the model's surfaces.
 
-use std::fmt::Write as _;
-use std::path::Path;
-
 use anyhow::{Context, Result};
 use indicatif::ProgressBar;
 use ornithopter::analysis::trim::solve_trim;
@@ -24,87 +21,33 @@ use serde_json::json;
 
 use crate::plot::family_look;
 use crate::plot::looks;
-use crate::plot::write_line_plot;
-use crate::plot::write_surface_plot;
 use crate::plot::LinePlot;
 use crate::plot::Look;
 use crate::plot::Series;
 use crate::plot::Style;
 use crate::plot::SurfacePlot;
 use crate::plot::RECONSTRUCTED_NOTE;
-use crate::report::FigureEntry;
+use crate::report::Figures;
 use crate::shared::trim_json;
 
-/// Collects figures and writes their files.
+/// The sagittal chapters' figures and the bar that shows which step is running.
 pub struct Report<'a> {
-    pub out: &'a Path,
-    pub figures: Vec<FigureEntry>,
-    pub note: Option<String>,
+    /// The figures drawn so far (and where they go).
+    pub figures: Figures<'a>,
+    /// The progress bar of `reproduce`.
     pub pb: ProgressBar,
 }
 
-impl Report<'_> {
-    fn stem(id: &str) -> String {
-        crate::report::figure_stem(id)
+impl<'a> std::ops::Deref for Report<'a> {
+    type Target = Figures<'a>;
+    fn deref(&self) -> &Figures<'a> {
+        &self.figures
     }
+}
 
-    fn csv(&self, name: &str, header: &str, rows: &[Vec<f64>]) -> Result<String> {
-        let mut s = String::with_capacity(rows.len() * 64);
-        s.push_str(header);
-        s.push('\n');
-        for r in rows {
-            for (i, v) in r.iter().enumerate() {
-                if i > 0 {
-                    s.push(',');
-                }
-                let _ = write!(s, "{}", (v * 1e9).round() / 1e9);
-            }
-            s.push('\n');
-        }
-        crate::output::write(&self.out.join(name), s.as_bytes())?;
-        Ok(name.to_string())
-    }
-
-    fn line(
-        &mut self,
-        id: &str,
-        title: &str,
-        caption: &str,
-        mut plot: LinePlot,
-        csv: Vec<String>,
-    ) -> Result<()> {
-        let stem = Self::stem(id);
-        plot.title = format!("Figure {id}: {title}");
-        plot.note = self.note.clone();
-        write_line_plot(&plot, &self.out.join(&stem)).with_context(|| format!("Figure {id}"))?;
-        self.push(id, title, caption, stem, csv);
-        Ok(())
-    }
-
-    fn surface(
-        &mut self,
-        id: &str,
-        title: &str,
-        caption: &str,
-        mut plot: SurfacePlot,
-        csv: Vec<String>,
-    ) -> Result<()> {
-        let stem = Self::stem(id);
-        plot.title = format!("Figure {id}: {title}");
-        plot.note = self.note.clone();
-        write_surface_plot(&plot, &self.out.join(&stem)).with_context(|| format!("Figure {id}"))?;
-        self.push(id, title, caption, stem, csv);
-        Ok(())
-    }
-
-    fn push(&mut self, id: &str, title: &str, caption: &str, stem: String, csv: Vec<String>) {
-        self.figures.push(FigureEntry {
-            id: id.into(),
-            title: title.into(),
-            caption: caption.into(),
-            stem,
-            csv,
-        });
+impl std::ops::DerefMut for Report<'_> {
+    fn deref_mut(&mut self) -> &mut Self::Target {
+        &mut self.figures
     }
 }
 
@@ -327,9 +270,9 @@ fn chapter2(m: &LoadedModel, ff: &[FreeFlightPoint], r: &mut Report) -> Result<(
             .collect();
         let c = r.csv("flapping.csv", "duty_pct,thrust_n,lift_n,moment_nmm", &rows)?;
         let pts = |k: usize| rows.iter().map(|r| (r[0], r[k])).collect::<Vec<_>>();
-        r.line("2.5", "Flapping thrust and lift in still air", "Thrust (blue) and lift (orange) of the flapping wings in still air against duty cycle (report Figure 2.5).",
+        r.plot("2.5", "Flapping thrust and lift in still air", "Thrust (blue) and lift (orange) of the flapping wings in still air against duty cycle (report Figure 2.5).",
             plot("Duty cycle [%]", "Thrust and lift [N]", vec![series("Thrust", pts(1), Style::LineMarkers), series("Lift", pts(2), Style::LineMarkers)]), vec![c.clone()])?;
-        r.line("2.6", "Flapping pitch moment in still air", "Pitch moment of the flapping wings in still air against duty cycle (report Figure 2.6).",
+        r.plot("2.6", "Flapping pitch moment in still air", "Pitch moment of the flapping wings in still air against duty cycle (report Figure 2.6).",
             plot("Duty cycle [%]", "Pitch moment [N mm]", vec![series("", pts(3), Style::LineMarkers)]), vec![c])?;
     } else {
         eprintln!("note: the model is an effective table; Figures 2.2 to 2.6 and 2.12 to 2.16 need the raw tables and are skipped");
@@ -357,7 +300,7 @@ fn chapter2(m: &LoadedModel, ff: &[FreeFlightPoint], r: &mut Report) -> Result<(
         "Pitch [deg]",
         vec![Series::with_look("", pts(3), looks::FREE_FLIGHT)],
     );
-    r.line(
+    r.plot(
         "2.9",
         "Free-flight pitch",
         "Free-flight pitch angle against duty cycle (report Figure 2.9).",
@@ -369,7 +312,7 @@ fn chapter2(m: &LoadedModel, ff: &[FreeFlightPoint], r: &mut Report) -> Result<(
         "Angle of attack [deg]",
         vec![Series::with_look("", pts(2), looks::FREE_FLIGHT)],
     );
-    r.line(
+    r.plot(
         "2.10",
         "Free-flight angle of attack",
         "Free-flight angle of attack against duty cycle (report Figure 2.10).",
@@ -381,7 +324,7 @@ fn chapter2(m: &LoadedModel, ff: &[FreeFlightPoint], r: &mut Report) -> Result<(
         "Velocity [m/s]",
         vec![Series::with_look("", pts(1), looks::FREE_FLIGHT)],
     );
-    r.line(
+    r.plot(
         "2.11",
         "Free-flight velocity",
         "Free-flight velocity magnitude against duty cycle (report Figure 2.11).",
@@ -423,9 +366,9 @@ fn chapter2(m: &LoadedModel, ff: &[FreeFlightPoint], r: &mut Report) -> Result<(
             "airspeed_mps,original_moment_nmm,adjusted_moment_nmm",
             &rows,
         )?;
-        r.line("2.12", "Original pitch moment at 85 % duty, 53 deg", "Uncorrected total pitch moment (closed wings + flapping) at 85 % duty and 53 degrees angle of attack against wind speed: it falls as the speed rises (report Figure 2.12).",
+        r.plot("2.12", "Original pitch moment at 85 % duty, 53 deg", "Uncorrected total pitch moment (closed wings + flapping) at 85 % duty and 53 degrees angle of attack against wind speed: it falls as the speed rises (report Figure 2.12).",
             plot("Wind speed [m/s]", "Pitch moment [N mm]", vec![Series::with_look("", c0, sparse(looks::UNCORRECTED))]), vec![c.clone()])?;
-        r.line("2.13", "Adjusted pitch moment at 85 % duty, 53 deg", "Corrected pitch moment at the same point: the airspeed term makes it rise with speed, and the shift puts its zero at 1.3 m/s (report Figure 2.13).",
+        r.plot("2.13", "Adjusted pitch moment at 85 % duty, 53 deg", "Corrected pitch moment at the same point: the airspeed term makes it rise with speed, and the shift puts its zero at 1.3 m/s (report Figure 2.13).",
             plot("Wind speed [m/s]", "Pitch moment [N mm]", vec![Series::with_look("", c1, sparse(simulation_look(m).1))]), vec![c])?;
         let stages: [(&str, &str, &str, &AeroModel); 3] = [
             ("2.14", "Initial total pitch moment (85 % duty)", "Total pitch moment at 85 % duty before any correction (report Figure 2.14).", &initial),
@@ -503,9 +446,9 @@ fn chapter3_flights(flights: &[SweepFlight], r: &mut Report) -> Result<()> {
         legend_title: "Duty [%]".into(),
         ..plot(x, y, s)
     };
-    r.line("3.1", "Simulated paths", "Simulated paths in the sagittal plane for duty cycles 70 to 100 % from the report's initial condition (0.85 m/s level, 40 degrees pitch), open loop, no ground (report Figure 3.1).",
+    r.plot("3.1", "Simulated paths", "Simulated paths in the sagittal plane for duty cycles 70 to 100 % from the report's initial condition (0.85 m/s level, 40 degrees pitch), open loop, no ground (report Figure 3.1).",
         plot("x [m]", "z [m]", per(&|s| (s.state.x_m, s.state.z_m))), vec![c.clone()])?;
-    r.line(
+    r.plot(
         "3.2",
         "Simulated pitch angle",
         "Pitch angle against time for each duty cycle (report Figure 3.2).",
@@ -516,7 +459,7 @@ fn chapter3_flights(flights: &[SweepFlight], r: &mut Report) -> Result<()> {
         ),
         vec![c.clone()],
     )?;
-    r.line(
+    r.plot(
         "3.3",
         "Simulated velocity",
         "Velocity magnitude against time for each duty cycle (report Figure 3.3).",
@@ -527,7 +470,7 @@ fn chapter3_flights(flights: &[SweepFlight], r: &mut Report) -> Result<()> {
         ),
         vec![c.clone()],
     )?;
-    r.line(
+    r.plot(
         "3.4",
         "Simulated angle of attack",
         "Angle of attack against time for each duty cycle (report Figure 3.4).",
@@ -607,11 +550,11 @@ fn chapter3_steady(
             b.opts.seed
         )
     });
-    r.line("3.5", "Angle of attack: free flight and simulation", &format!("Steady-state angle of attack, free flight against simulation (mean of the last 3 s of each 15 s flight) (report Figure 3.5).{band_note}"),
+    r.plot("3.5", "Angle of attack: free flight and simulation", &format!("Steady-state angle of attack, free flight against simulation (mean of the last 3 s of each 15 s flight) (report Figure 3.5).{band_note}"),
         with_band(Quantity::Aoa, cmp("Angle of attack [deg]", ffp(|p| p.aoa_rad.to_degrees()), sim(2))), band_csv(&c))?;
-    r.line("3.6", "Velocity: free flight and simulation", &format!("Steady-state velocity magnitude, free flight against simulation: within 0.3 m/s up to 85 % duty, diverging above, where the simulated speed falls and the real one rises (report Figure 3.6).{band_note}"),
+    r.plot("3.6", "Velocity: free flight and simulation", &format!("Steady-state velocity magnitude, free flight against simulation: within 0.3 m/s up to 85 % duty, diverging above, where the simulated speed falls and the real one rises (report Figure 3.6).{band_note}"),
         with_band(Quantity::Airspeed, cmp("Velocity [m/s]", ffp(|p| p.airspeed_mps), sim(1))), band_csv(&c))?;
-    r.line(
+    r.plot(
         "3.7",
         "Pitch: free flight and simulation",
         &format!("Steady-state pitch angle, free flight against simulation (report Figure 3.7).{band_note}"),
@@ -655,11 +598,11 @@ fn chapter3_steady(
         &rows,
     )?;
     let col = |k: usize| rows.iter().map(|r| (r[0], r[k])).collect::<Vec<_>>();
-    r.line("3.8", "Horizontal force at equilibrium", "Net horizontal force from the look-up table at the free-flight equilibria (Vicon) and at the simulated ones (report Figure 3.8).",
+    r.plot("3.8", "Horizontal force at equilibrium", "Net horizontal force from the look-up table at the free-flight equilibria (Vicon) and at the simulated ones (report Figure 3.8).",
         cmp("Forward force [N]", col(1), col(4)), vec![c.clone()])?;
-    r.line("3.9", "Vertical force at equilibrium", "Net vertical force (aerodynamic force minus weight) at the free-flight and simulated equilibria (report Figure 3.9).",
+    r.plot("3.9", "Vertical force at equilibrium", "Net vertical force (aerodynamic force minus weight) at the free-flight and simulated equilibria (report Figure 3.9).",
         cmp("Vertical force [N]", col(2), col(5)), vec![c.clone()])?;
-    r.line("3.10", "Pitch moment at equilibrium", "Pitch moment at the free-flight and simulated equilibria: zero in simulation, clearly non-zero in free flight above 85 % (report Figure 3.10).",
+    r.plot("3.10", "Pitch moment at equilibrium", "Pitch moment at the free-flight and simulated equilibria: zero in simulation, clearly non-zero in free flight above 85 % (report Figure 3.10).",
         cmp("Pitch moment [N mm]", col(3), col(6)), vec![c])?;
     Ok(())
 }

@@ -34,6 +34,7 @@ use crate::plot::Look;
 use crate::plot::Series;
 use crate::plot::Style;
 use crate::report::FigureEntry;
+use crate::report::Figures;
 
 /// Footnote of every figure made from the blade-element truth.
 pub const TRUTH_NOTE: &str =
@@ -94,73 +95,26 @@ pub fn generate_bundle(out: &Path) -> Result<()> {
     Ok(())
 }
 
-struct Figs<'a> {
-    out: &'a Path,
-    list: Vec<FigureEntry>,
-}
-
-impl Figs<'_> {
-    /// A CSV (header first, units in the names) with its JSON sidecar.
-    fn csv(&self, name: &str, header: &[&str], rows: &[Vec<f64>], what: &str) -> Result<String> {
-        let mut s = header.join(",");
-        s.push('\n');
-        for r in rows {
-            let cells: Vec<String> = r
-                .iter()
-                .map(|v| {
-                    if v.is_finite() {
-                        format!("{}", (v * 1e9).round() / 1e9)
-                    } else {
-                        String::new()
-                    }
-                })
-                .collect();
-            s.push_str(&cells.join(","));
-            s.push('\n');
-        }
-        crate::output::write(&self.out.join(name), s.as_bytes())?;
-        let side = json!({
-            "synthetic": true,
-            "label": TRUTH_NOTE,
-            "content": what,
-            "generated_by": format!("ornithopter {} reproduce", env!("CARGO_PKG_VERSION")),
-        });
-        crate::output::write(
-            &self.out.join(format!("{name}.json")),
-            (serde_json::to_string_pretty(&side)? + "\n").as_bytes(),
-        )?;
-        Ok(name.into())
-    }
-
-    #[allow(clippy::too_many_arguments)]
-    fn line(
-        &mut self,
-        id: &str,
-        title: &str,
-        caption: &str,
-        x: &str,
-        y: &str,
-        s: Vec<Series>,
-        csv: &str,
-    ) -> Result<()> {
-        let f =
-            crate::report::line_figure(self.out, TRUTH_NOTE, id, title, caption, (x, y), s, csv)?;
-        self.list.push(f);
-        Ok(())
-    }
-
-    /// A figure of one or more panels (see [`crate::report::figure`]).
-    fn panels(
-        &mut self,
-        id: &str,
-        (title, caption): (&str, &str),
-        panels: Vec<LinePlot>,
-        csv: &str,
-    ) -> Result<()> {
-        let f = crate::report::figure(self.out, TRUTH_NOTE, id, (title, caption), panels, csv)?;
-        self.list.push(f);
-        Ok(())
-    }
+/// A table of a truth figure with its JSON sidecar saying it is synthetic.
+fn synthetic_csv(
+    f: &Figures,
+    name: &str,
+    header: &[&str],
+    rows: &[Vec<f64>],
+    what: &str,
+) -> Result<String> {
+    let name = f.csv(name, &header.join(","), rows)?;
+    let side = json!({
+        "synthetic": true,
+        "label": TRUTH_NOTE,
+        "content": what,
+        "generated_by": format!("ornithopter {} reproduce", env!("CARGO_PKG_VERSION")),
+    });
+    crate::output::write(
+        &f.out.join(format!("{name}.json")),
+        (serde_json::to_string_pretty(&side)? + "\n").as_bytes(),
+    )?;
+    Ok(name)
 }
 
 /// The style-table look of a table model, by its name in the comparison.
@@ -241,10 +195,7 @@ pub fn reproduce(out: &Path) -> Result<(Vec<FigureEntry>, serde_json::Value)> {
     let (csv, side) = comparison_csv(&c, lab.seed);
     crate::output::write(&out.join("truth_comparison.csv"), csv.as_bytes())?;
     crate::output::write(&out.join("truth_comparison.csv.json"), side.as_bytes())?;
-    let mut f = Figs {
-        out,
-        list: Vec::new(),
-    };
+    let mut f = Figures::new(out, Some(TRUTH_NOTE));
     steady_figures(&mut f, &c)?;
     let report_vehicle = Vehicle {
         body: BodyParams::h2bird(),
@@ -275,7 +226,7 @@ pub fn reproduce(out: &Path) -> Result<(Vec<FigureEntry>, serde_json::Value)> {
     Ok((f.list, summary))
 }
 
-fn steady_figures(f: &mut Figs, c: &TruthComparison) -> Result<()> {
+fn steady_figures(f: &mut Figures, c: &TruthComparison) -> Result<()> {
     let ms = models(c);
     let mut header: Vec<String> = [
         "duty_pct",
@@ -330,7 +281,8 @@ fn steady_figures(f: &mut Figs, c: &TruthComparison) -> Result<()> {
         })
         .collect();
     let h: Vec<&str> = header.iter().map(String::as_str).collect();
-    let csv = f.csv(
+    let csv = synthetic_csv(
+        f,
         "truth_steady.csv",
         &h,
         &rows,
@@ -396,7 +348,7 @@ fn steady_figures(f: &mut Figs, c: &TruthComparison) -> Result<()> {
         let mut p = panel("Duty cycle [%]", y, s);
         p.y_range = p.y_range_of(|s| !s.label.ends_with("(off scale)"));
         let cap = format!("{cap}{}", off_scale_note(mk, unit));
-        f.panels(id, (title, &cap), vec![p], &csv)?;
+        f.panels(id, (title, &cap), vec![p], vec![csv.clone()])?;
     }
     // The interaction's loads in looks of their own, apart from the report model's.
     let at_points = |k: usize| Look {
@@ -429,7 +381,7 @@ fn steady_figures(f: &mut Figs, c: &TruthComparison) -> Result<()> {
             panel("Duty cycle [%]", "Pitch moment [N mm]", moments),
             panel("Duty cycle [%]", "Force [N]", forces),
         ],
-        &csv,
+        vec![csv.clone()],
     )?;
     f.line(
         "T.5",
@@ -461,7 +413,7 @@ fn steady_figures(f: &mut Figs, c: &TruthComparison) -> Result<()> {
 }
 
 fn history_figure(
-    f: &mut Figs,
+    f: &mut Figures,
     lab: &TruthLab,
     table: &Vehicle,
     id: &str,
@@ -489,7 +441,8 @@ fn history_figure(
         })
         .collect();
     let name = format!("truth_history_d{duty}.csv");
-    let csv = f.csv(
+    let csv = synthetic_csv(
+        f,
         &name,
         &[
             "truth_time_s",
@@ -536,11 +489,11 @@ fn history_figure(
             pair("Speed [m/s]", pts(0, 1), pts(5, 6)),
             pair("Pitch [deg]", pts(0, 2), pts(5, 7)),
         ],
-        &csv,
+        vec![csv.clone()],
     )
 }
 
-fn thrust_figure(f: &mut Figs, lab: &TruthLab, c: &TruthComparison) -> Result<()> {
+fn thrust_figure(f: &mut Figures, lab: &TruthLab, c: &TruthComparison) -> Result<()> {
     let t = &lab.truth;
     let duties: Vec<f64> = lab.tunnel.flapping_duty_pct.clone();
     let ref_f = t.stroke.frequency_hz(duties[0]);
@@ -557,7 +510,8 @@ fn thrust_figure(f: &mut Figs, lab: &TruthLab, c: &TruthComparison) -> Result<()
             ]
         })
         .collect();
-    let csv = f.csv(
+    let csv = synthetic_csv(
+        f,
         "truth_thrust_frequency.csv",
         &["duty_pct", "frequency_hz", "truth_still_air_thrust_n", "square_law_thrust_n"],
         &rows,
