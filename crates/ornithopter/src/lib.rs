@@ -7,8 +7,9 @@
 //! The crate is built in layers. Each imports only from the layers below it (a test,
 //! `tests/layering.rs`, checks every import and that no two files import each other):
 //!
-//! 0. [`limits`], [`integrate`], [`random`]: the limits every input is checked against,
-//!    fixed-step RK4 and adaptive Dormand-Prince from Butcher tables, seeded sampling.
+//! 0. [`limits`], [`integrate`], [`random`], [`request`]: the limits every input is
+//!    checked against, fixed-step RK4 and adaptive Dormand-Prince from Butcher tables,
+//!    seeded sampling, and the refusal every request gives ([`request::RequestError`]).
 //! 1. [`formats`]: reading and writing bytes, with no physics: CSV tables whose columns
 //!    carry units, size-limited reads, the bundled data, atomic writes, provenance.
 //! 2. [`models`]: the physics, with no I/O: aerodynamic tables and the report's
@@ -68,6 +69,7 @@ pub mod limits;
 pub mod models;
 pub mod pipeline;
 pub mod random;
+pub mod request;
 pub mod sim;
 pub mod studies;
 

@@ -13,6 +13,7 @@ const LAYERS: &[(&str, usize)] = &[
     ("integrate", 0),
     ("G_MPS2", 0),
     ("random", 0),
+    ("request", 0),
     ("formats", 1),
     ("models", 2),
     ("analysis", 3),

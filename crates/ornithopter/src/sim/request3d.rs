@@ -45,46 +45,7 @@ use crate::sim::simulate3d::Sim3dConfig;
 use crate::sim::simulate3d::Sim3dOutcome;
 use crate::sim::SimError;
 
-/// A value of a request refused before any work. `field` is the request's field name
-/// (`duration_s`, `gusts[1]`); `message` follows it (`must be a positive number, got
-/// -5`) and names any other field in backticks (`` `duration_s` ``), so a front end
-/// can spell both its own way (`--duration-s`, `duration_s`).
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{field}: {message}")]
-pub struct RequestError {
-    /// The field the user got wrong.
-    pub field: String,
-    /// What is wrong with it, other fields in backticks.
-    pub message: String,
-}
-
-impl RequestError {
-    /// An error of `field`.
-    pub fn new(field: impl Into<String>, message: impl Into<String>) -> Self {
-        Self {
-            field: field.into(),
-            message: message.into(),
-        }
-    }
-
-    /// The message with every backticked field name spelt by `name` (the field
-    /// itself is not included).
-    pub fn render_message(&self, name: &dyn Fn(&str) -> String) -> String {
-        let mut out = String::with_capacity(self.message.len());
-        let mut parts = self.message.split('`');
-        if let Some(first) = parts.next() {
-            out.push_str(first);
-        }
-        for (k, p) in parts.enumerate() {
-            if k % 2 == 0 {
-                out.push_str(&name(p));
-            } else {
-                out.push_str(p);
-            }
-        }
-        out
-    }
-}
+pub use crate::request::RequestError;
 
 /// The range of duties a flight may hold on `aero`: its duty grid (within 0 to 100 %),
 /// or 0 to 100 % when the model extrapolates in duty.
@@ -225,43 +186,7 @@ pub struct Simulate3dFlight {
     step: Option<(f64, f64)>,
 }
 
-/// `field` must be finite and within `[lo, hi]` (`unit` for the message).
-pub(crate) fn within(
-    field: &str,
-    v: f64,
-    lo: f64,
-    hi: f64,
-    unit: &str,
-) -> Result<(), RequestError> {
-    if !(v.is_finite() && v >= lo && v <= hi) {
-        return Err(RequestError::new(
-            field,
-            format!("must be between {lo} and {hi} {unit}, got {}", fmt_value(v)),
-        ));
-    }
-    Ok(())
-}
-
-/// `field` must be finite and positive.
-pub(crate) fn positive(field: &str, v: f64) -> Result<(), RequestError> {
-    if !(v.is_finite() && v > 0.0) {
-        return Err(RequestError::new(
-            field,
-            format!("must be a positive number, got {}", fmt_value(v)),
-        ));
-    }
-    Ok(())
-}
-
-fn unused(field: &str, given: bool, needs: &str) -> Result<(), RequestError> {
-    if given {
-        return Err(RequestError::new(
-            field,
-            format!("does nothing without `{needs}`; remove it"),
-        ));
-    }
-    Ok(())
-}
+pub(crate) use crate::request::{positive, unused, within};
 
 fn speeds(field: &str, v: [f64; 3]) -> Result<(), RequestError> {
     for x in v {
