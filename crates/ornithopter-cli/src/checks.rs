@@ -4,7 +4,6 @@
 
 use anyhow::{bail, Result};
 use ornithopter::limits::fmt_value;
-use ornithopter::limits::human_count;
 use ornithopter::limits::MAX_POSITION_M;
 use ornithopter::limits::MAX_THREADS;
 use ornithopter::models::aero::OutOfGrid;
@@ -110,25 +109,6 @@ pub fn on_threads<T: Send>(n: usize, work: impl FnOnce() -> T + Send) -> Result<
 pub fn unused(flag: &str, given: bool, why: &str) -> Result<()> {
     if given {
         bail!("--{flag} does nothing {why}; remove it");
-    }
-    Ok(())
-}
-
-/// `uncertainty --samples`: 1 to [`ornithopter::limits::MAX_UNCERTAINTY_SAMPLES`], and the
-/// study's `total_steps` ((samples + the nominal) x `duties` x steps per flight) within
-/// [`ornithopter::limits::MAX_UNCERTAINTY_STEPS`].
-pub fn uncertainty_samples(samples: u64, duties: usize, total_steps: f64) -> Result<()> {
-    use ornithopter::limits::MAX_UNCERTAINTY_SAMPLES;
-    use ornithopter::limits::MAX_UNCERTAINTY_STEPS;
-    if samples == 0 || samples > MAX_UNCERTAINTY_SAMPLES {
-        bail!("--samples must be 1 to {MAX_UNCERTAINTY_SAMPLES} (docs/limits.md), got {samples}");
-    }
-    if total_steps > MAX_UNCERTAINTY_STEPS as f64 {
-        bail!(
-            "--samples {samples} (plus the nominal model) x {duties} duties is {} integration steps, above the limit of {} (docs/limits.md)",
-            human_count(total_steps),
-            human_count(MAX_UNCERTAINTY_STEPS as f64)
-        );
     }
     Ok(())
 }

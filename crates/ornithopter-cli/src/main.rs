@@ -34,8 +34,8 @@ use std::process::ExitCode;
 
 use cli::Command;
 use commands::{
-    batch, batch3d, control, data, import, lab, merge_shards, model, reproduce, simulate,
-    simulate3d, trim, trim3d, uncertainty, window3d, yaw,
+    batch, control, data, import, lab, merge_shards, model, reproduce, simulate, simulate3d, trim,
+    trim3d, uncertainty, window3d, yaw,
 };
 
 fn main() -> ExitCode {
@@ -87,7 +87,6 @@ fn run(cli: cli::Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Reproduce(a) => reproduce::run(a),
         Command::Simulate(a) => simulate::simulate(a),
-        Command::Batch(a) if a.body == batch::BodyArg::ThreeD => batch3d::run(a),
         Command::Batch(a) => batch::run(a),
         Command::Simulate3d(a) => simulate3d::simulate3d(a),
         Command::Trim(a) => trim::trim(a),

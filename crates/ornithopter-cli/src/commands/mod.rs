@@ -3,7 +3,6 @@
 //! in `crate::report`.
 
 pub mod batch;
-pub mod batch3d;
 pub mod control;
 pub mod data;
 pub mod import;

@@ -5,6 +5,7 @@ pub mod body3d;
 pub mod lab;
 pub mod sagittal;
 pub mod truth;
+pub mod uncertainty;
 pub mod viewer3d;
 
 /// One figure of the reproduced report.

@@ -202,7 +202,7 @@ pub fn sagittal(
         .map(|&d| solve_trim(&vehicle, d).ok())
         .collect();
     r.pb.set_message("sagittal: uncertainty bands (Figures 3.5 to 3.7)");
-    let bands = crate::commands::uncertainty::reproduce_bands(m, &duties, r.out)?;
+    let bands = crate::report::uncertainty::reproduce_bands(m, &duties, r.out)?;
     chapter3_steady(
         &vehicle,
         &flights,
@@ -546,7 +546,7 @@ fn chapter3_steady(
     flights: &[SweepFlight],
     ff: &[FreeFlightPoint],
     (sim_label, sim_look): (&str, Look),
-    bands: Option<&(crate::commands::uncertainty::ReproduceBands, String)>,
+    bands: Option<&(crate::report::uncertainty::ReproduceBands, String)>,
     r: &mut Report,
 ) -> Result<()> {
     let rows: Vec<Vec<f64>> = flights
@@ -585,7 +585,7 @@ fn chapter3_steady(
     };
     // The tables' uncertainty behind the curves (docs/uncertainty.md): the 5-95 % band
     // of the perturbed models and the free flights' spread as error bars.
-    use crate::commands::uncertainty::Quantity;
+    use crate::report::uncertainty::Quantity;
     let with_band = |q: Quantity, mut p: LinePlot| {
         if let Some((b, _)) = bands {
             let mut s = b.series(q, sim_look);

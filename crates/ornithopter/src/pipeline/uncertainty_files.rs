@@ -354,6 +354,27 @@ pub fn flight_spread(rows: &[FlightEquilibriumRow]) -> Vec<FlightSpread> {
         .collect()
 }
 
+/// The free flights' spread per duty, if the model names a per-flight table that
+/// exists (`None` for an effective table or a model without one).
+pub fn free_flight_spread(
+    m: &LoadedModel,
+) -> Result<Option<(PathBuf, Vec<FlightSpread>)>, DataError> {
+    if m.path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("csv"))
+    {
+        return Ok(None);
+    }
+    let (_, _, e) = side_file_paths(&m.path)?;
+    if crate::formats::io::bundled_file(&e).is_none() && !e.is_file() {
+        return Ok(None);
+    }
+    Ok(Some((
+        e.clone(),
+        flight_spread(&read_flight_equilibria(&e)?),
+    )))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

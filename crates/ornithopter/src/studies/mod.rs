@@ -13,5 +13,6 @@ pub mod truth_bundle;
 pub mod truth_compare;
 pub mod turn_radius;
 pub mod uncertainty;
+pub mod uncertainty_request;
 pub mod validate;
 pub mod window;

@@ -34,7 +34,10 @@ mod dispatch;
 mod driver;
 mod kernel;
 mod kernel3d;
+pub mod request;
+pub mod rows;
 mod sagittal;
+pub mod spec;
 pub mod vmath;
 pub mod yaw;
 
