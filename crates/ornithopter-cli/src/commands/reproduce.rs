@@ -83,7 +83,7 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
     let mut summary = summary;
     if !a.sagittal_only {
         r.pb.set_message("the yaw plane (Figures 4.1 to 4.5)");
-        let (figs, yaw) = crate::commands::yaw::reproduce(&staging)?;
+        let (figs, yaw) = crate::report::yaw::reproduce(&staging)?;
         r.figures.extend(figs);
         summary["yaw"] = yaw;
         r.pb.inc(1);

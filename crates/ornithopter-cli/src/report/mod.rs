@@ -6,6 +6,7 @@ pub mod lab;
 pub mod sagittal;
 pub mod truth;
 pub mod viewer3d;
+pub mod yaw;
 
 /// One figure of the reproduced report.
 #[derive(Debug, Clone)]

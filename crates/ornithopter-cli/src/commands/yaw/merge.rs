@@ -1,11 +1,14 @@
 //! `merge-shards` of the yaw-plane studies: the shards of `yaw reachable` and `yaw
 //! montecarlo` back into the unsharded command's files, after checking every row against
 //! the recorded settings and its own arithmetic and the scenario against what its file
-//! and overrides give (docs/distributed.md).
+//! and overrides give (docs/distributed.md). Rows are read by their column names
+//! (`ReachCell::read_row`, `CellResult::read_row`).
 
 use std::path::Path;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
+use ornithopter::studies::window::scenario::WindowScenario;
+use ornithopter::studies::window::yaw_plane::SuccessMapOptions;
 
 use super::*;
 
@@ -18,6 +21,18 @@ fn rederive(set: &ShardSet) -> Result<()> {
     Ok(())
 }
 
+/// The study's start cells, as many as the shards' rows.
+fn starts(set: &ShardSet, sim: &WindowSim, grid_m: f64) -> Result<Vec<(f64, f64)>> {
+    let starts = sim.start_cells(grid_m);
+    anyhow::ensure!(
+        starts.len() == set.rows.len(),
+        "the shards hold {} cells but their settings give {}",
+        set.rows.len(),
+        starts.len()
+    );
+    Ok(starts)
+}
+
 /// Merges the shards of `yaw reachable` into exactly the unsharded command's files.
 pub fn merge_reachable(set: &ShardSet, out: &Path) -> Result<()> {
     crate::output::require_ext(out, "csv", "--out")?;
@@ -25,35 +40,12 @@ pub fn merge_reachable(set: &ShardSet, out: &Path) -> Result<()> {
     let sim = WindowSim::new(&scenario)?;
     rederive(set)?;
     let grid: f64 = set.setting_as("grid_m")?;
-    let starts = sim.start_cells(grid);
-    anyhow::ensure!(
-        starts.len() == set.rows.len(),
-        "the shards hold {} cells but their settings give {}",
-        set.rows.len(),
-        starts.len()
-    );
+    let starts = starts(set, &sim, grid)?;
     let mut cells = Vec::with_capacity(starts.len());
     for (i, row) in set.rows.iter().enumerate() {
-        let f = row.fields();
-        let flag = |k: usize, name: &str| -> Result<bool> {
-            f[k].parse().map_err(|_| {
-                anyhow::anyhow!("{}: {name} `{}` is not true or false", row.origin, f[k])
-            })
-        };
-        let outcome = OUTCOME_REASONS
-            .iter()
-            .copied()
-            .find(|r| *r == f[4])
-            .with_context(|| format!("{}: unknown outcome `{}`", row.origin, f[4]))?;
-        let (x_m, y_m) = starts[i];
-        let c = ReachCell {
-            x_m,
-            y_m,
-            geometric_feasible: flag(2, "geometric_feasible")?,
-            closed_loop_success: flag(3, "closed_loop_success")?,
-            outcome,
-        };
-        set.check_row(i, &reach_row(&c))?;
+        let c = ReachCell::read_row(&row.text, starts[i])
+            .map_err(|m| anyhow::anyhow!("{}: {m}", row.origin))?;
+        set.check_row(i, &rows::line(&c))?;
         c.check(&sim)
             .map_err(|m| anyhow::anyhow!("{}: {m}", row.origin))?;
         cells.push(c);
@@ -74,40 +66,18 @@ pub fn merge_montecarlo(set: &ShardSet, out: &Path) -> Result<()> {
         trials: set.setting_as("trials")?,
         seed: set.setting_as("seed")?,
     };
-    let starts = sim.start_cells(opts.grid_m);
-    anyhow::ensure!(
-        starts.len() == set.rows.len(),
-        "the shards hold {} cells but their settings give {}",
-        set.rows.len(),
-        starts.len()
-    );
+    let starts = starts(set, &sim, opts.grid_m)?;
     let mut cells = Vec::with_capacity(starts.len());
     for (i, row) in set.rows.iter().enumerate() {
-        let f = row.fields();
-        let n = |k: usize, name: &str| crate::shard::int_field(row, &f, k, name);
-        let (trials, successes) = (n(2, "trials")?, n(3, "successes")?);
-        let (x_m, y_m) = starts[i];
-        let c = CellResult {
-            x_m,
-            y_m,
-            trials,
-            successes,
-            probability: successes as f64 / trials.max(1) as f64,
-            outcome_counts: [
-                successes,
-                n(5, "left_view")?,
-                n(6, "missed")?,
-                n(7, "wall")?,
-                n(8, "timeout")?,
-            ],
-        };
-        set.check_row(i, &mc_row(&c))?;
+        let c = CellResult::read_row(&row.text, starts[i])
+            .map_err(|m| anyhow::anyhow!("{}: {m}", row.origin))?;
+        set.check_row(i, &rows::line(&c))?;
         c.check_counts(opts.trials)
             .map_err(|m| anyhow::anyhow!("{}: {m}", row.origin))?;
         cells.push(c);
     }
     set.check_digests()?;
-    let files = write_montecarlo(&sim, &cells, &opts, out)?;
+    let files = figures::write_montecarlo(&sim, &cells, opts.grid_m, opts.trials, out)?;
     println!(
         "merged {} shards of `yaw montecarlo`: {} cells x {} trials: overall success {:.1} %",
         set.count,

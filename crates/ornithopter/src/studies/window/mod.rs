@@ -2,7 +2,8 @@
 //! room flies through a window, guided by a ground-station camera. Two studies share
 //! the scenario, the station's loop and the Monte Carlo driver:
 //! - [`yaw_plane`]: the report's model, the heading lag and Dubins car in the yaw plane
-//!   with altitude assumed matched;
+//!   with altitude assumed matched, asked for as the requests of [`yaw_request`] and
+//!   written as the rows of [`rows`];
 //! - [`with_altitude`]: the same loop flown by the 3-D body, which adds the height of the
 //!   opening as a failure mode (its parameters in [`with_altitude_params`], their
 //!   scenario keys in [`with_altitude_keys`], its many-flight drivers in
@@ -10,6 +11,7 @@
 
 pub mod episode;
 pub mod protocol_starts;
+pub mod rows;
 pub mod scenario;
 pub mod scenario_checks;
 pub mod scenario_file;
@@ -20,3 +22,4 @@ pub mod with_altitude_batch;
 pub mod with_altitude_keys;
 pub mod with_altitude_params;
 pub mod yaw_plane;
+pub mod yaw_request;

@@ -1,0 +1,314 @@
+//! The CSV rows of the yaw-plane studies: a flight's time history
+//! ([`TrajectoryPoint`]), a reachable-set cell ([`ReachCell`]) and a Monte Carlo cell
+//! ([`CellResult`]). Each row type knows its column names and its values, each value
+//! with the decimals its file writes, so one writer ([`line`], [`table`]) writes them
+//! all and one reader ([`read_named`]) reads a row back by its column names
+//! (`ReachCell::read_row`, `CellResult::read_row`).
+
+use serde::de::DeserializeOwned;
+
+use crate::studies::reachability::ReachCell;
+use crate::studies::window::yaw_plane::CellResult;
+use crate::studies::window::yaw_plane::TrajectoryPoint;
+use crate::studies::window::yaw_plane::OUTCOME_REASONS;
+
+/// One value of a row as a CSV writes it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Value {
+    /// A number with this many decimals.
+    Real(f64, usize),
+    /// A count.
+    Count(u64),
+    /// `true` or `false`.
+    Flag(bool),
+    /// A word, e.g. an outcome's reason.
+    Word(&'static str),
+}
+
+impl std::fmt::Display for Value {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match *self {
+            Value::Real(v, decimals) => write!(f, "{v:.decimals$}"),
+            Value::Count(n) => write!(f, "{n}"),
+            Value::Flag(b) => write!(f, "{b}"),
+            Value::Word(w) => f.write_str(w),
+        }
+    }
+}
+
+/// A row of a study's CSV: its column names and, in the same order, its values.
+pub trait Row {
+    /// Column names, each with its unit where it has one.
+    const COLUMNS: &'static [&'static str];
+    /// The row's values in the order of [`Row::COLUMNS`].
+    fn values(&self) -> Vec<Value>;
+}
+
+/// The header line of `R`'s CSV, without a line end.
+pub fn header<R: Row>() -> String {
+    R::COLUMNS.join(",")
+}
+
+/// One row as CSV, without a line end.
+pub fn line<R: Row>(row: &R) -> String {
+    let mut s = String::new();
+    for (k, v) in row.values().iter().enumerate() {
+        if k > 0 {
+            s.push(',');
+        }
+        s.push_str(&v.to_string());
+    }
+    s
+}
+
+/// A whole CSV: the header and every row, each line ending in a newline.
+pub fn table<'a, R: Row + 'a>(rows: impl IntoIterator<Item = &'a R>) -> String {
+    let mut s = header::<R>();
+    s.push('\n');
+    for r in rows {
+        s.push_str(&line(r));
+        s.push('\n');
+    }
+    s
+}
+
+/// Reads one CSV line of `R`'s columns into `T` by column name (serde), so a reader
+/// names the columns it needs and never counts positions. The error is the csv
+/// crate's, for a line that is not one record of exactly those columns.
+pub fn read_named<R: Row, T: DeserializeOwned>(text: &str) -> Result<T, String> {
+    let names = csv::StringRecord::from(R::COLUMNS.to_vec());
+    let mut rdr = csv::ReaderBuilder::new()
+        .has_headers(false)
+        .from_reader(text.as_bytes());
+    let mut rec = csv::StringRecord::new();
+    match rdr.read_record(&mut rec) {
+        Ok(true) if rec.len() == names.len() => {}
+        Ok(_) => {
+            return Err(format!(
+                "expected the {} fields {}",
+                names.len(),
+                header::<R>()
+            ))
+        }
+        Err(e) => return Err(e.to_string()),
+    }
+    rec.deserialize(Some(&names)).map_err(|e| e.to_string())
+}
+
+/// The columns of a reachable-set row read back (the position is the grid's).
+#[derive(serde::Deserialize)]
+struct ReachFields {
+    geometric_feasible: String,
+    closed_loop_success: String,
+    outcome: String,
+}
+
+/// The columns of a Monte Carlo row read back (the position is the grid's, the
+/// probability follows from the counts).
+#[derive(serde::Deserialize)]
+struct CellFields {
+    trials: String,
+    successes: String,
+    left_view: String,
+    missed: String,
+    wall: String,
+    timeout: String,
+}
+
+fn flag(v: &str, name: &str) -> Result<bool, String> {
+    v.parse()
+        .map_err(|_| format!("{name} `{v}` is not true or false"))
+}
+
+fn count(v: &str, name: &str) -> Result<u64, String> {
+    v.parse()
+        .map_err(|_| format!("{name} `{v}` is not a non-negative integer"))
+}
+
+impl ReachCell {
+    /// The cell at `(x_m, y_m)` from a row of its CSV (a shard's), read by column name;
+    /// the error names the column and its value.
+    pub fn read_row(text: &str, (x_m, y_m): (f64, f64)) -> Result<ReachCell, String> {
+        let f: ReachFields = read_named::<ReachCell, _>(text)?;
+        let outcome = OUTCOME_REASONS
+            .iter()
+            .copied()
+            .find(|r| *r == f.outcome)
+            .ok_or_else(|| format!("unknown outcome `{}`", f.outcome))?;
+        Ok(ReachCell {
+            x_m,
+            y_m,
+            geometric_feasible: flag(&f.geometric_feasible, "geometric_feasible")?,
+            closed_loop_success: flag(&f.closed_loop_success, "closed_loop_success")?,
+            outcome,
+        })
+    }
+}
+
+impl CellResult {
+    /// The cell at `(x_m, y_m)` from a row of its CSV (a shard's), read by column name,
+    /// its probability recomputed from its counts; the error names the column and its
+    /// value.
+    pub fn read_row(text: &str, (x_m, y_m): (f64, f64)) -> Result<CellResult, String> {
+        let f: CellFields = read_named::<CellResult, _>(text)?;
+        let (trials, successes) = (
+            count(&f.trials, "trials")?,
+            count(&f.successes, "successes")?,
+        );
+        Ok(CellResult {
+            x_m,
+            y_m,
+            trials,
+            successes,
+            probability: successes as f64 / trials.max(1) as f64,
+            outcome_counts: [
+                successes,
+                count(&f.left_view, "left_view")?,
+                count(&f.missed, "missed")?,
+                count(&f.wall, "wall")?,
+                count(&f.timeout, "timeout")?,
+            ],
+        })
+    }
+}
+
+impl Row for TrajectoryPoint {
+    const COLUMNS: &'static [&'static str] =
+        &["time_s", "x_m", "y_m", "heading_deg", "command_deg"];
+    fn values(&self) -> Vec<Value> {
+        vec![
+            Value::Real(self.time_s, 5),
+            Value::Real(self.x_m, 6),
+            Value::Real(self.y_m, 6),
+            Value::Real(self.heading_rad.to_degrees(), 4),
+            Value::Real(self.command_rad.to_degrees(), 4),
+        ]
+    }
+}
+
+impl Row for ReachCell {
+    const COLUMNS: &'static [&'static str] = &[
+        "x_m",
+        "y_m",
+        "geometric_feasible",
+        "closed_loop_success",
+        "outcome",
+    ];
+    fn values(&self) -> Vec<Value> {
+        vec![
+            Value::Real(self.x_m, 4),
+            Value::Real(self.y_m, 4),
+            Value::Flag(self.geometric_feasible),
+            Value::Flag(self.closed_loop_success),
+            Value::Word(self.outcome),
+        ]
+    }
+}
+
+impl Row for CellResult {
+    const COLUMNS: &'static [&'static str] = &[
+        "x_m",
+        "y_m",
+        "trials",
+        "successes",
+        "probability",
+        "left_view",
+        "missed",
+        "wall",
+        "timeout",
+    ];
+    fn values(&self) -> Vec<Value> {
+        let o = self.outcome_counts;
+        vec![
+            Value::Real(self.x_m, 4),
+            Value::Real(self.y_m, 4),
+            Value::Count(self.trials),
+            Value::Count(self.successes),
+            Value::Real(self.probability, 4),
+            Value::Count(o[1]),
+            Value::Count(o[2]),
+            Value::Count(o[3]),
+            Value::Count(o[4]),
+        ]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rows_write_their_columns_with_their_decimals() {
+        let c = ReachCell {
+            x_m: 0.1,
+            y_m: -0.25,
+            geometric_feasible: true,
+            closed_loop_success: false,
+            outcome: "wall",
+        };
+        assert_eq!(
+            table([&c]),
+            "x_m,y_m,geometric_feasible,closed_loop_success,outcome\n0.1000,-0.2500,true,false,wall\n"
+        );
+        let m = CellResult {
+            x_m: 0.0,
+            y_m: 0.8,
+            trials: 3,
+            successes: 2,
+            probability: 2.0 / 3.0,
+            outcome_counts: [2, 1, 0, 0, 0],
+        };
+        assert_eq!(line(&m), "0.0000,0.8000,3,2,0.6667,1,0,0,0");
+        let p = TrajectoryPoint {
+            time_s: 0.01,
+            x_m: 1.0,
+            y_m: 2.0,
+            heading_rad: std::f64::consts::FRAC_PI_2,
+            command_rad: 0.0,
+        };
+        assert_eq!(line(&p), "0.01000,1.000000,2.000000,90.0000,0.0000");
+    }
+
+    #[test]
+    fn a_row_is_read_back_by_its_column_names() {
+        #[derive(Debug, serde::Deserialize)]
+        struct Named {
+            outcome: String,
+            geometric_feasible: String,
+        }
+        let s: Named = read_named::<ReachCell, _>("0.1,0.2,true,false,wall").unwrap();
+        assert_eq!(
+            (s.outcome.as_str(), s.geometric_feasible.as_str()),
+            ("wall", "true")
+        );
+        let e = read_named::<ReachCell, Named>("0.1,0.2,true").unwrap_err();
+        assert!(e.contains("5 fields"), "{e}");
+    }
+
+    #[test]
+    fn cells_read_back_equal_the_cells_written() {
+        let c = ReachCell {
+            x_m: 0.1,
+            y_m: 0.2,
+            geometric_feasible: true,
+            closed_loop_success: false,
+            outcome: "missed",
+        };
+        assert_eq!(ReachCell::read_row(&line(&c), (0.1, 0.2)), Ok(c));
+        let e = ReachCell::read_row("0.1,0.2,yes,false,missed", (0.1, 0.2)).unwrap_err();
+        assert_eq!(e, "geometric_feasible `yes` is not true or false");
+        let e = ReachCell::read_row("0.1,0.2,true,false,crashed", (0.1, 0.2)).unwrap_err();
+        assert_eq!(e, "unknown outcome `crashed`");
+        let m = CellResult {
+            x_m: 0.0,
+            y_m: 0.8,
+            trials: 4,
+            successes: 1,
+            probability: 0.25,
+            outcome_counts: [1, 1, 1, 0, 1],
+        };
+        assert_eq!(CellResult::read_row(&line(&m), (0.0, 0.8)), Ok(m));
+        let e = CellResult::read_row("0,0.8,4,1,0.25,1,-1,0,1", (0.0, 0.8)).unwrap_err();
+        assert_eq!(e, "missed `-1` is not a non-negative integer");
+    }
+}
