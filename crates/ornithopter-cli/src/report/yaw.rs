@@ -3,7 +3,6 @@
 //! reachable`, `yaw montecarlo` and their shard merges), and Figures 4.1 to 4.5 as
 //! `reproduce` writes them.
 
-use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use anyhow::Result;
@@ -14,6 +13,8 @@ use ornithopter::analysis::sysid::SysIdRequest;
 use ornithopter::studies::reachability::ReachCell;
 use ornithopter::studies::window::protocol_starts::edge_protocol_starts;
 use ornithopter::studies::window::rows;
+use ornithopter::studies::window::rows::ProtocolPathRow;
+use ornithopter::studies::window::rows::ProtocolRow;
 use ornithopter::studies::window::scenario::WindowScenario;
 use ornithopter::studies::window::trials::protocol_trials;
 use ornithopter::studies::window::trials::without_index;
@@ -312,45 +313,36 @@ fn protocol_figure(
     out_dir: &Path,
 ) -> Result<(FigureEntry, f64)> {
     let stem = format!("fig{}", id.replace('.', "_"));
-    let mut csv = String::from(
-        "trial,launch_x_m,launch_y_m,launch_heading_deg,speed_mps,outcome,end_time_s\n",
-    );
-    let mut traj_csv = String::from("trial,time_s,x_m,y_m,heading_deg\n");
     let mut series = scene_overlay(sim);
     let mut trajectories = Vec::new();
-    for (i, t) in trials.iter().enumerate() {
-        let l = &t.launch;
-        let _ = writeln!(
-            csv,
-            "{i},{:.4},{:.4},{:.3},{:.4},{},{:.4}",
-            l.x_m,
-            l.y_m,
-            l.heading_rad.to_degrees(),
-            l.speed_mps,
-            t.outcome.reason(),
-            t.outcome.time_s()
-        );
+    let mut paths = Vec::new();
+    for (trial, t) in trials.iter().enumerate() {
         let mut rec = Vec::new();
         let mut rng = rand_pcg::Pcg64::seed_from_u64(t.noise_seed);
-        sim.fly(l, Some(&mut rng), Some(&mut rec));
-        for p in rec.iter().step_by(10) {
-            let _ = writeln!(
-                traj_csv,
-                "{i},{:.4},{:.4},{:.4},{:.3}",
-                p.time_s,
-                p.x_m,
-                p.y_m,
-                p.heading_rad.to_degrees()
-            );
-        }
+        sim.fly(&t.launch, Some(&mut rng), Some(&mut rec));
+        paths.extend(
+            rec.iter()
+                .step_by(10)
+                .map(|&point| ProtocolPathRow { trial, point }),
+        );
         let points = rec.iter().step_by(5).map(|p| (p.x_m, p.y_m)).collect();
         trajectories.push((t.outcome.is_success(), points));
     }
     let successes = trajectories.iter().filter(|(ok, _)| *ok).count();
     let rate = successes as f64 / trials.len().max(1) as f64;
     series.extend(outcome_series(trajectories));
-    write_text(&out_dir.join(format!("{stem}.csv")), &csv)?;
-    write_text(&out_dir.join(format!("{stem}_trajectories.csv")), &traj_csv)?;
+    let launches: Vec<ProtocolRow> = (0..)
+        .zip(trials)
+        .map(|(trial, flown)| ProtocolRow { trial, flown })
+        .collect();
+    write_text(
+        &out_dir.join(format!("{stem}.csv")),
+        &rows::table(&launches),
+    )?;
+    write_text(
+        &out_dir.join(format!("{stem}_trajectories.csv")),
+        &rows::table(&paths),
+    )?;
     let (xr, yr) = room_ranges(sim);
     plot::write_line_plot(
         &LinePlot {

@@ -1,6 +1,7 @@
 //! The CSV rows of the yaw-plane studies: a flight's time history
-//! ([`TrajectoryPoint`]), a reachable-set cell ([`ReachCell`]) and a Monte Carlo cell
-//! ([`CellResult`]). Each row type knows its column names and its values, each value
+//! ([`TrajectoryPoint`]), a reachable-set cell ([`ReachCell`]), a Monte Carlo cell
+//! ([`CellResult`]) and a hand-launch protocol's launch and path ([`ProtocolRow`],
+//! [`ProtocolPathRow`]). Each row type knows its column names and its values, each value
 //! with the decimals its file writes, so one writer ([`line`], [`table`]) writes them
 //! all and one reader ([`read_named`]) reads a row back by its column names
 //! (`ReachCell::read_row`, `CellResult::read_row`).
@@ -9,6 +10,7 @@ use serde::de::DeserializeOwned;
 
 use crate::studies::reachability::ReachCell;
 use crate::studies::window::yaw_plane::CellResult;
+use crate::studies::window::yaw_plane::ProtocolTrial2d;
 use crate::studies::window::yaw_plane::TrajectoryPoint;
 use crate::studies::window::yaw_plane::OUTCOME_REASONS;
 
@@ -229,6 +231,63 @@ impl Row for CellResult {
             Value::Count(o[2]),
             Value::Count(o[3]),
             Value::Count(o[4]),
+        ]
+    }
+}
+
+/// A launch of the hand-launch protocol (Figures 4.2 and 4.3) as its CSV row: the trial
+/// number, the launch flown and how it ended.
+#[derive(Debug, Clone, Copy)]
+pub struct ProtocolRow<'a> {
+    /// Trial number, from 0.
+    pub trial: usize,
+    /// The launch and its outcome.
+    pub flown: &'a ProtocolTrial2d,
+}
+
+impl Row for ProtocolRow<'_> {
+    const COLUMNS: &'static [&'static str] = &[
+        "trial",
+        "launch_x_m",
+        "launch_y_m",
+        "launch_heading_deg",
+        "speed_mps",
+        "outcome",
+        "end_time_s",
+    ];
+    fn values(&self) -> Vec<Value> {
+        let (l, o) = (&self.flown.launch, &self.flown.outcome);
+        vec![
+            Value::Count(self.trial as u64),
+            Value::Real(l.x_m, 4),
+            Value::Real(l.y_m, 4),
+            Value::Real(l.heading_rad.to_degrees(), 3),
+            Value::Real(l.speed_mps, 4),
+            Value::Word(o.reason()),
+            Value::Real(o.time_s(), 4),
+        ]
+    }
+}
+
+/// A sample of a protocol launch's path as its CSV row.
+#[derive(Debug, Clone, Copy)]
+pub struct ProtocolPathRow {
+    /// Trial number, from 0.
+    pub trial: usize,
+    /// The sample.
+    pub point: TrajectoryPoint,
+}
+
+impl Row for ProtocolPathRow {
+    const COLUMNS: &'static [&'static str] = &["trial", "time_s", "x_m", "y_m", "heading_deg"];
+    fn values(&self) -> Vec<Value> {
+        let p = &self.point;
+        vec![
+            Value::Count(self.trial as u64),
+            Value::Real(p.time_s, 4),
+            Value::Real(p.x_m, 4),
+            Value::Real(p.y_m, 4),
+            Value::Real(p.heading_rad.to_degrees(), 3),
         ]
     }
 }
