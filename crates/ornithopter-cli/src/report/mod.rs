@@ -7,6 +7,7 @@ pub mod sagittal;
 pub mod truth;
 pub mod uncertainty;
 pub mod viewer3d;
+pub mod yaw;
 
 /// One figure of the reproduced report.
 #[derive(Debug, Clone)]
