@@ -1,6 +1,7 @@
 //! Helpers every command uses: loading the `--model`, and printing a trim.
 
 use anyhow::{Context, Result};
+use ornithopter::analysis::envelope::TrimInFileUnits;
 use ornithopter::analysis::trim::TrimPoint;
 use ornithopter::pipeline::load_model;
 use ornithopter::pipeline::LoadedModel;
@@ -22,29 +23,8 @@ pub fn load(m: &ModelArg) -> Result<LoadedModel> {
 
 /// A trim point as JSON with file units.
 pub fn trim_json(t: &TrimPoint) -> serde_json::Value {
-    json!({
-        "duty_pct": t.duty_pct,
-        "airspeed_mps": t.airspeed_mps,
-        "aoa_deg": t.aoa_rad.to_degrees(),
-        "pitch_deg": t.pitch_rad.to_degrees(),
-        "flight_path_deg": t.flight_path_rad.to_degrees(),
-        "u_mps": t.u_mps,
-        "w_mps": t.w_mps,
-        "thrust_n": t.forces.thrust_n,
-        "lift_n": t.forces.lift_n,
-        "moment_nmm": t.forces.moment_nm * 1e3,
-        "residual": t.residual,
-        "passively_stable": t.passively_stable,
-        "eigenvalues": t.modes.iter().flat_map(|m| {
-            let mut v = vec![json!({"re_per_s": m.re_per_s, "im_radps": m.im_radps})];
-            if m.im_radps > 0.0 { v.push(json!({"re_per_s": m.re_per_s, "im_radps": -m.im_radps})); }
-            v
-        }).collect::<Vec<_>>(),
-        "modes": t.modes.iter().map(|m| json!({
-            "re_per_s": m.re_per_s, "im_radps": m.im_radps, "damping_ratio": m.damping_ratio, "period_s": m.period_s
-        })).collect::<Vec<_>>(),
-        "neutral_states": "x and z do not feed back: two zero eigenvalues, omitted",
-    })
+    // Through a `Value`, so the keys come out in its (alphabetical) order.
+    json!(TrimInFileUnits::from(t))
 }
 
 /// Prints the linear modes of a trim and whether it is passively stable.

@@ -90,7 +90,7 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
     }
     if !a.sagittal_only {
         r.pb.set_message("the controller comparison (Figures C.1 to C.5)");
-        let (figs, control) = crate::commands::control::reproduce(&m, &staging)?;
+        let (figs, control) = crate::report::control::reproduce(&m, &staging)?;
         r.figures.extend(figs);
         summary["control"] = control;
         r.pb.inc(1);

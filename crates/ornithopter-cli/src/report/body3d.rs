@@ -6,12 +6,17 @@ use std::path::Path;
 
 use anyhow::{Context, Result};
 use ornithopter::analysis::trim::solve_trim;
+use ornithopter::analysis::trim3d::EnvelopeRow;
+use ornithopter::analysis::trim3d::Trim3d;
+use ornithopter::analysis::trim3d::ELEVATOR_RANGE_RAD;
+use ornithopter::formats::csv_rows::csv_text;
 use ornithopter::models::body3d::Input3d;
 use ornithopter::models::body3d::State3d;
 use ornithopter::models::body3d::Vehicle3d;
 use ornithopter::models::sagittal::SagittalState;
 use ornithopter::models::wind::Gust;
 use ornithopter::models::wind::WindField;
+use ornithopter::models::yaw::DEFAULT_MIN_TURN_RADIUS_M;
 use ornithopter::models::Vehicle;
 use ornithopter::pipeline::LoadedModel;
 use ornithopter::sim::simulate3d::simulate3d;
@@ -20,6 +25,9 @@ use ornithopter::sim::simulate3d::Sim3dConfig;
 use ornithopter::studies::gust::gust_study;
 use ornithopter::studies::gust::GustRun;
 use ornithopter::studies::gust::GustSettings;
+use ornithopter::studies::turn_radius::ManeuverEnvelope;
+use ornithopter::studies::turn_radius::ManeuverEnvelopeRequest;
+use ornithopter::studies::turn_radius::MinRadiusAtSpeed;
 use serde_json::json;
 
 use crate::plot::looks;
@@ -28,7 +36,10 @@ use crate::plot::family_look;
 
 use crate::plot::write_panel_plot;
 
+use crate::plot::Line;
 use crate::plot::LinePlot;
+use crate::plot::Look;
+use crate::plot::Marker;
 
 use crate::plot::PanelPlot;
 
@@ -222,7 +233,8 @@ pub fn reproduce(m: &LoadedModel, out: &Path) -> Result<(Vec<FigureEntry>, serde
     }];
 
     let (v2, v3) = vehicles(m);
-    let (envelope_rows, at_speed, _) = crate::commands::trim3d::envelope_outputs(m, &v3, out)?;
+    let (envelope, _) = envelope_outputs(m, &v3, out)?;
+    let (envelope_rows, at_speed) = (&envelope.rows, &envelope.at_speed);
     let radius_at = |duty: f64| {
         envelope_rows
             .iter()
@@ -361,4 +373,173 @@ pub fn reproduce(m: &LoadedModel, out: &Path) -> Result<(Vec<FigureEntry>, serde
             },
         }),
     ))
+}
+
+/// A 3-D trim as JSON with file units.
+pub fn trim3d_json(t: &Trim3d) -> serde_json::Value {
+    // Through a `Value`, so the keys come out in its (alphabetical) order.
+    json!(t.in_file_units())
+}
+
+/// Figure 3D.2: the tightest level turn and the climb-rate range against duty.
+fn envelope_figure(
+    rows: &[EnvelopeRow],
+    at_speed: &[MinRadiusAtSpeed],
+    m: &LoadedModel,
+) -> PanelPlot {
+    let pts = |f: &dyn Fn(&EnvelopeRow) -> Option<f64>| -> Vec<(f64, f64)> {
+        rows.iter()
+            .filter_map(|r| f(r).map(|y| (r.duty_pct, y)))
+            .collect()
+    };
+    // The report's radius is drawn across the duty cycles swept, so the axis spans them.
+    let duties = (
+        rows.iter()
+            .map(|r| r.duty_pct)
+            .fold(f64::INFINITY, f64::min),
+        rows.iter()
+            .map(|r| r.duty_pct)
+            .fold(f64::NEG_INFINITY, f64::max),
+    );
+    let mut radius = vec![Series::with_look(
+        "Tightest steady level turn",
+        pts(&|r| r.tightest_turn.as_ref().and_then(|t| t.turn_radius_m)),
+        looks::FITTED,
+    )];
+    radius.push(Series::with_look(
+        "The report's r_min = 1.07 m (at 1.2 m/s)",
+        vec![
+            (duties.0, DEFAULT_MIN_TURN_RADIUS_M),
+            (duties.1, DEFAULT_MIN_TURN_RADIUS_M),
+        ],
+        looks::SET_POINT,
+    ));
+    radius.push(Series::with_look(
+        "Step rule v t_rise / (pi/2) at 1.2 m/s (3-D step)",
+        at_speed
+            .iter()
+            .map(|s| (s.duty_pct, s.step_rule.radius_m))
+            .collect(),
+        Look {
+            line: Line::None,
+            marker: Marker::HollowCircle,
+            marker_size: 7,
+            ..looks::REFERENCE
+        },
+    ));
+    radius.push(Series::with_look(
+        "Tightest level turn at the 1.2 m/s trim duty",
+        at_speed
+            .iter()
+            .filter_map(|s| {
+                s.tightest_turn
+                    .as_ref()
+                    .and_then(|t| t.turn_radius_m)
+                    .map(|r| (s.duty_pct, r))
+            })
+            .collect(),
+        Look {
+            line: Line::None,
+            marker: Marker::Diamond,
+            marker_size: 6,
+            ..looks::CALIBRATED
+        },
+    ));
+    let climb = vec![
+        Series::with_look(
+            "Highest climb rate, elevator within +-20 deg",
+            pts(&|r| Some(r.max_climb.climb_rate_mps)),
+            looks::LQR,
+        ),
+        Series::with_look(
+            "Elevator at trim (0 deg)",
+            pts(&|r| Some(r.straight.climb_rate_mps)),
+            looks::REFERENCE,
+        ),
+        Series::with_look(
+            "Lowest climb rate, elevator within +-20 deg",
+            pts(&|r| Some(r.min_climb.climb_rate_mps)),
+            looks::MPC,
+        ),
+    ];
+    PanelPlot {
+        title: "Figure 3D.2: Maneuver envelope of the 3-D body against duty cycle".into(),
+        panels: vec![
+            LinePlot {
+                x_label: "Duty cycle [%]".into(),
+                y_label: "Tightest turn radius [m]".into(),
+                series: radius,
+                ..LinePlot::default()
+            },
+            LinePlot {
+                x_label: "Duty cycle [%]".into(),
+                y_label: "Straight climb rate [m/s]".into(),
+                series: climb,
+                ..LinePlot::default()
+            },
+        ],
+        note: m
+            .reconstructed
+            .then(|| crate::plot::RECONSTRUCTED_NOTE.to_string()),
+    }
+}
+
+fn at_speed_json(s: &MinRadiusAtSpeed) -> serde_json::Value {
+    json!({
+        "duty_pct": s.duty_pct,
+        "step_rule": {
+            "airspeed_mps": s.step_rule.airspeed_mps,
+            "rise_time_10_90_s": s.step_rule.rise_time_s,
+            "radius_m": s.step_rule.radius_m,
+        },
+        "tightest_level_turn": s.tightest_turn.as_ref().map(trim3d_json),
+        "turn_bound": s.turn_bound.describe(),
+    })
+}
+
+/// Computes the maneuver envelope and stages its CSV, JSON and Figure 3D.2 in `out`
+/// (committed by the caller); returns the envelope and the JSON summary.
+pub fn envelope_outputs(
+    m: &LoadedModel,
+    v: &Vehicle3d,
+    out: &Path,
+) -> Result<(ManeuverEnvelope, serde_json::Value)> {
+    let request = ManeuverEnvelopeRequest::default();
+    let env = (request.check(v))
+        .map_err(|e| crate::commands::control::refusal(&e))?
+        .run(v)?;
+    let (rows, at_speed) = (&env.rows, &env.at_speed);
+    let summary = json!({
+        "model": m.name,
+        "reconstructed": m.reconstructed,
+        "model_source": m.source,
+        "lateral_parameters": v.lateral,
+        "heading_model": v.heading,
+        "settings": request.settings,
+        "elevator_range_deg": ELEVATOR_RANGE_RAD.to_degrees(),
+        "min_turn_radius": "tightest steady level turn (flight-path angle 0) at the duty, the elevator trimming it within +-20 deg; right turns (left turns mirror them)",
+        "climb_rate": "straight flight at the duty over the elevator range +-20 deg (where the trim stays inside the table's grid)",
+        "report_min_turn_radius_m": DEFAULT_MIN_TURN_RADIUS_M,
+        "min_turn_radius_at_1_2_mps": at_speed.iter().map(at_speed_json).collect::<Vec<_>>(),
+        "rows": rows.iter().map(|r| json!({
+            "duty_pct": r.duty_pct,
+            "straight": trim3d_json(&r.straight),
+            "tightest_level_turn": r.tightest_turn.as_ref().map(trim3d_json),
+            "turn_bound": r.turn_bound.describe(),
+            "max_climb": trim3d_json(&r.max_climb),
+            "min_climb": trim3d_json(&r.min_climb),
+            "elevator_scan_bounds": r.elevator_bounds,
+        })).collect::<Vec<_>>(),
+    });
+    write_panel_plot(
+        &envelope_figure(rows, at_speed, m),
+        &out.join(crate::report::figure_stem("3D.2")),
+    )
+    .context("Figure 3D.2")?;
+    crate::output::write(&out.join("envelope3d.csv"), csv_text(rows)?.as_bytes())?;
+    crate::output::write(
+        &out.join("envelope3d.json"),
+        serde_json::to_string_pretty(&summary)?.as_bytes(),
+    )?;
+    Ok((env, summary))
 }

@@ -2,6 +2,7 @@
 //! their data into the report's folder) and the `index.html` that shows them.
 
 pub mod body3d;
+pub mod control;
 pub mod lab;
 pub mod sagittal;
 pub mod truth;

@@ -14,6 +14,8 @@ use crate::analysis::linear::jacobians;
 use crate::analysis::trim::find_equilibria;
 use crate::analysis::trim::modes_of;
 use crate::analysis::trim::TrimPoint;
+use crate::analysis::trim3d::Eigenvalue;
+use crate::formats::csv_rows::CsvRow;
 use crate::models::aero::OutOfGrid;
 use crate::models::Vehicle;
 
@@ -314,6 +316,211 @@ fn trim_point(
     t.modes = modes_of(&a);
     t.passively_stable = t.modes.iter().all(|m| m.re_per_s < 0.0);
     t
+}
+
+/// A sagittal trim in the units of its files (degrees, N mm), as `trim`, `linearize`
+/// and the report write it. Its JSON objects list their keys in alphabetical order, as
+/// `serde_json::Value` does, when serialised through one.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TrimInFileUnits<'a> {
+    /// Duty cycle, percent.
+    pub duty_pct: f64,
+    /// Airspeed, m/s.
+    pub airspeed_mps: f64,
+    /// Angle of attack, degrees.
+    pub aoa_deg: f64,
+    /// Pitch, degrees.
+    pub pitch_deg: f64,
+    /// Flight-path angle, degrees.
+    pub flight_path_deg: f64,
+    /// Body velocity along x, m/s.
+    pub u_mps: f64,
+    /// Body velocity along z, m/s.
+    pub w_mps: f64,
+    /// Thrust, N.
+    pub thrust_n: f64,
+    /// Lift, N.
+    pub lift_n: f64,
+    /// Pitch moment, N mm.
+    pub moment_nmm: f64,
+    /// Largest residual of the trim equations.
+    pub residual: f64,
+    /// Every mode decays.
+    pub passively_stable: bool,
+    /// Every eigenvalue of the four states that feed back, a complex pair as both.
+    pub eigenvalues: Vec<Eigenvalue>,
+    /// The modes, one per complex pair.
+    pub modes: &'a [crate::analysis::trim::Mode],
+    /// What the eigenvalues leave out.
+    pub neutral_states: &'static str,
+}
+
+impl<'a> From<&'a TrimPoint> for TrimInFileUnits<'a> {
+    fn from(t: &'a TrimPoint) -> Self {
+        let eigenvalues = (t.modes.iter())
+            .flat_map(|m| {
+                let e = |im_radps| Eigenvalue {
+                    re_per_s: m.re_per_s,
+                    im_radps,
+                };
+                std::iter::once(e(m.im_radps)).chain((m.im_radps > 0.0).then(|| e(-m.im_radps)))
+            })
+            .collect();
+        Self {
+            duty_pct: t.duty_pct,
+            airspeed_mps: t.airspeed_mps,
+            aoa_deg: t.aoa_rad.to_degrees(),
+            pitch_deg: t.pitch_rad.to_degrees(),
+            flight_path_deg: t.flight_path_rad.to_degrees(),
+            u_mps: t.u_mps,
+            w_mps: t.w_mps,
+            thrust_n: t.forces.thrust_n,
+            lift_n: t.forces.lift_n,
+            moment_nmm: t.forces.moment_nm * 1e3,
+            residual: t.residual,
+            passively_stable: t.passively_stable,
+            eigenvalues,
+            modes: &t.modes,
+            neutral_states: "x and z do not feed back: two zero eigenvalues, omitted",
+        }
+    }
+}
+
+/// One line of the duty table of the trim envelope (`trim_envelope.csv`): an
+/// equilibrium of a duty, or a duty without one and the reason.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DutyRecord<'a> {
+    /// The duty's row.
+    pub row: &'a DutyRow,
+    /// The equilibrium of this line and its index in the row (`None`: the row has none).
+    pub equilibrium: Option<(usize, &'a TrimPoint)>,
+}
+
+impl DutyRow {
+    /// The lines of this duty in the duty table: one per equilibrium, or one saying
+    /// there is none.
+    pub fn records(&self) -> Vec<DutyRecord<'_>> {
+        if self.equilibria.is_empty() {
+            return vec![DutyRecord {
+                row: self,
+                equilibrium: None,
+            }];
+        }
+        (self.equilibria.iter().enumerate())
+            .map(|(i, t)| DutyRecord {
+                row: self,
+                equilibrium: Some((i, t)),
+            })
+            .collect()
+    }
+}
+
+impl CsvRow for DutyRecord<'_> {
+    const COLUMNS: &'static [&'static str] = &[
+        "duty_pct",
+        "status",
+        "equilibrium",
+        "airspeed_mps",
+        "aoa_deg",
+        "pitch_deg",
+        "flight_path_deg",
+        "passively_stable",
+        "out_of_grid",
+        "reason",
+    ];
+
+    fn values(&self) -> Vec<String> {
+        let r = self.row;
+        match self.equilibrium {
+            None => {
+                let mut v = vec![r.duty_pct.to_string(), "none".into()];
+                v.extend(std::iter::repeat_n(String::new(), 6));
+                v.push(r.outside_grid.to_string());
+                v.push(r.reason.clone().unwrap_or_default());
+                v
+            }
+            Some((i, t)) => vec![
+                r.duty_pct.to_string(),
+                "trimmed".into(),
+                i.to_string(),
+                format!("{:.6}", t.airspeed_mps),
+                format!("{:.4}", t.aoa_rad.to_degrees()),
+                format!("{:.4}", t.pitch_rad.to_degrees()),
+                format!("{:.4}", t.flight_path_rad.to_degrees()),
+                t.passively_stable.to_string(),
+                r.outside_grid.to_string(),
+                String::new(),
+            ],
+        }
+    }
+}
+
+/// One line of the flight-path table of the trim envelope (`trim_flight_path.csv`): a
+/// trim reaching a commanded flight-path angle, or the angle without one and the reason.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FlightPathRecord<'a> {
+    /// The commanded angle as asked for, degrees.
+    pub flight_path_deg: f64,
+    /// The trim of this line (`None`: the angle has none).
+    pub trim: Option<&'a TrimPoint>,
+    /// Why there is none, when there is none.
+    pub reason: Option<&'a str>,
+}
+
+impl ConditionRow {
+    /// The lines of this row in the flight-path table, its angle given in degrees as
+    /// asked for: one per trim, or one saying there is none.
+    pub fn records(&self, flight_path_deg: f64) -> Vec<FlightPathRecord<'_>> {
+        if self.trims.is_empty() {
+            return vec![FlightPathRecord {
+                flight_path_deg,
+                trim: None,
+                reason: self.reason.as_deref(),
+            }];
+        }
+        (self.trims.iter())
+            .map(|t| FlightPathRecord {
+                flight_path_deg,
+                trim: Some(t),
+                reason: None,
+            })
+            .collect()
+    }
+}
+
+impl CsvRow for FlightPathRecord<'_> {
+    const COLUMNS: &'static [&'static str] = &[
+        "flight_path_deg",
+        "status",
+        "duty_pct",
+        "airspeed_mps",
+        "aoa_deg",
+        "pitch_deg",
+        "passively_stable",
+        "reason",
+    ];
+
+    fn values(&self) -> Vec<String> {
+        let g = self.flight_path_deg.to_string();
+        match self.trim {
+            None => {
+                let mut v = vec![g, "none".into()];
+                v.extend(std::iter::repeat_n(String::new(), 5));
+                v.push(self.reason.unwrap_or_default().to_string());
+                v
+            }
+            Some(t) => vec![
+                g,
+                "trimmed".into(),
+                format!("{:.6}", t.duty_pct),
+                format!("{:.6}", t.airspeed_mps),
+                format!("{:.4}", t.aoa_rad.to_degrees()),
+                format!("{:.4}", t.pitch_rad.to_degrees()),
+                t.passively_stable.to_string(),
+                String::new(),
+            ],
+        }
+    }
 }
 
 #[cfg(test)]

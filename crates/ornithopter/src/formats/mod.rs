@@ -3,6 +3,7 @@
 //! binary, atomic writes, provenance digests, yaw step logs, and errors that name the
 //! file, line and column.
 
+pub mod csv_rows;
 pub mod csv_table;
 pub mod error;
 pub mod io;

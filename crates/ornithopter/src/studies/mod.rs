@@ -9,6 +9,7 @@ pub mod reachability;
 pub mod read_back;
 pub mod shard;
 pub mod sweep;
+pub mod trim_request;
 pub mod truth_bundle;
 pub mod truth_compare;
 pub mod turn_radius;

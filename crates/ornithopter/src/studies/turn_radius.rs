@@ -7,8 +7,11 @@ use serde::Serialize;
 use crate::analysis::envelope::duty_scan;
 use crate::analysis::envelope::trims_meeting;
 use crate::analysis::envelope::TrimCondition;
+use crate::analysis::trim3d::maneuver_envelope;
 use crate::analysis::trim3d::solve_trim3d;
 use crate::analysis::trim3d::tightest_turn;
+use crate::analysis::trim3d::EnvelopeRow;
+use crate::analysis::trim3d::EnvelopeSettings;
 use crate::analysis::trim3d::Trim3d;
 use crate::analysis::trim3d::Trim3dError;
 use crate::analysis::trim3d::Trim3dSpec;
@@ -17,7 +20,9 @@ use crate::models::body3d::Input3d;
 use crate::models::body3d::State3d;
 use crate::models::body3d::Vehicle3d;
 use crate::models::wind::WindField;
+use crate::models::yaw::DEFAULT_SPEED_MPS;
 use crate::models::Vehicle;
+use crate::sim::request3d::RequestError;
 use crate::sim::simulate3d::simulate3d;
 use crate::sim::simulate3d::Sim3dConfig;
 
@@ -131,6 +136,94 @@ pub fn min_radius_at_speed(
         .collect()
 }
 
+/// Duty step of the maneuver envelope between the grid's nodes, percent.
+pub const ENVELOPE_DUTY_STEP_PCT: f64 = 2.5;
+
+/// The maneuver envelope of the 3-D body as asked for (`ornithopter trim3d
+/// --envelope`): every node of the model's duty grid from 50 to 100 % and the duties
+/// between them in steps of [`ENVELOPE_DUTY_STEP_PCT`] (the tables interpolate linearly
+/// in duty), with the minimum turn radius at [`DEFAULT_SPEED_MPS`].
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ManeuverEnvelopeRequest {
+    /// The scan's settings.
+    pub settings: EnvelopeSettings,
+}
+
+/// A checked maneuver envelope: its duties.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ManeuverEnvelopeScan {
+    /// Duties, percent, increasing.
+    pub duties_pct: Vec<f64>,
+    /// The scan's settings.
+    pub settings: EnvelopeSettings,
+}
+
+/// The maneuver envelope and the minimum turn radius at the report's speed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ManeuverEnvelope {
+    /// One row per duty.
+    pub rows: Vec<EnvelopeRow>,
+    /// The minimum radius at each duty trimming at [`DEFAULT_SPEED_MPS`].
+    pub at_speed: Vec<MinRadiusAtSpeed>,
+}
+
+/// Which part of the maneuver envelope failed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ManeuverEnvelopeError {
+    /// The envelope over duty.
+    #[error("maneuver envelope")]
+    Envelope(#[source] Trim3dError),
+    /// The minimum radius at the report's speed.
+    #[error("minimum turn radius at {DEFAULT_SPEED_MPS} m/s")]
+    AtSpeed(#[source] Trim3dError),
+}
+
+impl ManeuverEnvelopeRequest {
+    /// The duties of `v`'s grid the envelope covers; refused (for the model as a whole,
+    /// so the error's field is empty) when the grid has no node from 50 to 100 %.
+    pub fn check(&self, v: &Vehicle3d) -> Result<ManeuverEnvelopeScan, RequestError> {
+        let ax = &v.aero.table().axes()[0];
+        let (lo, hi) = (ax.min().max(50.0), ax.max().min(100.0));
+        let mut duties: Vec<f64> = (ax.nodes().iter().copied())
+            .filter(|d| (lo..=hi).contains(d))
+            .collect();
+        if hi >= lo {
+            let n = ((hi - lo) / ENVELOPE_DUTY_STEP_PCT).floor() as usize;
+            duties.extend((0..=n).map(|i| lo + i as f64 * ENVELOPE_DUTY_STEP_PCT));
+            duties.push(hi);
+        }
+        duties.sort_by(f64::total_cmp);
+        duties.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
+        if duties.is_empty() {
+            return Err(RequestError::new(
+                "",
+                format!(
+                    "the model's duty grid ({} to {} %) has no node from 50 to 100 %",
+                    ax.min(),
+                    ax.max()
+                ),
+            ));
+        }
+        Ok(ManeuverEnvelopeScan {
+            duties_pct: duties,
+            settings: self.settings,
+        })
+    }
+}
+
+impl ManeuverEnvelopeScan {
+    /// Trims every duty's straight flight, tightest level turn and climb range, then the
+    /// minimum radius at the report's speed.
+    pub fn run(&self, v: &Vehicle3d) -> Result<ManeuverEnvelope, ManeuverEnvelopeError> {
+        let rows = maneuver_envelope(v, &self.duties_pct, &self.settings)
+            .map_err(ManeuverEnvelopeError::Envelope)?;
+        let at_speed =
+            min_radius_at_speed(v, DEFAULT_SPEED_MPS, self.settings.turn_rate_step_radps)
+                .map_err(ManeuverEnvelopeError::AtSpeed)?;
+        Ok(ManeuverEnvelope { rows, at_speed })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -151,5 +244,20 @@ mod tests {
         );
         let expect = s.airspeed_mps * s.rise_time_s / std::f64::consts::FRAC_PI_2;
         assert!((s.radius_m - expect).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_envelope_covers_the_grid_from_50_to_100_pct() {
+        let path =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/h2bird/model.toml");
+        let m = crate::pipeline::load_model(&path).unwrap();
+        let v = Vehicle3d::with_default_lateral(m.body, m.aero);
+        let scan = ManeuverEnvelopeRequest::default().check(&v).unwrap();
+        assert_eq!(scan.duties_pct.first(), Some(&50.0));
+        assert_eq!(scan.duties_pct.last(), Some(&100.0));
+        assert!(scan
+            .duties_pct
+            .windows(2)
+            .all(|w| w[1] - w[0] <= ENVELOPE_DUTY_STEP_PCT));
     }
 }

@@ -23,6 +23,7 @@ use crate::analysis::trim3d::spec::Trim3dSpec;
 use crate::analysis::trim3d::spec::Turn;
 use crate::analysis::trim3d::spec::ELEVATOR_RANGE_RAD;
 use crate::analysis::trim3d::spec::MAX_TURN_RATE_RADPS;
+use crate::formats::csv_rows::CsvRow;
 use crate::models::body3d::Vehicle3d;
 
 /// What ends the scan towards tighter turns.
@@ -86,6 +87,64 @@ pub struct EnvelopeRow {
     pub elevator_covered_rad: (f64, f64),
     /// What ends the elevator scan below and above (`None`: the range's end).
     pub elevator_bounds: [Option<String>; 2],
+}
+
+impl CsvRow for EnvelopeRow {
+    const COLUMNS: &'static [&'static str] = &[
+        "duty_pct",
+        "min_turn_radius_m",
+        "turn_rate_at_min_radius_dps",
+        "bank_at_min_radius_deg",
+        "airspeed_at_min_radius_mps",
+        "aoa_at_min_radius_deg",
+        "sideslip_at_min_radius_deg",
+        "elevator_at_min_radius_deg",
+        "tail_moment_at_min_radius_nmm",
+        "turn_stable",
+        "turn_bound",
+        "straight_airspeed_mps",
+        "straight_aoa_deg",
+        "straight_flight_path_deg",
+        "straight_climb_rate_mps",
+        "straight_stable",
+        "max_climb_rate_mps",
+        "elevator_at_max_climb_deg",
+        "min_climb_rate_mps",
+        "elevator_at_min_climb_deg",
+        "elevator_scan_low_deg",
+        "elevator_scan_high_deg",
+    ];
+
+    /// The tightest turn's quantities are empty where the duty has no turn trim.
+    fn values(&self) -> Vec<String> {
+        let t = self.tightest_turn.as_ref();
+        let turn = |f: fn(&Trim3d) -> f64| t.map_or(String::new(), |t| format!("{:.6}", f(t)));
+        let (s, hi, lo) = (&self.straight, &self.max_climb, &self.min_climb);
+        vec![
+            self.duty_pct.to_string(),
+            (t.and_then(|t| t.turn_radius_m)).map_or(String::new(), |r| format!("{r:.6}")),
+            turn(|t| t.turn_rate_radps.to_degrees()),
+            turn(|t| t.roll_rad.to_degrees()),
+            turn(|t| t.airspeed_mps),
+            turn(|t| t.aoa_rad.to_degrees()),
+            turn(|t| t.sideslip_rad.to_degrees()),
+            turn(|t| t.elevator_rad.to_degrees()),
+            turn(|t| t.tail_moment_nm * 1e3),
+            t.map_or(String::new(), |t| t.stable.to_string()),
+            self.turn_bound.describe(),
+            format!("{:.6}", s.airspeed_mps),
+            format!("{:.6}", s.aoa_rad.to_degrees()),
+            format!("{:.6}", s.flight_path_rad.to_degrees()),
+            format!("{:.6}", s.climb_rate_mps),
+            s.stable.to_string(),
+            format!("{:.6}", hi.climb_rate_mps),
+            format!("{:.4}", hi.elevator_rad.to_degrees()),
+            format!("{:.6}", lo.climb_rate_mps),
+            format!("{:.4}", lo.elevator_rad.to_degrees()),
+            format!("{:.4}", self.elevator_covered_rad.0.to_degrees()),
+            format!("{:.4}", self.elevator_covered_rad.1.to_degrees()),
+        ]
+    }
 }
 
 /// Settings of the envelope scan.

@@ -53,8 +53,8 @@ pub use maneuver::{
 };
 pub use solve::{grid_axes, solve_trim3d};
 pub use spec::{
-    Matrix12, Trim3d, Trim3dError, Trim3dSpec, Turn, ELEVATOR_RANGE_RAD, MAX_TURN_RATE_RADPS,
-    MIN_TURN_RADIUS_M, STATE_NAMES_3D,
+    Eigenvalue, Matrix12, Trim3d, Trim3dError, Trim3dInFileUnits, Trim3dSpec, Turn,
+    ELEVATOR_RANGE_RAD, MAX_TURN_RATE_RADPS, MIN_TURN_RADIUS_M, STATE_NAMES_3D,
 };
 
 #[cfg(test)]

@@ -260,6 +260,92 @@ pub struct Trim3d {
     pub stable: bool,
 }
 
+/// An eigenvalue, `re` 1/s and `im` rad/s.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Eigenvalue {
+    /// Real part, 1/s.
+    pub re_per_s: f64,
+    /// Imaginary part, rad/s.
+    pub im_radps: f64,
+}
+
+/// A 3-D trim in the units of its files (degrees, degrees/s, N mm), as `trim3d` and the
+/// maneuver envelope write it. Its JSON objects list their keys in alphabetical order,
+/// as `serde_json::Value` does, when serialised through one.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Trim3dInFileUnits<'a> {
+    /// Wing duty cycle, percent.
+    pub duty_pct: f64,
+    /// Elevator from its trim setting, degrees.
+    pub elevator_deg: f64,
+    /// Airspeed, m/s.
+    pub airspeed_mps: f64,
+    /// Angle of attack, degrees.
+    pub aoa_deg: f64,
+    /// Sideslip, degrees.
+    pub sideslip_deg: f64,
+    /// Roll (bank), degrees.
+    pub roll_deg: f64,
+    /// Pitch, degrees.
+    pub pitch_deg: f64,
+    /// Flight-path angle, degrees.
+    pub flight_path_deg: f64,
+    /// Climb rate, m/s.
+    pub climb_rate_mps: f64,
+    /// Heading rate, degrees/s.
+    pub turn_rate_dps: f64,
+    /// Ground-track radius, m; `None` in straight flight.
+    pub turn_radius_m: Option<f64>,
+    /// Tail-propeller yaw moment, N mm.
+    pub tail_moment_nmm: f64,
+    /// Body velocity (u, v, w), m/s.
+    pub velocity_body_mps: [f64; 3],
+    /// Body rates (p, q, r), degrees/s.
+    pub rates_body_dps: [f64; 3],
+    /// Largest normalised residual of the trim equations.
+    pub residual: f64,
+    /// Newton iterations of the final solve.
+    pub newton_iterations: usize,
+    /// All modes decay.
+    pub stable: bool,
+    /// Every eigenvalue of the nine states that feed back.
+    pub eigenvalues: Vec<Eigenvalue>,
+    /// The modes, least stable first.
+    pub modes: &'a [Mode],
+    /// What the eigenvalues leave out.
+    pub neutral_states: &'static str,
+}
+
+impl Trim3d {
+    /// This trim in the units of its files.
+    pub fn in_file_units(&self) -> Trim3dInFileUnits<'_> {
+        Trim3dInFileUnits {
+            duty_pct: self.duty_pct,
+            elevator_deg: self.elevator_rad.to_degrees(),
+            airspeed_mps: self.airspeed_mps,
+            aoa_deg: self.aoa_rad.to_degrees(),
+            sideslip_deg: self.sideslip_rad.to_degrees(),
+            roll_deg: self.roll_rad.to_degrees(),
+            pitch_deg: self.pitch_rad.to_degrees(),
+            flight_path_deg: self.flight_path_rad.to_degrees(),
+            climb_rate_mps: self.climb_rate_mps,
+            turn_rate_dps: self.turn_rate_radps.to_degrees(),
+            turn_radius_m: self.turn_radius_m,
+            tail_moment_nmm: self.tail_moment_nm * 1e3,
+            velocity_body_mps: self.velocity_body_mps,
+            rates_body_dps: self.rates_body_radps.map(f64::to_degrees),
+            residual: self.residual,
+            newton_iterations: self.iterations,
+            stable: self.stable,
+            eigenvalues: (self.eigenvalues.iter())
+                .map(|&(re_per_s, im_radps)| Eigenvalue { re_per_s, im_radps })
+                .collect(),
+            modes: &self.modes,
+            neutral_states: "x, y, z do not feed back: three zero eigenvalues, omitted",
+        }
+    }
+}
+
 impl Trim3d {
     /// The trim as a 3-D state at the origin with heading 0.
     pub fn state(&self) -> State3d {
