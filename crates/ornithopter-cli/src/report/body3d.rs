@@ -484,19 +484,6 @@ fn envelope_figure(
     }
 }
 
-fn at_speed_json(s: &MinRadiusAtSpeed) -> serde_json::Value {
-    json!({
-        "duty_pct": s.duty_pct,
-        "step_rule": {
-            "airspeed_mps": s.step_rule.airspeed_mps,
-            "rise_time_10_90_s": s.step_rule.rise_time_s,
-            "radius_m": s.step_rule.radius_m,
-        },
-        "tightest_level_turn": s.tightest_turn.as_ref().map(trim3d_json),
-        "turn_bound": s.turn_bound.describe(),
-    })
-}
-
 /// Computes the maneuver envelope and stages its CSV, JSON and Figure 3D.2 in `out`
 /// (committed by the caller); returns the envelope and the JSON summary.
 pub fn envelope_outputs(
@@ -520,16 +507,8 @@ pub fn envelope_outputs(
         "min_turn_radius": "tightest steady level turn (flight-path angle 0) at the duty, the elevator trimming it within +-20 deg; right turns (left turns mirror them)",
         "climb_rate": "straight flight at the duty over the elevator range +-20 deg (where the trim stays inside the table's grid)",
         "report_min_turn_radius_m": DEFAULT_MIN_TURN_RADIUS_M,
-        "min_turn_radius_at_1_2_mps": at_speed.iter().map(at_speed_json).collect::<Vec<_>>(),
-        "rows": rows.iter().map(|r| json!({
-            "duty_pct": r.duty_pct,
-            "straight": trim3d_json(&r.straight),
-            "tightest_level_turn": r.tightest_turn.as_ref().map(trim3d_json),
-            "turn_bound": r.turn_bound.describe(),
-            "max_climb": trim3d_json(&r.max_climb),
-            "min_climb": trim3d_json(&r.min_climb),
-            "elevator_scan_bounds": r.elevator_bounds,
-        })).collect::<Vec<_>>(),
+        "min_turn_radius_at_1_2_mps": at_speed.iter().map(MinRadiusAtSpeed::in_file_units).collect::<Vec<_>>(),
+        "rows": rows.iter().map(EnvelopeRow::in_file_units).collect::<Vec<_>>(),
     });
     write_panel_plot(
         &envelope_figure(rows, at_speed, m),

@@ -14,6 +14,7 @@ use crate::analysis::trim3d::EnvelopeRow;
 use crate::analysis::trim3d::EnvelopeSettings;
 use crate::analysis::trim3d::Trim3d;
 use crate::analysis::trim3d::Trim3dError;
+use crate::analysis::trim3d::Trim3dInFileUnits;
 use crate::analysis::trim3d::Trim3dSpec;
 use crate::analysis::trim3d::TurnBound;
 use crate::models::body3d::Input3d;
@@ -98,6 +99,48 @@ pub struct MinRadiusAtSpeed {
     pub tightest_turn: Option<Trim3d>,
     /// What bounds it.
     pub turn_bound: TurnBound,
+}
+
+/// The step rule in the units of its files, the rise named for its percentages.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct StepRuleInFileUnits {
+    /// Airspeed of the trim, m/s.
+    pub airspeed_mps: f64,
+    /// 10-90 % rise time of the 3-D heading step, s.
+    pub rise_time_10_90_s: f64,
+    /// `v t_rise / (pi / 2)`, m.
+    pub radius_m: f64,
+}
+
+/// The minimum radius at a speed in the units of its files (`envelope3d.json`). Its
+/// JSON objects list their keys in alphabetical order, as `serde_json::Value` does,
+/// when serialised through one.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct MinRadiusInFileUnits<'a> {
+    /// Duty whose straight trim flies at the speed, percent.
+    pub duty_pct: f64,
+    /// The report's rule on the 3-D heading step.
+    pub step_rule: StepRuleInFileUnits,
+    /// The tightest steady level turn at that duty.
+    pub tightest_level_turn: Option<Trim3dInFileUnits<'a>>,
+    /// What bounds it, in words.
+    pub turn_bound: String,
+}
+
+impl MinRadiusAtSpeed {
+    /// This radius in the units of its files.
+    pub fn in_file_units(&self) -> MinRadiusInFileUnits<'_> {
+        MinRadiusInFileUnits {
+            duty_pct: self.duty_pct,
+            step_rule: StepRuleInFileUnits {
+                airspeed_mps: self.step_rule.airspeed_mps,
+                rise_time_10_90_s: self.step_rule.rise_time_s,
+                radius_m: self.step_rule.radius_m,
+            },
+            tightest_level_turn: self.tightest_turn.as_ref().map(Trim3d::in_file_units),
+            turn_bound: self.turn_bound.describe(),
+        }
+    }
 }
 
 /// The minimum turn radius at every duty whose straight trim flies at `speed_mps`, by

@@ -19,6 +19,7 @@ use crate::analysis::trim3d::solve::StepOutcome;
 use crate::analysis::trim3d::solve::OMEGA_STEP_RADPS;
 use crate::analysis::trim3d::spec::Trim3d;
 use crate::analysis::trim3d::spec::Trim3dError;
+use crate::analysis::trim3d::spec::Trim3dInFileUnits;
 use crate::analysis::trim3d::spec::Trim3dSpec;
 use crate::analysis::trim3d::spec::Turn;
 use crate::analysis::trim3d::spec::ELEVATOR_RANGE_RAD;
@@ -87,6 +88,42 @@ pub struct EnvelopeRow {
     pub elevator_covered_rad: (f64, f64),
     /// What ends the elevator scan below and above (`None`: the range's end).
     pub elevator_bounds: [Option<String>; 2],
+}
+
+/// A duty of the maneuver envelope in the units of its files (`envelope3d.json`). Its
+/// JSON objects list their keys in alphabetical order, as `serde_json::Value` does,
+/// when serialised through one.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EnvelopeRowInFileUnits<'a> {
+    /// Duty cycle, percent.
+    pub duty_pct: f64,
+    /// Straight flight at the elevator's trim setting.
+    pub straight: Trim3dInFileUnits<'a>,
+    /// The tightest steady level right turn, if any.
+    pub tightest_level_turn: Option<Trim3dInFileUnits<'a>>,
+    /// What bounds the turn, in words.
+    pub turn_bound: String,
+    /// Straight flight at the highest climb rate.
+    pub max_climb: Trim3dInFileUnits<'a>,
+    /// Straight flight at the lowest climb rate.
+    pub min_climb: Trim3dInFileUnits<'a>,
+    /// What ends the elevator scan below and above.
+    pub elevator_scan_bounds: &'a [Option<String>; 2],
+}
+
+impl EnvelopeRow {
+    /// This duty in the units of its files.
+    pub fn in_file_units(&self) -> EnvelopeRowInFileUnits<'_> {
+        EnvelopeRowInFileUnits {
+            duty_pct: self.duty_pct,
+            straight: self.straight.in_file_units(),
+            tightest_level_turn: self.tightest_turn.as_ref().map(Trim3d::in_file_units),
+            turn_bound: self.turn_bound.describe(),
+            max_climb: self.max_climb.in_file_units(),
+            min_climb: self.min_climb.in_file_units(),
+            elevator_scan_bounds: &self.elevator_bounds,
+        }
+    }
 }
 
 impl CsvRow for EnvelopeRow {

@@ -48,8 +48,8 @@ mod spec;
 
 pub use linearize::{linearize3d, linearize3d_ab, modes3d, INPUT_NAMES, TANGENT_STATE_NAMES};
 pub use maneuver::{
-    elevator_scan, maneuver_envelope, tightest_turn, ElevatorScan, EnvelopeRow, EnvelopeSettings,
-    TurnBound,
+    elevator_scan, maneuver_envelope, tightest_turn, ElevatorScan, EnvelopeRow,
+    EnvelopeRowInFileUnits, EnvelopeSettings, TurnBound,
 };
 pub use solve::{grid_axes, solve_trim3d};
 pub use spec::{
