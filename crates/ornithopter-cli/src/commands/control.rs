@@ -1,6 +1,6 @@
 //! Control-design commands: `trim --sweep` (the trim envelope), `linearize` and
 //! `control compare`. Their requests are the library's
-//! ([`ornithopter::studies::trim_request`], [`ornithopter::studies::compare`]); the
+//! ([`ornithopter::studies::trim_request`], [`ornithopter::studies::compare_request`]); the
 //! figures and tables are the control chapter's ([`crate::report::control`]).
 
 use std::path::{Path, PathBuf};
@@ -11,7 +11,7 @@ use ornithopter::analysis::linear::LinearModel;
 use ornithopter::analysis::linear::STATE_NAMES;
 use ornithopter::pipeline::LoadedModel;
 use ornithopter::sim::request3d::RequestError;
-use ornithopter::studies::compare::CompareRequest;
+use ornithopter::studies::compare_request::CompareRequest;
 use ornithopter::studies::trim_request::LinearizeRequest;
 use ornithopter::studies::trim_request::TrimSweepRequest;
 use serde_json::json;

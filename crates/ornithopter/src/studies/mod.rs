@@ -3,6 +3,7 @@
 //! Carlo and the gust study.
 
 pub mod compare;
+pub mod compare_request;
 pub mod gust;
 pub mod montecarlo;
 pub mod reachability;
