@@ -3,12 +3,14 @@
 //! Carlo and the gust study.
 
 pub mod compare;
+pub mod compare_request;
 pub mod gust;
 pub mod montecarlo;
 pub mod reachability;
 pub mod read_back;
 pub mod shard;
 pub mod sweep;
+pub mod trim_request;
 pub mod truth_bundle;
 pub mod truth_compare;
 pub mod turn_radius;

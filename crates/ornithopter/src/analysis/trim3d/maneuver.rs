@@ -19,10 +19,12 @@ use crate::analysis::trim3d::solve::StepOutcome;
 use crate::analysis::trim3d::solve::OMEGA_STEP_RADPS;
 use crate::analysis::trim3d::spec::Trim3d;
 use crate::analysis::trim3d::spec::Trim3dError;
+use crate::analysis::trim3d::spec::Trim3dInFileUnits;
 use crate::analysis::trim3d::spec::Trim3dSpec;
 use crate::analysis::trim3d::spec::Turn;
 use crate::analysis::trim3d::spec::ELEVATOR_RANGE_RAD;
 use crate::analysis::trim3d::spec::MAX_TURN_RATE_RADPS;
+use crate::formats::csv_rows::CsvRow;
 use crate::models::body3d::Vehicle3d;
 
 /// What ends the scan towards tighter turns.
@@ -86,6 +88,100 @@ pub struct EnvelopeRow {
     pub elevator_covered_rad: (f64, f64),
     /// What ends the elevator scan below and above (`None`: the range's end).
     pub elevator_bounds: [Option<String>; 2],
+}
+
+/// A duty of the maneuver envelope in the units of its files (`envelope3d.json`). Its
+/// JSON objects list their keys in alphabetical order, as `serde_json::Value` does,
+/// when serialised through one.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EnvelopeRowInFileUnits<'a> {
+    /// Duty cycle, percent.
+    pub duty_pct: f64,
+    /// Straight flight at the elevator's trim setting.
+    pub straight: Trim3dInFileUnits<'a>,
+    /// The tightest steady level right turn, if any.
+    pub tightest_level_turn: Option<Trim3dInFileUnits<'a>>,
+    /// What bounds the turn, in words.
+    pub turn_bound: String,
+    /// Straight flight at the highest climb rate.
+    pub max_climb: Trim3dInFileUnits<'a>,
+    /// Straight flight at the lowest climb rate.
+    pub min_climb: Trim3dInFileUnits<'a>,
+    /// What ends the elevator scan below and above.
+    pub elevator_scan_bounds: &'a [Option<String>; 2],
+}
+
+impl EnvelopeRow {
+    /// This duty in the units of its files.
+    pub fn in_file_units(&self) -> EnvelopeRowInFileUnits<'_> {
+        EnvelopeRowInFileUnits {
+            duty_pct: self.duty_pct,
+            straight: self.straight.in_file_units(),
+            tightest_level_turn: self.tightest_turn.as_ref().map(Trim3d::in_file_units),
+            turn_bound: self.turn_bound.describe(),
+            max_climb: self.max_climb.in_file_units(),
+            min_climb: self.min_climb.in_file_units(),
+            elevator_scan_bounds: &self.elevator_bounds,
+        }
+    }
+}
+
+impl CsvRow for EnvelopeRow {
+    const COLUMNS: &'static [&'static str] = &[
+        "duty_pct",
+        "min_turn_radius_m",
+        "turn_rate_at_min_radius_dps",
+        "bank_at_min_radius_deg",
+        "airspeed_at_min_radius_mps",
+        "aoa_at_min_radius_deg",
+        "sideslip_at_min_radius_deg",
+        "elevator_at_min_radius_deg",
+        "tail_moment_at_min_radius_nmm",
+        "turn_stable",
+        "turn_bound",
+        "straight_airspeed_mps",
+        "straight_aoa_deg",
+        "straight_flight_path_deg",
+        "straight_climb_rate_mps",
+        "straight_stable",
+        "max_climb_rate_mps",
+        "elevator_at_max_climb_deg",
+        "min_climb_rate_mps",
+        "elevator_at_min_climb_deg",
+        "elevator_scan_low_deg",
+        "elevator_scan_high_deg",
+    ];
+
+    /// The tightest turn's quantities are empty where the duty has no turn trim.
+    fn values(&self) -> Vec<String> {
+        let t = self.tightest_turn.as_ref();
+        let turn = |f: fn(&Trim3d) -> f64| t.map_or(String::new(), |t| format!("{:.6}", f(t)));
+        let (s, hi, lo) = (&self.straight, &self.max_climb, &self.min_climb);
+        vec![
+            self.duty_pct.to_string(),
+            (t.and_then(|t| t.turn_radius_m)).map_or(String::new(), |r| format!("{r:.6}")),
+            turn(|t| t.turn_rate_radps.to_degrees()),
+            turn(|t| t.roll_rad.to_degrees()),
+            turn(|t| t.airspeed_mps),
+            turn(|t| t.aoa_rad.to_degrees()),
+            turn(|t| t.sideslip_rad.to_degrees()),
+            turn(|t| t.elevator_rad.to_degrees()),
+            turn(|t| t.tail_moment_nm * 1e3),
+            t.map_or(String::new(), |t| t.stable.to_string()),
+            self.turn_bound.describe(),
+            format!("{:.6}", s.airspeed_mps),
+            format!("{:.6}", s.aoa_rad.to_degrees()),
+            format!("{:.6}", s.flight_path_rad.to_degrees()),
+            format!("{:.6}", s.climb_rate_mps),
+            s.stable.to_string(),
+            format!("{:.6}", hi.climb_rate_mps),
+            format!("{:.4}", hi.elevator_rad.to_degrees()),
+            format!("{:.6}", lo.climb_rate_mps),
+            format!("{:.4}", lo.elevator_rad.to_degrees()),
+            format!("{:.4}", self.elevator_covered_rad.0.to_degrees()),
+            format!("{:.4}", self.elevator_covered_rad.1.to_degrees()),
+        ]
+    }
 }
 
 /// Settings of the envelope scan.

@@ -48,13 +48,13 @@ mod spec;
 
 pub use linearize::{linearize3d, linearize3d_ab, modes3d, INPUT_NAMES, TANGENT_STATE_NAMES};
 pub use maneuver::{
-    elevator_scan, maneuver_envelope, tightest_turn, ElevatorScan, EnvelopeRow, EnvelopeSettings,
-    TurnBound,
+    elevator_scan, maneuver_envelope, tightest_turn, ElevatorScan, EnvelopeRow,
+    EnvelopeRowInFileUnits, EnvelopeSettings, TurnBound,
 };
 pub use solve::{grid_axes, solve_trim3d};
 pub use spec::{
-    Matrix12, Trim3d, Trim3dError, Trim3dSpec, Turn, ELEVATOR_RANGE_RAD, MAX_TURN_RATE_RADPS,
-    MIN_TURN_RADIUS_M, STATE_NAMES_3D,
+    Eigenvalue, Matrix12, Trim3d, Trim3dError, Trim3dInFileUnits, Trim3dSpec, Turn,
+    ELEVATOR_RANGE_RAD, MAX_TURN_RATE_RADPS, MIN_TURN_RADIUS_M, STATE_NAMES_3D,
 };
 
 #[cfg(test)]
