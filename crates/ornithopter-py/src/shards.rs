@@ -9,6 +9,11 @@ use ornithopter::studies::reachability::reachable_set_sharded;
 use ornithopter::studies::shard::Shard;
 use ornithopter::studies::window::scenario_file::parse_scenario;
 use ornithopter::studies::window::trials::{success_map, Select};
+use ornithopter::studies::window::with_altitude::OUTCOME3D_REASONS;
+use ornithopter::studies::window::with_altitude_batch::Cell3dResult;
+use ornithopter::studies::window::with_altitude_request::{
+    MapKind, Window3dMonteCarloRequest, Window3dRequestError, Window3dSource,
+};
 use ornithopter::studies::window::yaw_plane::{CellResult, SuccessMapOptions, WindowSim};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -173,81 +178,90 @@ pub fn reachable_set_shard<'py>(
     Ok(d)
 }
 
-/// The 3-D window simulation from the plane scenario's TOML text (None: the bundled
-/// one), overrides (`window3d.key=value` for the 3-D parameters, as the CLI's `--set`) and
-/// a model file (None: the bundled H2Bird).
-fn sim3d_of(
-    scenario_toml: Option<&str>,
-    overrides: &[String],
+/// The 3-D window map as the library's request: the plane scenario's TOML text (None:
+/// the bundled one), overrides (`window3d.key=value` for the 3-D parameters, as the CLI's
+/// `--set`), a model file (None: the bundled H2Bird), flown on the exact arithmetic.
+struct Map3dArgs {
+    scenario_toml: Option<String>,
+    overrides: Vec<String>,
     model: Option<std::path::PathBuf>,
-) -> PyResult<ornithopter::studies::window::with_altitude::Window3dSim> {
-    use ornithopter::studies::window::with_altitude_keys::{
-        parse_window3d_params, split_window3d_overrides,
-    };
-    let (plane, w3) = split_window3d_overrides(overrides);
-    let text = scenario_toml
-        .unwrap_or(ornithopter::studies::window::scenario_file::BUNDLED_WINDOW_SCENARIO_TOML);
-    let sc = parse_scenario(text, "<scenario text>", &plane)
-        .map_err(|e| ModelError::new_err(chain("cannot load the scenario", &e)))?;
-    let params = parse_window3d_params(&w3)
-        .map_err(|e| ModelError::new_err(chain("cannot load the 3-D parameters", &e)))?;
-    let path = model.unwrap_or_else(|| ornithopter::formats::io::BUNDLED_MODEL.into());
-    let m = ornithopter::pipeline::load_model(&path)
-        .map_err(|e| ModelError::new_err(chain(&format!("cannot load {}", path.display()), &e)))?;
-    let vehicle = ornithopter::models::body3d::Vehicle3d::with_default_lateral(m.body, m.aero);
-    ornithopter::studies::window::with_altitude::Window3dSim::new(&sc, &params, &vehicle)
-        .map_err(|e| sim_err("invalid 3-D window scenario", &e))
+    map: String,
+    grid_m: Option<f64>,
+    trials: Option<u64>,
+    seed: Option<u64>,
 }
 
-fn cells3d(
-    sim: &ornithopter::studies::window::with_altitude::Window3dSim,
-    map: &str,
-    grid_m: Option<f64>,
-) -> PyResult<Vec<(f64, f64, f64)>> {
-    let grid = grid_m.unwrap_or(sim.plane.scenario.study.montecarlo_grid_m);
-    use ornithopter::limits::MIN_WINDOW3D_GRID_M;
-    if !(grid.is_finite() && grid >= MIN_WINDOW3D_GRID_M) {
-        return Err(bad_arg(
-            "grid_m",
-            format!("{grid}: expected a spacing of at least {MIN_WINDOW3D_GRID_M} m"),
-        ));
+impl Map3dArgs {
+    fn request(self, shard: Option<Shard>) -> PyResult<Window3dMonteCarloRequest> {
+        let map = match self.map.as_str() {
+            "position" => MapKind::Position,
+            "height" => MapKind::Height,
+            other => {
+                return Err(bad_arg(
+                    "map",
+                    format!("expected \"position\" or \"height\", got {other:?}"),
+                ))
+            }
+        };
+        Ok(Window3dMonteCarloRequest {
+            map,
+            grid_m: self.grid_m,
+            trials: self.trials,
+            seed: self.seed,
+            source: Window3dSource {
+                overrides: self.overrides,
+                model: self.model,
+                scenario_text: Some(self.scenario_toml.unwrap_or_else(|| {
+                    ornithopter::studies::window::scenario_file::BUNDLED_WINDOW_SCENARIO_TOML.into()
+                })),
+                ..Default::default()
+            },
+            math: ornithopter::sim::batch::BatchMath::Exact,
+            shard,
+        })
     }
-    let cells = match map {
-        "position" => sim.position_cells(grid),
-        "height" => sim.height_cells(grid),
-        other => {
-            return Err(bad_arg(
-                "map",
-                format!("expected \"position\" or \"height\", got {other:?}"),
-            ))
+}
+
+/// The request's refusal as a Python error: a value error naming the argument, or the
+/// scenario's or model's own error.
+fn refused(e: Window3dRequestError) -> PyErr {
+    use Window3dRequestError as E;
+    let plain = |f: &str| f.to_string();
+    match e {
+        E::Value(r) | E::Budget(r) => bad_arg(&r.field, r.render_message(&plain)),
+        E::Scenario(e) => ModelError::new_err(chain("cannot load the scenario", &e)),
+        E::Model { path, source } => {
+            ModelError::new_err(chain(&format!("cannot load {}", path.display()), &source))
         }
-    };
-    if cells.is_empty() {
-        return Err(bad_arg(
-            "grid_m",
-            "no start cells: the grid has no point inside the view and the room",
-        ));
+        E::Sim { error, .. } => sim_err("invalid 3-D window scenario", &error),
+        E::Shard(s) => bad_arg("shard_count", s),
+        other => ModelError::new_err(other.to_string()),
     }
-    Ok(cells)
 }
 
 /// Number of start cells of the 3-D window map (`map` "position" or "height"): the units
-/// a sharded 3-D map splits.
+/// a sharded 3-D map splits, with the map's checks (`trials` for its budget).
 #[pyfunction]
-#[pyo3(signature = (scenario_toml=None, *, overrides=None, model=None, map=Text::from("position".to_string()), grid_m=None))]
+#[pyo3(signature = (scenario_toml=None, *, overrides=None, model=None, map=Text::from("position".to_string()), grid_m=None, trials=None))]
 pub fn window3d_cells(
     scenario_toml: Option<Text>,
     overrides: Option<&Bound<'_, PyAny>>,
     model: Option<&Bound<'_, PyAny>>,
     map: Text,
     grid_m: Option<Real>,
+    trials: Option<Count>,
 ) -> PyResult<u64> {
-    let scenario_toml = scenario_toml.map(|t| t.get("scenario_toml")).transpose()?;
-    let overrides = crate::args::strings("overrides", overrides)?;
-    let model = crate::args::path("model", model)?;
-    let grid_m = Real::opt(&grid_m, "grid_m")?;
-    let sim = sim3d_of(scenario_toml.as_deref(), &overrides, model)?;
-    Ok(cells3d(&sim, &map.get("map")?, grid_m)?.len() as u64)
+    let args = Map3dArgs {
+        scenario_toml: scenario_toml.map(|t| t.get("scenario_toml")).transpose()?,
+        overrides: crate::args::strings("overrides", overrides)?,
+        model: crate::args::path("model", model)?,
+        map: map.get("map")?,
+        grid_m: Real::opt(&grid_m, "grid_m")?,
+        trials: Count::opt(&trials, "trials")?,
+        seed: None,
+    };
+    let study = args.request(None)?.check().map_err(refused)?;
+    Ok(study.cells.len() as u64)
 }
 
 /// Shard `shard_index` of `shard_count` of the 3-D window Monte Carlo map (the CLI's
@@ -273,49 +287,19 @@ pub fn window3d_success_map_shard<'py>(
         shard_index.get("shard_index")?,
         shard_count.get("shard_count")?,
     );
-    let scenario_toml = scenario_toml.map(|t| t.get("scenario_toml")).transpose()?;
-    let scenario_toml = scenario_toml.as_deref();
-    let overrides = crate::args::strings("overrides", overrides)?;
-    let model = crate::args::path("model", model)?;
-    let map = map.get("map")?;
-    let map = map.as_str();
-    let grid_m = Real::opt(&grid_m, "grid_m")?;
-    let trials = Count::opt(&trials, "trials")?;
-    let seed = Count::opt(&seed, "seed")?;
-    use ornithopter::limits::{MAX_BATCH_STEPS, MAX_WINDOW3D_FLIGHTS, MAX_WINDOW3D_TRIALS};
-    use ornithopter::studies::window::trials::MapOptions;
-    use ornithopter::studies::window::with_altitude::OUTCOME3D_REASONS;
-    use ornithopter::studies::window::with_altitude_batch::Cell3dResult;
-    let sim = sim3d_of(scenario_toml, &overrides, model)?;
-    let cells = cells3d(&sim, map, grid_m)?;
-    let st = &sim.plane.scenario.study;
-    let opts = MapOptions {
-        trials: trials.unwrap_or(st.trials),
-        seed: seed.unwrap_or(st.seed),
+    let args = Map3dArgs {
+        scenario_toml: scenario_toml.map(|t| t.get("scenario_toml")).transpose()?,
+        overrides: crate::args::strings("overrides", overrides)?,
+        model: crate::args::path("model", model)?,
+        map: map.get("map")?,
+        grid_m: Real::opt(&grid_m, "grid_m")?,
+        trials: Count::opt(&trials, "trials")?,
+        seed: Count::opt(&seed, "seed")?,
     };
-    if !(1..=MAX_WINDOW3D_TRIALS).contains(&opts.trials) {
-        return Err(bad_arg(
-            "trials",
-            format!("{}: expected 1 to {MAX_WINDOW3D_TRIALS}", opts.trials),
-        ));
-    }
-    let flights = cells.len() as u64 * opts.trials;
-    let sc = &sim.plane.scenario;
-    let steps = flights as f64
-        * (sc.study.max_flight_s * sc.vehicle.inner_loop_hz).round()
-        * f64::from(sim.params.rk4_steps_per_inner_step);
-    if flights > MAX_WINDOW3D_FLIGHTS || steps > MAX_BATCH_STEPS as f64 {
-        return Err(bad_arg(
-            "trials",
-            format!(
-                "{} cells x {} trials = {flights} flights ({steps} steps): above the limits of {MAX_WINDOW3D_FLIGHTS} flights and {MAX_BATCH_STEPS} steps (raise grid_m or lower trials)",
-                cells.len(),
-                opts.trials
-            ),
-        ));
-    }
-    let shard = shard_of(shard_index, shard_count, cells.len() as u64)?;
-    let r = py.detach(|| success_map(&sim, &cells, &opts, Select::Shard(shard), &|_| {}));
+    let shard = Shard::new(shard_index, shard_count)
+        .map_err(|e| bad_arg("shard_index, shard_count", e.to_string()))?;
+    let study = args.request(Some(shard))?.check().map_err(refused)?;
+    let r = py.detach(|| study.run_3d(&|_| {}));
     let d = PyDict::new(py);
     let col = |f: &dyn Fn(&Cell3dResult) -> f64| r.iter().map(|(_, c)| f(c)).collect::<Vec<f64>>();
     let colu = |f: &dyn Fn(&Cell3dResult) -> u64| r.iter().map(|(_, c)| f(c)).collect::<Vec<u64>>();

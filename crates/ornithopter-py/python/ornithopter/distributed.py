@@ -106,7 +106,7 @@ def shard_tasks(study: str, n_shards: int, scenario: Any = None, **options: Any)
                 ) from None
         cells = _core.window3d_cells(
             text,
-            **{k: v for k, v in opts.items() if k in ("overrides", "model", "map", "grid_m")},
+            **{k: v for k, v in opts.items() if k in ("overrides", "model", "map", "grid_m", "trials")},
         )
         if n < 1 or n > cells:
             raise ValueError(f"n_shards: expected 1 to {cells} (the study's cells), got {n}")

@@ -8,6 +8,7 @@ pub mod montecarlo;
 pub mod reachability;
 pub mod read_back;
 pub mod shard;
+pub mod shard_file;
 pub mod sweep;
 pub mod truth_bundle;
 pub mod truth_compare;

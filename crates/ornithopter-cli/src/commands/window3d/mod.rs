@@ -2,13 +2,12 @@
 //! scenario flags and CSV conventions as `yaw simulate` / `yaw montecarlo`; the third
 //! dimension's parameters are `--set window3d.key=value`. See docs/3d.md.
 
-use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use ornithopter::models::body3d::Vehicle3d;
-use ornithopter::pipeline::load_model;
+use ornithopter::studies::shard::Shard;
 use ornithopter::studies::window::protocol_starts::edge_protocol_starts3d;
 use ornithopter::studies::window::protocol_starts::front_protocol_starts;
 use ornithopter::studies::window::scenario_file::load_scenario;
@@ -18,37 +17,29 @@ use ornithopter::studies::window::trials::success_rate;
 use ornithopter::studies::window::trials::without_index;
 use ornithopter::studies::window::trials::MapOptions;
 use ornithopter::studies::window::trials::Select;
-use ornithopter::studies::window::with_altitude::TrajectoryPoint3d;
 use ornithopter::studies::window::with_altitude::Window3dSim;
 use ornithopter::studies::window::with_altitude::OUTCOME3D_REASONS;
 use ornithopter::studies::window::with_altitude_batch::Cell3dResult;
 use ornithopter::studies::window::with_altitude_keys::parse_window3d_params;
-use ornithopter::studies::window::with_altitude_keys::split_window3d_overrides;
-use rand::SeedableRng;
-
-use crate::plot;
-
-use crate::plot::looks;
-
-use crate::plot::HeatmapPlot;
-
-use crate::plot::LinePlot;
+use ornithopter::studies::window::with_altitude_request::map_csv;
+use ornithopter::studies::window::with_altitude_request::p2_of;
+use ornithopter::studies::window::with_altitude_request::success_by_height;
+use ornithopter::studies::window::with_altitude_request::MapKind;
+use ornithopter::studies::window::with_altitude_request::Window3dMonteCarlo;
+use ornithopter::studies::window::with_altitude_request::Window3dMonteCarloRequest;
+use ornithopter::studies::window::with_altitude_request::Window3dRequestError;
+use ornithopter::studies::window::with_altitude_request::Window3dSource;
 
 use crate::args::ModelArg;
 use crate::commands::yaw::ScenarioArgs;
+use crate::plot;
+use crate::plot::looks;
+use crate::plot::HeatmapPlot;
+use crate::plot::LinePlot;
 use crate::plot::Series;
 use crate::shard::ShardArg;
 use crate::shard::ShardFile;
 use crate::shard::ShardSet;
-use ornithopter::studies::shard::Shard;
-use ornithopter::studies::window::scenario::WindowScenario;
-use ornithopter::studies::window::with_altitude_params::Window3dParams;
-
-use ornithopter::limits::MAX_BATCH_STEPS as MAX_TOTAL_STEPS;
-
-use ornithopter::limits::MAX_WINDOW3D_FLIGHTS as MAX_FLIGHTS;
-
-use ornithopter::limits::MAX_WINDOW3D_RECORDED_STEPS as MAX_RECORDED_STEPS;
 
 /// 3-D window commands.
 #[derive(clap::Args, Debug)]
@@ -139,13 +130,22 @@ pub struct SimulateArgs {
 
 /// Which map `montecarlo` computes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum MapKind {
+pub enum MapArg {
     /// Over launch position (x, y) at the nominal launch height, beside the 2-D map
     /// (Figure 4.5).
     Position,
     /// Over launch distance and height (y, z) in the vertical slice
     /// `window3d.height_map_x_m`.
     Height,
+}
+
+impl From<MapArg> for MapKind {
+    fn from(m: MapArg) -> Self {
+        match m {
+            MapArg::Position => MapKind::Position,
+            MapArg::Height => MapKind::Height,
+        }
+    }
 }
 
 /// `window3d montecarlo`.
@@ -158,8 +158,8 @@ pub struct MontecarloArgs {
     #[command(flatten)]
     pub model: ModelArg,
     /// The map.
-    #[arg(long, value_enum, default_value_t = MapKind::Position)]
-    pub map: MapKind,
+    #[arg(long, value_enum, default_value_t = MapArg::Position)]
+    pub map: MapArg,
     /// Grid spacing in x and y, m (heights: window3d.height_grid_m). [default:
     /// study.montecarlo_grid_m, 0.1]
     #[arg(long)]
@@ -188,26 +188,6 @@ pub struct MontecarloArgs {
     pub out: PathBuf,
 }
 
-/// The arithmetic the launches fly on (`BatchMath::arithmetic`), recorded in a shard's
-/// sidecar so that shards flown on different arithmetic are not merged.
-fn arithmetic(sim: &Window3dSim) -> Result<&'static str> {
-    sim.batch
-        .math
-        .arithmetic()
-        .map_err(|e| anyhow::anyhow!("--math: {e}"))
-}
-
-/// Sets the arithmetic of the batch the Monte Carlo launches fly on; a path this
-/// processor does not run is refused naming the flag.
-fn set_math(sim: &mut Window3dSim, math: crate::commands::batch::MathArg) -> Result<()> {
-    let m = math.batch_math();
-    sim.set_batch(ornithopter::studies::window::with_altitude::Window3dBatch {
-        math: m,
-        ..sim.batch
-    })
-    .map_err(|e| anyhow::anyhow!("--math {}: {e}", math.flag_value()))
-}
-
 mod merge;
 mod montecarlo;
 mod protocols;
@@ -231,47 +211,35 @@ pub fn run(args: Window3dArgs) -> Result<()> {
     }
 }
 
-fn load(scenario: &ScenarioArgs, model: &ModelArg) -> Result<Window3dSim> {
-    let (plane, w3) = split_window3d_overrides(&scenario.set);
-    let sc = load_scenario(scenario.scenario.as_deref(), &plane)?;
-    let params = parse_window3d_params(&w3)?;
-    build(scenario, model, &sc, &params).map(|(sim, _)| sim)
+/// The scenario and model flags as the library's source of a 3-D window study.
+fn source(scenario: &ScenarioArgs, model: &ModelArg) -> Window3dSource {
+    Window3dSource {
+        scenario_file: scenario.scenario.clone(),
+        overrides: scenario.set.clone(),
+        model: model.model.clone(),
+        ..Default::default()
+    }
 }
 
-/// The simulation of a resolved scenario and 3-D parameters with the `--model`, and the
-/// model's fingerprint (for shard sidecars).
-fn build(
-    scenario: &ScenarioArgs,
-    model: &ModelArg,
-    sc: &WindowScenario,
-    params: &Window3dParams,
-) -> Result<(Window3dSim, String)> {
-    let path = model.path();
-    let m = load_model(&path).with_context(|| format!("cannot load {}", path.display()))?;
-    let fingerprint = ornithopter::pipeline::model_file::model_fingerprint(&m.body, &m.aero);
-    let vehicle = Vehicle3d::with_default_lateral(m.body, m.aero);
-    let sim = Window3dSim::new(sc, params, &vehicle).map_err(|e| {
-        anyhow::anyhow!(
-            "{}: {e}",
-            scenario
-                .scenario
-                .as_ref()
-                .map_or("<defaults>".to_string(), |p| p.display().to_string())
-        )
-    })?;
-    Ok((sim, fingerprint))
-}
-
-/// RK4 steps of the longest flight the scenario allows.
-fn steps_per_flight(sim: &Window3dSim) -> f64 {
-    let sc = &sim.plane.scenario;
-    (sc.study.max_flight_s * sc.vehicle.inner_loop_hz).round()
-        * f64::from(sim.params.rk4_steps_per_inner_step)
-}
-
-fn finite(name: &str, v: f64) -> Result<()> {
-    anyhow::ensure!(v.is_finite(), "--{name} must be a finite number, got {v}");
-    Ok(())
+/// A refusal of the request with its fields spelt as flags (scenario keys as they are)
+/// and `--math` as given (`math`).
+fn refusal(e: Window3dRequestError, math: &str) -> anyhow::Error {
+    use Window3dRequestError as E;
+    let flag = |f: &str| {
+        if f.contains('.') {
+            f.to_string()
+        } else {
+            crate::checks::flag_of(f)
+        }
+    };
+    match e {
+        E::Value(r) => crate::checks::request_error(&r, &flag),
+        E::Budget(r) => anyhow::anyhow!("{}", r.render_message(&flag)),
+        E::Math(b) => anyhow::anyhow!("--math {math}: {b}"),
+        E::Shard(s) => anyhow::anyhow!("--{s}"),
+        E::ModelChanged { .. } => anyhow::anyhow!("{e}: merge with the same --model file"),
+        other => other.into(),
+    }
 }
 
 /// The command's outputs, all or nothing: every file goes through the process's staged

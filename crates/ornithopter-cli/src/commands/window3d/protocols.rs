@@ -1,45 +1,16 @@
 //! `window3d protocols`: the report's front and edge protocols, flown in 3-D and 2-D.
 
 use super::*;
+use ornithopter::studies::window::with_altitude_protocols::ProtocolTally;
+use ornithopter::studies::window::with_altitude_protocols::Window3dProtocolsRequest;
+use ornithopter::studies::window::with_altitude_protocols::PROTOCOLS_HEADER;
+use ornithopter::studies::window::with_altitude_protocols::PROTOCOL_NAMES;
 
 /// The report's flight-experiment success, front and edge protocols, percent.
 pub(super) const REPORT_PCT: [f64; 2] = [80.0, 50.0];
 
 /// The study name of `window3d protocols` in shard sidecars.
 pub const PROTOCOLS_STUDY: &str = "window3d protocols";
-pub(super) const PROTOCOLS_HEADER: &str = "protocol,batch,seed,outcome_3d,outcome_2d";
-pub(super) const PROTOCOL_NAMES: [&str; 2] = ["front", "edge"];
-
-/// One batch of the protocol study: which protocol, which repeat, its seed, and the
-/// global index of its first launch.
-pub(super) struct Batch {
-    pub(super) protocol: usize,
-    pub(super) repeat: u64,
-    pub(super) seed: u64,
-    pub(super) first: u64,
-}
-
-/// The batches in the order the unsharded command flies them: for every repeat the
-/// front batch (`front` launches) then the edge batch (`edge` launches).
-pub(super) fn protocol_batches(seed: u64, repeats: u64, front: u64, edge: u64) -> Vec<Batch> {
-    let mut out = Vec::new();
-    for k in 0..repeats {
-        let first = k * (front + edge);
-        out.push(Batch {
-            protocol: 0,
-            repeat: k,
-            seed: seed + k,
-            first,
-        });
-        out.push(Batch {
-            protocol: 1,
-            repeat: k,
-            seed: seed + 1 + k,
-            first: first + front,
-        });
-    }
-    out
-}
 
 pub(super) fn protocols(a: ProtocolsArgs) -> Result<()> {
     let shard = a.shard.get()?;
@@ -52,125 +23,43 @@ pub(super) fn protocols(a: ProtocolsArgs) -> Result<()> {
         let out = a.out.as_deref().unwrap_or(Path::new(""));
         crate::output::require_ext(out, "csv", "--out")?;
     }
-    anyhow::ensure!(
-        (1..=100_000).contains(&a.front_launches),
-        "--front-launches {}: expected 1 to 100000",
-        a.front_launches
-    );
-    anyhow::ensure!(
-        (1..=1000).contains(&a.repeats),
-        "--repeats {}: expected 1 to 1000",
-        a.repeats
-    );
-    anyhow::ensure!(
-        a.seed.checked_add(a.repeats + 1).is_some(),
-        "--seed {}: too large for {} repeats",
-        a.seed,
-        a.repeats
-    );
-    let (plane, w3) = split_window3d_overrides(&a.scenario.set);
-    let sc = load_scenario(a.scenario.scenario.as_deref(), &plane)?;
-    let params = parse_window3d_params(&w3)?;
-    let (mut sim, fingerprint) = build(&a.scenario, &a.model, &sc, &params)?;
-    set_math(&mut sim, a.math)?;
-    let launches = (a.front_launches as u64 + 60) * a.repeats;
-    let steps = launches as f64 * steps_per_flight(&sim);
-    anyhow::ensure!(
-        steps <= MAX_TOTAL_STEPS as f64,
-        "{launches} launches of up to {} steps = {steps} steps: more than the limit of {MAX_TOTAL_STEPS}",
-        steps_per_flight(&sim)
-    );
-    let front = front_protocol_starts(&sim, a.front_launches);
-    let edge = edge_protocol_starts3d(&sim);
-    let flat = |v: &[(f64, f64, f64)]| v.iter().map(|&(x, y, _)| (x, y)).collect::<Vec<_>>();
-    let (front2, edge2) = (flat(&front), flat(&edge));
-    let batches = protocol_batches(a.seed, a.repeats, front.len() as u64, edge.len() as u64);
-    let units = a.repeats * (front.len() + edge.len()) as u64;
-    let sh = shard.unwrap_or(Shard::WHOLE);
-    if shard.is_some() {
-        crate::checks::shard_units(sh, units, "launches")?;
+    let study = Window3dProtocolsRequest {
+        front_launches: a.front_launches as u64,
+        repeats: a.repeats,
+        seed: a.seed,
+        source: source(&a.scenario, &a.model),
+        edge_launches: None,
+        math: a.math.batch_math(),
+        shard,
     }
-    // Every launch of the shard: (global index, protocol, batch, seed, 3-D reason, 2-D reason).
-    let mut rows: Vec<(u64, String)> = Vec::new();
-    let mut tally = ProtocolTally::default();
-    for b in &batches {
-        let (starts3, starts2) = if b.protocol == 0 {
-            (&front, &front2)
-        } else {
-            (&edge, &edge2)
-        };
-        let keep = |i: usize| sh.owns(b.first + i as u64);
-        let t3 = protocol_trials(&sim, starts3, b.seed, Select::Only(&keep));
-        let t2 = protocol_trials(&sim.plane, starts2, b.seed, Select::Only(&keep));
-        for ((i, t3), (_, t2)) in t3.iter().zip(&t2) {
-            tally.add(b.protocol, t3.outcome.index(), t2.outcome.is_success());
-            rows.push((
-                b.first + *i as u64,
-                format!(
-                    "{},{},{},{},{}",
-                    PROTOCOL_NAMES[b.protocol],
-                    b.repeat,
-                    b.seed,
-                    t3.outcome.reason(),
-                    t2.outcome.reason()
-                ),
-            ));
-        }
-    }
+    .check()
+    .map_err(|e| refusal(e, &a.math.flag_value()))?;
+    let run = study.run();
     let (Some(sh), Some(out)) = (shard, a.out.as_deref()) else {
-        return print_protocols(a.format, &tally);
+        return print_protocols(a.format, &run.tally);
     };
+    let mut settings = study.settings()?;
+    settings["format"] = format!("{:?}", a.format).to_lowercase().into();
+    let units = study.units();
     let files = crate::shard::write(
         out,
         &ShardFile {
             study: PROTOCOLS_STUDY,
-            settings: serde_json::json!({
-                "front_launches": a.front_launches,
-                "repeats": a.repeats,
-                "seed": a.seed,
-                "format": format!("{:?}", a.format).to_lowercase(),
-                "scenario_file": a.scenario.scenario,
-                "overrides": a.scenario.set,
-                "model": a.model.model,
-                "model_fingerprint": fingerprint,
-                "scenario": sim.plane.scenario,
-                "window3d": sim.params,
-                "edge_launches": edge.len(),
-                "arithmetic": arithmetic(&sim)?,
-            }),
+            settings,
             shard: sh,
             units,
             unit: "launch",
             header: PROTOCOLS_HEADER,
-            rows,
+            rows: run.rows,
         },
     )?;
     println!(
         "shard {sh}: {} of {units} launches",
-        tally.n[0] + tally.n[1]
+        run.tally.n[0] + run.tally.n[1]
     );
     crate::output::commit()?;
     println!("wrote {}", join_paths(&files));
     Ok(())
-}
-
-/// Outcome counts of the protocol study.
-#[derive(Default)]
-pub(super) struct ProtocolTally {
-    /// Per protocol, 3-D outcomes in [`OUTCOME3D_REASONS`] order.
-    pub(super) counts: [[u64; 10]; 2],
-    /// Per protocol, 2-D successes.
-    pub(super) succ2: [u64; 2],
-    /// Per protocol, launches.
-    pub(super) n: [u64; 2],
-}
-
-impl ProtocolTally {
-    pub(super) fn add(&mut self, protocol: usize, outcome3d: usize, success2d: bool) {
-        self.counts[protocol][outcome3d] += 1;
-        self.succ2[protocol] += u64::from(success2d);
-        self.n[protocol] += 1;
-    }
 }
 
 pub(super) fn print_protocols(format: crate::args::Format, tally: &ProtocolTally) -> Result<()> {

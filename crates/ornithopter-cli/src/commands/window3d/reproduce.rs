@@ -44,64 +44,27 @@ pub fn reproduce(
                 .map_or(f64::NAN, |d| d.probability)
         })
         .collect();
-    write_text(&out.join("window3d_map.csv"), &mc_csv(&r3, Some(&p2)))?;
-    let w = &sc.window;
-    let (hw, hh) = (0.5 * w.width_m, 0.5 * w.height_m);
-    let zc = sim.params.window_center_height_m;
-    let window = Series::with_look(
-        "Window",
-        vec![
-            (w.center_x_m - hw, w.plane_y_m),
-            (w.center_x_m + hw, w.plane_y_m),
-        ],
-        looks::WINDOW,
+    write_text(&out.join("window3d_map.csv"), &map_csv(&r3, Some(&p2)))?;
+    let flown = (REPRODUCE_GRID_M, REPRODUCE_TRIALS);
+    let (fig4, fig5, fig6) = (
+        out.join("fig3d_4"),
+        out.join("fig3d_5"),
+        out.join("fig3d_6"),
     );
-    heatmap(
-        &r3.iter().map(|c| (c.x_m, c.y_m, c.probability)).collect::<Vec<_>>(),
-        REPRODUCE_GRID_M,
-        REPRODUCE_GRID_M,
-        format!(
-            "Figure 3D.4: P(success) in 3-D, launch height {:.2} m, {REPRODUCE_TRIALS} trials per cell",
-            sim.params.launch_height_m
-        ),
-        "x [m]",
-        "y [m] (camera at origin)",
-        vec![window.clone()],
-        &out.join("fig3d_4"),
-    )?;
-    heatmap(
-        &r3.iter()
-            .zip(&p2)
-            .map(|(c, &p)| (c.x_m, c.y_m, p))
-            .collect::<Vec<_>>(),
-        REPRODUCE_GRID_M,
-        REPRODUCE_GRID_M,
-        format!("Figure 3D.5: P(success) in the yaw plane (2-D), same cells, {REPRODUCE_TRIALS} trials per cell"),
-        "x [m]",
-        "y [m] (camera at origin)",
-        vec![window],
-        &out.join("fig3d_5"),
+    map_figures(
+        &sim,
+        MapKind::Position,
+        &r3,
+        Some(&p2),
+        flown,
+        "",
+        &fig4,
+        &fig5,
     )?;
     let hcells = sim.height_cells(REPRODUCE_GRID_M);
     let rh = without_index(success_map(&sim, &hcells, &opts, Select::All, &|_| {}));
-    write_text(&out.join("window3d_height.csv"), &mc_csv(&rh, None))?;
-    heatmap(
-        &rh.iter().map(|c| (c.y_m, c.z_m, c.probability)).collect::<Vec<_>>(),
-        REPRODUCE_GRID_M,
-        sim.params.height_grid_m,
-        format!(
-            "Figure 3D.6: P(success) against launch distance and height at x = {:.2} m, {REPRODUCE_TRIALS} trials per cell",
-            sim.params.height_map_x_m
-        ),
-        "y [m] (camera at origin)",
-        "Launch height z [m]",
-        vec![Series::with_look(
-            "Window opening",
-            vec![(w.plane_y_m, zc - hh), (w.plane_y_m, zc + hh)],
-            looks::WINDOW,
-        )],
-        &out.join("fig3d_6"),
-    )?;
+    write_text(&out.join("window3d_height.csv"), &map_csv(&rh, None))?;
+    map_figures(&sim, MapKind::Height, &rh, None, flown, "", &fig6, &fig6)?;
     // The report's protocols: 20 front launches (seed 42) and 60 edge launches (43).
     let front = front_protocol_starts(&sim, 20);
     let edge = edge_protocol_starts3d(&sim);

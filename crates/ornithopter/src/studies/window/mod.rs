@@ -6,7 +6,9 @@
 //! - [`with_altitude`]: the same loop flown by the 3-D body, which adds the height of the
 //!   opening as a failure mode (its parameters in [`with_altitude_params`], their
 //!   scenario keys in [`with_altitude_keys`], its many-flight drivers in
-//!   [`with_altitude_batch`]).
+//!   [`with_altitude_batch`], what a user asks of it as requests: a recorded flight in
+//!   [`with_altitude_flight`], the Monte Carlo map in [`with_altitude_request`], the
+//!   protocols in [`with_altitude_protocols`]).
 
 pub mod episode;
 pub mod protocol_starts;
@@ -17,6 +19,9 @@ pub mod station_loop;
 pub mod trials;
 pub mod with_altitude;
 pub mod with_altitude_batch;
+pub mod with_altitude_flight;
 pub mod with_altitude_keys;
 pub mod with_altitude_params;
+pub mod with_altitude_protocols;
+pub mod with_altitude_request;
 pub mod yaw_plane;
