@@ -9,6 +9,7 @@ pub mod montecarlo;
 pub mod reachability;
 pub mod read_back;
 pub mod shard;
+pub mod shard_file;
 pub mod sweep;
 pub mod trim_request;
 pub mod truth_bundle;
