@@ -4,10 +4,7 @@
 
 use anyhow::{bail, Result};
 use ornithopter::limits::fmt_value;
-use ornithopter::limits::MAX_POSITION_M;
 use ornithopter::limits::MAX_THREADS;
-use ornithopter::models::aero::OutOfGrid;
-use ornithopter::pipeline::LoadedModel;
 
 /// The flag of a library request's field: `duration_s` is `--duration-s`.
 pub fn flag_of(field: &str) -> String {
@@ -23,48 +20,12 @@ pub fn request_error(
     anyhow::anyhow!("{} {}", flag(&e.field), e.render_message(flag))
 }
 
-/// `flag` must be finite and positive.
-pub fn positive(flag: &str, v: f64) -> Result<()> {
-    if !(v.is_finite() && v > 0.0) {
-        bail!("--{flag} must be a positive number, got {}", fmt_value(v));
-    }
-    Ok(())
-}
-
 /// `flag` must be finite and within `[lo, hi]` (`unit` for the message).
 pub fn within(flag: &str, v: f64, lo: f64, hi: f64, unit: &str) -> Result<()> {
     if !(v.is_finite() && v >= lo && v <= hi) {
         bail!(
             "--{flag} must be between {lo} and {hi} {unit}, got {}",
             fmt_value(v)
-        );
-    }
-    Ok(())
-}
-
-/// A position flag, m: finite and within [`MAX_POSITION_M`].
-pub fn position(flag: &str, v: f64) -> Result<()> {
-    within(flag, v, -MAX_POSITION_M, MAX_POSITION_M, "m")
-}
-
-/// The duty range an open-loop duty may take on `m`: its duty grid (within 0 to
-/// 100 %), or 0 to 100 % when the model extrapolates in duty.
-pub fn duty_range(m: &LoadedModel) -> (f64, f64) {
-    let axis = &m.aero.table().axes()[0];
-    if axis.policy() == OutOfGrid::Extrapolate {
-        (0.0, 100.0)
-    } else {
-        (axis.min().max(0.0), axis.max().min(100.0))
-    }
-}
-
-/// An open-loop duty `v` (named `what`, e.g. `--duty-pct 0`) must lie in the model's
-/// duty grid: outside it a clamping table only repeats its edge values.
-pub fn duty_in_grid(what: &str, v: f64, m: &LoadedModel) -> Result<()> {
-    let (lo, hi) = duty_range(m);
-    if !(v.is_finite() && v >= lo && v <= hi) {
-        bail!(
-            "{what} is outside the model's duty grid, {lo} to {hi} % (outside it the tables only repeat their edge values); choose a duty in the grid"
         );
     }
     Ok(())
@@ -116,16 +77,4 @@ pub fn unused(flag: &str, given: bool, why: &str) -> Result<()> {
 /// `--shard I/N`: two integers with `0 <= I < N <= MAX_SHARDS` (docs/distributed.md).
 pub fn shard(v: &str) -> Result<ornithopter::studies::shard::Shard> {
     ornithopter::studies::shard::Shard::parse(v).map_err(|e| anyhow::anyhow!("--{e}"))
-}
-
-/// `--shard I/N` against the study's units (`cells`, `launches`): no more shards than
-/// units, so that no shard has nothing to do.
-pub fn shard_units(
-    shard: ornithopter::studies::shard::Shard,
-    units: u64,
-    what: &'static str,
-) -> Result<()> {
-    shard
-        .check_units(units, what)
-        .map_err(|e| anyhow::anyhow!("--{e}"))
 }

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use anyhow::Result;
 use ornithopter::formats::io::sidecar_path;
 use ornithopter::studies::shard::Shard;
-pub use ornithopter::studies::shard_file::{Row, ShardFile, ShardSet};
+pub use ornithopter::studies::shard_file::{ShardFile, ShardSet};
 
 /// `--shard I/N`, shared by the studies that can be split.
 #[derive(clap::Args, Debug, Clone, Default)]
@@ -44,15 +44,4 @@ pub fn read(paths: &[PathBuf]) -> Result<ShardSet> {
         crate::output::require_ext(p, "csv", "a shard file").map_err(|e| format!("{e:#}"))
     };
     Ok(ornithopter::studies::shard_file::read(paths, &csv)?)
-}
-
-/// An integer field of a merged row.
-pub fn int_field(row: &Row, fields: &[&str], k: usize, name: &str) -> Result<u64> {
-    fields[k].parse().map_err(|_| {
-        anyhow::anyhow!(
-            "{}: {name} `{}` is not a non-negative integer",
-            row.origin,
-            fields[k]
-        )
-    })
 }
