@@ -10,9 +10,9 @@ use indicatif::{ProgressBar, ProgressStyle};
 use ornithopter::analysis::sysid::describe_steps;
 use ornithopter::analysis::sysid::SysIdOptions;
 use ornithopter::analysis::sysid::SysIdRequest;
+use ornithopter::formats::csv_rows as rows;
 use ornithopter::studies::reachability::ReachCell;
 use ornithopter::studies::window::protocol_starts::edge_protocol_starts;
-use ornithopter::studies::window::rows;
 use ornithopter::studies::window::rows::ProtocolPathRow;
 use ornithopter::studies::window::rows::ProtocolRow;
 use ornithopter::studies::window::scenario::WindowScenario;
@@ -265,7 +265,7 @@ pub fn run_montecarlo(study: &YawMontecarlo) -> Result<Vec<(usize, CellResult)>>
 /// Stages `yaw reachable`'s CSV and Figure 4.4 at `out` (the command, the merge of its
 /// shards); returns the figure's files.
 pub fn write_reachable(sim: &WindowSim, cells: &[ReachCell], out: &Path) -> Result<Vec<PathBuf>> {
-    write_text(out, &rows::table(cells))?;
+    write_text(out, &rows::csv_text(cells)?)?;
     figure_4_4(sim, cells, &out.with_extension(""))
 }
 
@@ -278,7 +278,7 @@ pub fn write_montecarlo(
     trials: u64,
     out: &Path,
 ) -> Result<Vec<PathBuf>> {
-    write_text(out, &rows::table(cells))?;
+    write_text(out, &rows::csv_text(cells)?)?;
     figure_4_5(sim, cells, grid_m, trials, &out.with_extension(""))
 }
 
@@ -337,11 +337,11 @@ fn protocol_figure(
         .collect();
     write_text(
         &out_dir.join(format!("{stem}.csv")),
-        &rows::table(&launches),
+        &rows::csv_text(&launches)?,
     )?;
     write_text(
         &out_dir.join(format!("{stem}_trajectories.csv")),
-        &rows::table(&paths),
+        &rows::csv_text(&paths)?,
     )?;
     let (xr, yr) = room_ranges(sim);
     plot::write_line_plot(

@@ -7,8 +7,8 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::Result;
+use ornithopter::formats::csv_rows as rows;
 use ornithopter::studies::reachability::ReachCell;
-use ornithopter::studies::window::rows;
 use ornithopter::studies::window::trials::without_index;
 use ornithopter::studies::window::yaw_plane::CellResult;
 use ornithopter::studies::window::yaw_plane::WindowSim;
@@ -187,7 +187,7 @@ fn simulate(a: SimulateArgs) -> Result<()> {
     .check()
     .map_err(refused)?;
     let flight = study.run();
-    crate::output::write(&a.out, rows::table(&flight.points).as_bytes())?;
+    crate::output::write(&a.out, rows::csv_text(&flight.points)?.as_bytes())?;
     let files = figures::flight_figure(&study.sim, &flight, &a.out.with_extension(""))?;
     let (launch, outcome) = (flight.launch, flight.outcome);
     println!(

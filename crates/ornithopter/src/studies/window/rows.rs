@@ -1,101 +1,21 @@
 //! The CSV rows of the yaw-plane studies: a flight's time history
 //! ([`TrajectoryPoint`]), a reachable-set cell ([`ReachCell`]), a Monte Carlo cell
 //! ([`CellResult`]) and a hand-launch protocol's launch and path ([`ProtocolRow`],
-//! [`ProtocolPathRow`]). Each row type knows its column names and its values, each value
-//! with the decimals its file writes, so one writer ([`line`], [`table`]) writes them
-//! all and one reader ([`read_named`]) reads a row back by its column names
+//! [`ProtocolPathRow`]), each a [`CsvRow`] that knows its column names and its values,
+//! each value with the decimals its file writes, so the one writer and reader of
+//! `formats::csv_rows` write them all and read a row back by its column names
 //! (`ReachCell::read_row`, `CellResult::read_row`).
 
-use serde::de::DeserializeOwned;
+use crate::formats::csv_rows::read_named;
+use crate::formats::csv_rows::texts;
+use crate::formats::csv_rows::CsvRow;
+use crate::formats::csv_rows::Value;
 
 use crate::studies::reachability::ReachCell;
 use crate::studies::window::yaw_plane::CellResult;
 use crate::studies::window::yaw_plane::ProtocolTrial2d;
 use crate::studies::window::yaw_plane::TrajectoryPoint;
 use crate::studies::window::yaw_plane::OUTCOME_REASONS;
-
-/// One value of a row as a CSV writes it.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Value {
-    /// A number with this many decimals.
-    Real(f64, usize),
-    /// A count.
-    Count(u64),
-    /// `true` or `false`.
-    Flag(bool),
-    /// A word, e.g. an outcome's reason.
-    Word(&'static str),
-}
-
-impl std::fmt::Display for Value {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match *self {
-            Value::Real(v, decimals) => write!(f, "{v:.decimals$}"),
-            Value::Count(n) => write!(f, "{n}"),
-            Value::Flag(b) => write!(f, "{b}"),
-            Value::Word(w) => f.write_str(w),
-        }
-    }
-}
-
-/// A row of a study's CSV: its column names and, in the same order, its values.
-pub trait Row {
-    /// Column names, each with its unit where it has one.
-    const COLUMNS: &'static [&'static str];
-    /// The row's values in the order of [`Row::COLUMNS`].
-    fn values(&self) -> Vec<Value>;
-}
-
-/// The header line of `R`'s CSV, without a line end.
-pub fn header<R: Row>() -> String {
-    R::COLUMNS.join(",")
-}
-
-/// One row as CSV, without a line end.
-pub fn line<R: Row>(row: &R) -> String {
-    let mut s = String::new();
-    for (k, v) in row.values().iter().enumerate() {
-        if k > 0 {
-            s.push(',');
-        }
-        s.push_str(&v.to_string());
-    }
-    s
-}
-
-/// A whole CSV: the header and every row, each line ending in a newline.
-pub fn table<'a, R: Row + 'a>(rows: impl IntoIterator<Item = &'a R>) -> String {
-    let mut s = header::<R>();
-    s.push('\n');
-    for r in rows {
-        s.push_str(&line(r));
-        s.push('\n');
-    }
-    s
-}
-
-/// Reads one CSV line of `R`'s columns into `T` by column name (serde), so a reader
-/// names the columns it needs and never counts positions. The error is the csv
-/// crate's, for a line that is not one record of exactly those columns.
-pub fn read_named<R: Row, T: DeserializeOwned>(text: &str) -> Result<T, String> {
-    let names = csv::StringRecord::from(R::COLUMNS.to_vec());
-    let mut rdr = csv::ReaderBuilder::new()
-        .has_headers(false)
-        .from_reader(text.as_bytes());
-    let mut rec = csv::StringRecord::new();
-    match rdr.read_record(&mut rec) {
-        Ok(true) if rec.len() == names.len() => {}
-        Ok(_) => {
-            return Err(format!(
-                "expected the {} fields {}",
-                names.len(),
-                header::<R>()
-            ))
-        }
-        Err(e) => return Err(e.to_string()),
-    }
-    rec.deserialize(Some(&names)).map_err(|e| e.to_string())
-}
 
 /// The columns of a reachable-set row read back (the position is the grid's).
 #[derive(serde::Deserialize)]
@@ -174,21 +94,21 @@ impl CellResult {
     }
 }
 
-impl Row for TrajectoryPoint {
+impl CsvRow for TrajectoryPoint {
     const COLUMNS: &'static [&'static str] =
         &["time_s", "x_m", "y_m", "heading_deg", "command_deg"];
-    fn values(&self) -> Vec<Value> {
-        vec![
+    fn values(&self) -> Vec<String> {
+        texts([
             Value::Real(self.time_s, 5),
             Value::Real(self.x_m, 6),
             Value::Real(self.y_m, 6),
             Value::Real(self.heading_rad.to_degrees(), 4),
             Value::Real(self.command_rad.to_degrees(), 4),
-        ]
+        ])
     }
 }
 
-impl Row for ReachCell {
+impl CsvRow for ReachCell {
     const COLUMNS: &'static [&'static str] = &[
         "x_m",
         "y_m",
@@ -196,18 +116,18 @@ impl Row for ReachCell {
         "closed_loop_success",
         "outcome",
     ];
-    fn values(&self) -> Vec<Value> {
-        vec![
+    fn values(&self) -> Vec<String> {
+        texts([
             Value::Real(self.x_m, 4),
             Value::Real(self.y_m, 4),
             Value::Flag(self.geometric_feasible),
             Value::Flag(self.closed_loop_success),
             Value::Word(self.outcome),
-        ]
+        ])
     }
 }
 
-impl Row for CellResult {
+impl CsvRow for CellResult {
     const COLUMNS: &'static [&'static str] = &[
         "x_m",
         "y_m",
@@ -219,9 +139,9 @@ impl Row for CellResult {
         "wall",
         "timeout",
     ];
-    fn values(&self) -> Vec<Value> {
+    fn values(&self) -> Vec<String> {
         let o = self.outcome_counts;
-        vec![
+        texts([
             Value::Real(self.x_m, 4),
             Value::Real(self.y_m, 4),
             Value::Count(self.trials),
@@ -231,7 +151,7 @@ impl Row for CellResult {
             Value::Count(o[2]),
             Value::Count(o[3]),
             Value::Count(o[4]),
-        ]
+        ])
     }
 }
 
@@ -245,7 +165,7 @@ pub struct ProtocolRow<'a> {
     pub flown: &'a ProtocolTrial2d,
 }
 
-impl Row for ProtocolRow<'_> {
+impl CsvRow for ProtocolRow<'_> {
     const COLUMNS: &'static [&'static str] = &[
         "trial",
         "launch_x_m",
@@ -255,9 +175,9 @@ impl Row for ProtocolRow<'_> {
         "outcome",
         "end_time_s",
     ];
-    fn values(&self) -> Vec<Value> {
+    fn values(&self) -> Vec<String> {
         let (l, o) = (&self.flown.launch, &self.flown.outcome);
-        vec![
+        texts([
             Value::Count(self.trial as u64),
             Value::Real(l.x_m, 4),
             Value::Real(l.y_m, 4),
@@ -265,7 +185,7 @@ impl Row for ProtocolRow<'_> {
             Value::Real(l.speed_mps, 4),
             Value::Word(o.reason()),
             Value::Real(o.time_s(), 4),
-        ]
+        ])
     }
 }
 
@@ -278,23 +198,24 @@ pub struct ProtocolPathRow {
     pub point: TrajectoryPoint,
 }
 
-impl Row for ProtocolPathRow {
+impl CsvRow for ProtocolPathRow {
     const COLUMNS: &'static [&'static str] = &["trial", "time_s", "x_m", "y_m", "heading_deg"];
-    fn values(&self) -> Vec<Value> {
+    fn values(&self) -> Vec<String> {
         let p = &self.point;
-        vec![
+        texts([
             Value::Count(self.trial as u64),
             Value::Real(p.time_s, 4),
             Value::Real(p.x_m, 4),
             Value::Real(p.y_m, 4),
             Value::Real(p.heading_rad.to_degrees(), 3),
-        ]
+        ])
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::formats::csv_rows::{csv_text, line};
 
     #[test]
     fn rows_write_their_columns_with_their_decimals() {
@@ -306,7 +227,7 @@ mod tests {
             outcome: "wall",
         };
         assert_eq!(
-            table([&c]),
+            csv_text([&c]).unwrap(),
             "x_m,y_m,geometric_feasible,closed_loop_success,outcome\n0.1000,-0.2500,true,false,wall\n"
         );
         let m = CellResult {
