@@ -7,7 +7,7 @@
 //! randomness (noise during a simulation) should draw a sub-seed in `draw` and seed its
 //! own generator from it, as [`crate::studies::window::trials::success_map`] does.
 //!
-//! Sharding ([`run_monte_carlo_sharded`], [`crate::studies::shard`]) follows from the
+//! Sharding (the `keep` of [`run_monte_carlo`], [`crate::studies::shard`]) follows from the
 //! same rule: a shard draws every sample in index order, runs only its own indices
 //! (strided, `i % count == index`) and returns them with their global index, so the
 //! shards' results sorted by index are the single run's, whatever machine ran them.
@@ -21,55 +21,12 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use rand::SeedableRng;
 use rayon::prelude::*;
 
-use crate::studies::shard::Shard;
-
-/// Draws `n` samples with `draw(index, rng)` from one generator seeded with `seed`,
-/// runs `run(index, &sample)` on each in parallel, and returns the results in index
-/// order.
+/// The Monte Carlo driver: draws all `n` samples with `draw(index, rng)` in index order
+/// from one generator seeded with `seed`, runs `run(index, &sample)` in parallel on those
+/// whose index `keep` accepts (`&|_| true` for the whole study, `&|i| shard.owns(i)` for
+/// shard `shard`), and returns them with their index, in index order. The shards'
+/// results, sorted by index, are the whole study's. Progress counts the kept runs.
 pub fn run_monte_carlo<S, R, D, F>(
-    n: u64,
-    seed: u64,
-    draw: D,
-    run: F,
-    progress: &(dyn Fn(u64) + Sync),
-) -> Vec<R>
-where
-    S: Send + Sync,
-    R: Send,
-    D: FnMut(u64, &mut rand_pcg::Pcg64) -> S,
-    F: Fn(u64, &S) -> R + Sync + Send,
-{
-    run_monte_carlo_selected(n, seed, draw, run, &|_| true, progress)
-        .into_iter()
-        .map(|(_, r)| r)
-        .collect()
-}
-
-/// Shard `shard` of [`run_monte_carlo`]: draws all `n` samples exactly as the whole
-/// study does, runs only the indices the shard owns (`i % count == index`, see
-/// [`crate::studies::shard`]) and returns them with their global index, in index
-/// order. The shards' results, sorted by index, are the whole study's.
-pub fn run_monte_carlo_sharded<S, R, D, F>(
-    n: u64,
-    seed: u64,
-    shard: Shard,
-    draw: D,
-    run: F,
-    progress: &(dyn Fn(u64) + Sync),
-) -> Vec<(u64, R)>
-where
-    S: Send + Sync,
-    R: Send,
-    D: FnMut(u64, &mut rand_pcg::Pcg64) -> S,
-    F: Fn(u64, &S) -> R + Sync + Send,
-{
-    run_monte_carlo_selected(n, seed, draw, run, &|i| shard.owns(i), progress)
-}
-
-/// The runner behind [`run_monte_carlo`] and [`run_monte_carlo_sharded`]: draws all `n`
-/// samples in index order, runs those whose index `keep` accepts, and returns them with
-/// their index, in index order. Progress counts the kept runs.
-pub fn run_monte_carlo_selected<S, R, D, F>(
     n: u64,
     seed: u64,
     mut draw: D,
@@ -83,7 +40,7 @@ where
     D: FnMut(u64, &mut rand_pcg::Pcg64) -> S,
     F: Fn(u64, &S) -> R + Sync + Send,
 {
-    let samples = draw_samples_selected(n, seed, &mut draw, keep);
+    let samples = draw_samples(n, seed, &mut draw, keep);
     let total = samples.len() as u64;
     let done = AtomicU64::new(0);
     let every = (total / 200).max(1);
@@ -106,10 +63,10 @@ where
     results
 }
 
-/// The draw of [`run_monte_carlo_selected`] on its own: all `n` samples in index order
+/// The draw of [`run_monte_carlo`] on its own: all `n` samples in index order
 /// from one generator seeded with `seed`, the ones `keep` accepts returned with their
 /// index (for runners that fly the samples in chunks, as the window studies do).
-pub fn draw_samples_selected<S>(
+pub fn draw_samples<S>(
     n: u64,
     seed: u64,
     mut draw: impl FnMut(u64, &mut rand_pcg::Pcg64) -> S,
@@ -129,10 +86,24 @@ pub fn draw_samples_selected<S>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::studies::shard::Shard;
     use rand::Rng;
 
+    fn whole<S: Send + Sync, R: Send>(
+        n: u64,
+        seed: u64,
+        draw: impl FnMut(u64, &mut rand_pcg::Pcg64) -> S,
+        run: impl Fn(u64, &S) -> R + Sync + Send,
+        progress: &(dyn Fn(u64) + Sync),
+    ) -> Vec<R> {
+        run_monte_carlo(n, seed, draw, run, &|_| true, progress)
+            .into_iter()
+            .map(|(_, r)| r)
+            .collect()
+    }
+
     fn study() -> Vec<f64> {
-        run_monte_carlo(
+        whole(
             1000,
             42,
             |_, rng| rng.random::<f64>(),
@@ -160,7 +131,7 @@ mod tests {
     #[test]
     fn val_progress_reaches_total_and_results_are_in_index_order() {
         let last = AtomicU64::new(0);
-        let r = run_monte_carlo(
+        let r = whole(
             500,
             1,
             |i, _| i,
@@ -178,8 +149,8 @@ mod tests {
 
     #[test]
     fn regress_different_seeds_give_different_samples() {
-        let a = run_monte_carlo(10, 1, |_, rng| rng.random::<u64>(), |_, &s| s, &|_| {});
-        let b = run_monte_carlo(10, 2, |_, rng| rng.random::<u64>(), |_, &s| s, &|_| {});
+        let a = whole(10, 1, |_, rng| rng.random::<u64>(), |_, &s| s, &|_| {});
+        let b = whole(10, 2, |_, rng| rng.random::<u64>(), |_, &s| s, &|_| {});
         assert_ne!(a, b);
     }
 
@@ -195,12 +166,13 @@ mod tests {
                 let mut merged: Vec<(u64, f64)> = (0..count)
                     .flat_map(|index| {
                         pool.install(|| {
-                            run_monte_carlo_sharded(
+                            let shard = Shard::new(index, count).unwrap();
+                            run_monte_carlo(
                                 1000,
                                 42,
-                                Shard::new(index, count).unwrap(),
                                 |_, rng| rng.random::<f64>(),
                                 |i, &x| x * x + i as f64,
+                                &|i| shard.owns(i),
                                 &|_| {},
                             )
                         })

@@ -82,10 +82,9 @@ pub fn reachable_set_sharded(
 ) -> Vec<(u64, ReachCell)> {
     let cells = sim.start_cells(grid_m);
     let r = sim.scenario.vehicle.min_radius_m();
-    crate::studies::montecarlo::run_monte_carlo_sharded(
+    crate::studies::montecarlo::run_monte_carlo(
         cells.len() as u64,
         0,
-        shard,
         |i, _| cells[i as usize],
         |_, &(x, y)| {
             let o = sim.fly(&sim.nominal_launch(x, y, 0.0), None, None);
@@ -97,6 +96,7 @@ pub fn reachable_set_sharded(
                 outcome: o.reason(),
             }
         },
+        &|i| shard.owns(i),
         progress,
     )
 }

@@ -7,7 +7,7 @@
 use rand::Rng;
 use serde::Serialize;
 
-use crate::studies::montecarlo::draw_samples_selected;
+use crate::studies::montecarlo::draw_samples;
 use crate::studies::shard::Shard;
 use crate::studies::window::station_loop::fly_in_chunks;
 
@@ -122,7 +122,7 @@ pub fn success_map<S: WindowStudy>(
     let (h0, h1) = sim.heading_range_rad();
     let trials = opts.trials;
     let n = cells.len() as u64 * trials;
-    let samples = draw_samples_selected(
+    let samples = draw_samples(
         n,
         opts.seed,
         |i, rng| {
@@ -195,7 +195,7 @@ pub fn protocol_trials<S: WindowStudy>(
     seed: u64,
     select: Select,
 ) -> Vec<(usize, StudyTrial<S>)> {
-    let samples = draw_samples_selected(
+    let samples = draw_samples(
         starts.len() as u64,
         seed,
         |i, rng| {
