@@ -5,29 +5,27 @@
 //! worker can parse without the scenario file.
 
 use numpy::PyArray1;
-use ornithopter::studies::reachability::reachable_set_sharded;
+use ornithopter::studies::reachability::ReachCell;
 use ornithopter::studies::shard::Shard;
 use ornithopter::studies::window::scenario_file::parse_scenario;
-use ornithopter::studies::window::trials::{success_map, Select};
 use ornithopter::studies::window::with_altitude::OUTCOME3D_REASONS;
 use ornithopter::studies::window::with_altitude_batch::Cell3dResult;
 use ornithopter::studies::window::with_altitude_request::{
     MapKind, Window3dMonteCarloRequest, Window3dRequestError, Window3dSource,
 };
-use ornithopter::studies::window::yaw_plane::{CellResult, SuccessMapOptions, WindowSim};
+use ornithopter::studies::window::yaw_plane::{CellResult, WindowSim};
+use ornithopter::studies::window::yaw_request::{YawMontecarloRequest, YawReachableRequest};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::args::{Count, Real, Text};
 use crate::model::{bad_arg, chain, sim_err, ModelError};
-use crate::studies::WindowScenario;
+use crate::studies::{
+    cell_columns, montecarlo_study, reach_columns, reachable_study, WindowScenario,
+};
 
-fn shard_of(index: u64, count: u64, units: u64) -> PyResult<Shard> {
-    let s =
-        Shard::new(index, count).map_err(|e| bad_arg("shard_index, shard_count", e.to_string()))?;
-    s.check_units(units, "cells")
-        .map_err(|e| bad_arg("shard_count", e.to_string()))?;
-    Ok(s)
+fn shard_of(index: u64, count: u64) -> PyResult<Shard> {
+    Shard::new(index, count).map_err(|e| bad_arg("shard_index, shard_count", e.to_string()))
 }
 
 fn sim_of(s: Option<&Bound<'_, PyAny>>) -> PyResult<WindowSim> {
@@ -67,20 +65,11 @@ fn scenario_from_text(text: &str, overrides: Vec<String>) -> PyResult<WindowScen
 pub fn window_cells(scenario: Option<&Bound<'_, PyAny>>, grid_m: Option<Real>) -> PyResult<u64> {
     let grid_m = Real::opt(&grid_m, "grid_m")?;
     let sim = sim_of(scenario)?;
-    let grid = grid_m.unwrap_or(sim.scenario.study.montecarlo_grid_m);
-    crate::studies::check_grid(&sim, grid)?;
-    Ok(sim.start_cells(grid).len() as u64)
-}
-
-fn cells_dict<'py>(py: Python<'py>, cells: &[(usize, CellResult)]) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
-    d.set_item(
-        "cell_index",
-        PyArray1::from_vec(py, cells.iter().map(|(i, _)| *i as u64).collect()),
-    )?;
-    let refs: Vec<&CellResult> = cells.iter().map(|(_, c)| c).collect();
-    crate::studies::cell_columns(py, &d, &refs)?;
-    Ok(d)
+    let request = YawReachableRequest {
+        grid_m: Some(grid_m.unwrap_or(sim.scenario.study.montecarlo_grid_m)),
+        ..Default::default()
+    };
+    Ok(reachable_study(&request, sim)?.units)
 }
 
 /// Shard `shard_index` of `shard_count` of `window_success_map`: the cells `i` with
@@ -97,30 +86,29 @@ pub fn window_success_map_shard<'py>(
     trials: Option<Count>,
     seed: Option<Count>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let (shard_index, shard_count) = (
+    let shard = shard_of(
         shard_index.get("shard_index")?,
         shard_count.get("shard_count")?,
-    );
-    let grid_m = Real::opt(&grid_m, "grid_m")?;
-    let trials = Count::opt(&trials, "trials")?;
-    let seed = Count::opt(&seed, "seed")?;
-    let sim = sim_of(scenario)?;
-    let st = &sim.scenario.study;
-    let opts = SuccessMapOptions {
-        grid_m: grid_m.unwrap_or(st.montecarlo_grid_m),
-        trials: trials.unwrap_or(st.trials),
-        seed: seed.unwrap_or(st.seed),
-    };
-    crate::studies::check_map_size(&sim, &opts, grid_m.is_some(), trials.is_some())?;
-    let shard = shard_of(
-        shard_index,
-        shard_count,
-        sim.start_cells(opts.grid_m).len() as u64,
     )?;
-    let starts = sim.start_cells(opts.grid_m);
-    let map = opts.map_options();
-    let cells = py.detach(|| success_map(&sim, &starts, &map, Select::Shard(shard), &|_| {}));
-    cells_dict(py, &cells)
+    let request = YawMontecarloRequest {
+        grid_m: Real::opt(&grid_m, "grid_m")?,
+        trials: Count::opt(&trials, "trials")?,
+        seed: Count::opt(&seed, "seed")?,
+        shard: Some(shard),
+        ..Default::default()
+    };
+    let study = montecarlo_study(&request, sim_of(scenario)?)?;
+    let cells = py
+        .detach(|| study.run(&|_| {}))
+        .map_err(|e| sim_err("cannot start the workers", &e))?;
+    let d = PyDict::new(py);
+    d.set_item(
+        "cell_index",
+        PyArray1::from_vec(py, cells.iter().map(|(i, _)| *i as u64).collect()),
+    )?;
+    let refs: Vec<&CellResult> = cells.iter().map(|(_, c)| c).collect();
+    cell_columns(py, &d, &refs)?;
+    Ok(d)
 }
 
 /// Shard `shard_index` of `shard_count` of `reachable_set`: its columns plus
@@ -134,47 +122,24 @@ pub fn reachable_set_shard<'py>(
     scenario: Option<&Bound<'py, PyAny>>,
     grid_m: Option<Real>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let (shard_index, shard_count) = (
+    let shard = shard_of(
         shard_index.get("shard_index")?,
         shard_count.get("shard_count")?,
-    );
-    let grid_m = Real::opt(&grid_m, "grid_m")?;
-    let sim = sim_of(scenario)?;
-    let grid = grid_m.unwrap_or(sim.scenario.study.reachable_grid_m);
-    crate::studies::check_grid(&sim, grid)?;
-    let shard = shard_of(shard_index, shard_count, sim.start_cells(grid).len() as u64)?;
-    let cells = py.detach(|| reachable_set_sharded(&sim, grid, shard, &|_| {}));
+    )?;
+    let request = YawReachableRequest {
+        grid_m: Real::opt(&grid_m, "grid_m")?,
+        shard: Some(shard),
+        ..Default::default()
+    };
+    let study = reachable_study(&request, sim_of(scenario)?)?;
+    let cells = py.detach(|| study.run(&|_| {}));
     let d = PyDict::new(py);
     d.set_item(
         "cell_index",
         PyArray1::from_vec(py, cells.iter().map(|(i, _)| *i).collect()),
     )?;
-    d.set_item(
-        "x_m",
-        PyArray1::from_vec(py, cells.iter().map(|(_, c)| c.x_m).collect()),
-    )?;
-    d.set_item(
-        "y_m",
-        PyArray1::from_vec(py, cells.iter().map(|(_, c)| c.y_m).collect()),
-    )?;
-    d.set_item(
-        "geometric_feasible",
-        PyArray1::from_vec(
-            py,
-            cells.iter().map(|(_, c)| c.geometric_feasible).collect(),
-        ),
-    )?;
-    d.set_item(
-        "closed_loop_success",
-        PyArray1::from_vec(
-            py,
-            cells.iter().map(|(_, c)| c.closed_loop_success).collect(),
-        ),
-    )?;
-    d.set_item(
-        "outcome",
-        cells.iter().map(|(_, c)| c.outcome).collect::<Vec<_>>(),
-    )?;
+    let refs: Vec<&ReachCell> = cells.iter().map(|(_, c)| c).collect();
+    reach_columns(py, &d, &refs)?;
     Ok(d)
 }
 

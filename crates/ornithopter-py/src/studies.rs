@@ -7,20 +7,22 @@ use numpy::PyArray1;
 use ornithopter::analysis::sysid::{
     HeadingLog, InputKind, Signal, SysIdError, SysIdOptions, SysIdRequest,
 };
+use ornithopter::formats::csv_rows::CsvRow;
 use ornithopter::models::wind::Severity;
 use ornithopter::models::Vehicle;
 use ornithopter::sim::request3d::{GustRequest, Simulate3dRequest};
 use ornithopter::sim::simulate3d::Sample3d;
-use ornithopter::studies::reachability::reachable_set as lib_reachable_set;
-use ornithopter::studies::window::scenario_checks::batch_size;
+use ornithopter::studies::reachability::ReachCell;
 use ornithopter::studies::window::scenario_file::load_scenario;
-use ornithopter::studies::window::trials::{success_map as lib_success_map, without_index, Select};
-use ornithopter::studies::window::yaw_plane::{SuccessMapOptions, WindowSim, OUTCOME_REASONS};
+use ornithopter::studies::window::yaw_plane::{CellResult, WindowSim, OUTCOME_REASONS};
+use ornithopter::studies::window::yaw_request::{
+    YawMontecarlo, YawMontecarloRequest, YawReachable, YawReachableRequest, YawRequestError,
+};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::args::{f64_array, instance, Count, Dim, Flag, Real, Text};
-use crate::model::{bad_arg, chain, check_positive, sim_err, Model, ModelError};
+use crate::model::{bad_arg, chain, sim_err, Model, ModelError};
 
 /// A 1-D array argument of real numbers (read by `f64_array`), or none.
 type Arr<'py> = Option<Bound<'py, PyAny>>;
@@ -309,104 +311,135 @@ pub fn window_success_map<'py>(
     trials: Option<Count>,
     seed: Option<Count>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let grid_m = Real::opt(&grid_m, "grid_m")?;
-    let trials = Count::opt(&trials, "trials")?;
-    let seed = Count::opt(&seed, "seed")?;
-    let sim = scenario_or_default(scenario)?;
-    let st = &sim.scenario.study;
-    let opts = SuccessMapOptions {
-        grid_m: grid_m.unwrap_or(st.montecarlo_grid_m),
-        trials: trials.unwrap_or(st.trials),
-        seed: seed.unwrap_or(st.seed),
+    let request = YawMontecarloRequest {
+        grid_m: Real::opt(&grid_m, "grid_m")?,
+        trials: Count::opt(&trials, "trials")?,
+        seed: Count::opt(&seed, "seed")?,
+        ..Default::default()
     };
-    crate::studies::check_map_size(&sim, &opts, grid_m.is_some(), trials.is_some())?;
-    let starts = sim.start_cells(opts.grid_m);
-    let map = opts.map_options();
-    let cells = py.detach(|| lib_success_map(&sim, &starts, &map, Select::All, &|_| {}));
-    let cells = without_index(cells);
+    let study = montecarlo_study(&request, scenario_or_default(scenario)?)?;
+    let cells = py
+        .detach(|| study.run(&|_| {}))
+        .map_err(|e| sim_err("cannot start the workers", &e))?;
     let d = PyDict::new(py);
-    let refs: Vec<&ornithopter::studies::window::yaw_plane::CellResult> = cells.iter().collect();
+    let refs: Vec<&CellResult> = cells.iter().map(|(_, c)| c).collect();
     cell_columns(py, &d, &refs)?;
     Ok(d)
 }
 
-/// A window grid's spacing checked before any work: positive, within the cell limit,
-/// and with at least one start cell.
-pub(crate) fn check_grid(sim: &WindowSim, grid_m: f64) -> PyResult<()> {
-    check_positive("grid_m", grid_m, "m")?;
-    if let Err(m) = batch_size(&sim.scenario, grid_m, 1) {
-        return Err(bad_arg("grid_m", format!("{grid_m}: expected {m}")));
-    }
-    if sim.start_cells(grid_m).is_empty() {
-        return Err(bad_arg(
-            "grid_m",
-            format!("{grid_m} m leaves no start cell inside the camera's view and the room: choose a finer grid"),
-        ));
-    }
-    Ok(())
+/// `request` checked on `sim`, refusals in Python's words.
+pub(crate) fn montecarlo_study(
+    request: &YawMontecarloRequest,
+    sim: WindowSim,
+) -> PyResult<YawMontecarlo> {
+    let given: Vec<&str> = [
+        ("grid_m", request.grid_m.is_some()),
+        ("trials", request.trials.is_some()),
+    ]
+    .into_iter()
+    .filter_map(|(n, g)| g.then_some(n))
+    .collect();
+    request.check_with(sim).map_err(|e| yaw_refused(e, &given))
 }
 
-/// A success map's grid and trials checked before any work (positive; the cells, the
-/// flights and their steps within the limits), the error naming what the caller got
-/// wrong: a grid over the cell limit is `grid_m`'s fault; cells times trials over the
-/// flight limits is `trials`' when only the trials were given, `grid_m`'s when only the
-/// grid was, and both's (or the scenario's defaults') otherwise.
-pub(crate) fn check_map_size(
-    sim: &WindowSim,
-    opts: &SuccessMapOptions,
-    grid_given: bool,
-    trials_given: bool,
-) -> PyResult<()> {
-    check_positive("grid_m", opts.grid_m, "m")?;
-    if opts.trials == 0 {
-        return Err(bad_arg("trials", "must be at least 1"));
-    }
-    check_grid(sim, opts.grid_m)?;
-    if let Err(m) = batch_size(&sim.scenario, opts.grid_m, opts.trials) {
-        let name = match (grid_given, trials_given) {
-            (true, false) => "grid_m",
-            (false, true) => "trials",
-            (true, true) => "grid_m, trials",
-            (false, false) => "the scenario's study.montecarlo_grid_m and study.trials",
-        };
-        return Err(bad_arg(
-            name,
-            format!(
-                "a {} m grid with {} trials a cell: expected {m}; lower trials or raise grid_m",
-                opts.grid_m, opts.trials
-            ),
-        ));
-    }
-    Ok(())
+/// `request` checked on `sim`, refusals in Python's words.
+pub(crate) fn reachable_study(
+    request: &YawReachableRequest,
+    sim: WindowSim,
+) -> PyResult<YawReachable> {
+    let given: &[&str] = if request.grid_m.is_some() {
+        &["grid_m"]
+    } else {
+        &[]
+    };
+    request.check_with(sim).map_err(|e| yaw_refused(e, given))
 }
 
-/// The success map's columns of `cells` (`x_m`, `y_m`, `trials`, `successes`,
-/// `probability` and one count per failure reason) into `d`: the one layout of a map for
-/// the whole call and for its shards.
+/// A refused yaw request in Python's words. Request fields are the arguments' names.
+/// The scenario is one object to a Python caller, not keys it sets, so a scenario key
+/// refused together with an argument the caller `given` (the library's message names
+/// it) is reported under that argument.
+fn yaw_refused(e: YawRequestError, given: &[&str]) -> PyErr {
+    match e {
+        YawRequestError::Field(f) => {
+            let message = f.render_message(&|n| n.to_string());
+            let blamed = f
+                .message
+                .split('`')
+                .skip(1)
+                .step_by(2)
+                .find(|n| given.contains(n));
+            match blamed {
+                Some(arg) if f.field.contains('.') => {
+                    bad_arg(arg, format!("{} {message}", f.field))
+                }
+                _ => bad_arg(&f.field, message),
+            }
+        }
+        YawRequestError::Shard(s) => bad_arg("shard_count", s),
+        e @ YawRequestError::NoStartCells => bad_arg("grid_m", e),
+        YawRequestError::Scenario(e) => ModelError::new_err(chain("cannot load the scenario", &e)),
+        YawRequestError::Invalid(e) => sim_err("invalid scenario", &e),
+    }
+}
+
+/// The success map's columns of `cells` (those of its CSV, [`CellResult::COLUMNS`]) into
+/// `d`: the one layout of a map for the whole call and for its shards.
 pub(crate) fn cell_columns(
     py: Python<'_>,
     d: &Bound<'_, PyDict>,
-    cells: &[&ornithopter::studies::window::yaw_plane::CellResult],
+    cells: &[&CellResult],
 ) -> PyResult<()> {
-    let col = |f: &dyn Fn(&ornithopter::studies::window::yaw_plane::CellResult) -> f64| {
-        cells.iter().map(|c| f(c)).collect::<Vec<f64>>()
-    };
-    let colu = |f: &dyn Fn(&ornithopter::studies::window::yaw_plane::CellResult) -> u64| {
-        cells.iter().map(|c| f(c)).collect::<Vec<u64>>()
-    };
-    d.set_item("x_m", PyArray1::from_vec(py, col(&|c| c.x_m)))?;
-    d.set_item("y_m", PyArray1::from_vec(py, col(&|c| c.y_m)))?;
-    d.set_item("trials", PyArray1::from_vec(py, colu(&|c| c.trials)))?;
-    d.set_item("successes", PyArray1::from_vec(py, colu(&|c| c.successes)))?;
-    d.set_item(
-        "probability",
-        PyArray1::from_vec(py, col(&|c| c.probability)),
-    )?;
-    for (k, name) in OUTCOME_REASONS.iter().enumerate().skip(1) {
-        d.set_item(
-            *name,
-            PyArray1::from_vec(py, colu(&|c| c.outcome_counts[k])),
-        )?;
+    let col = |f: &dyn Fn(&CellResult) -> f64| cells.iter().map(|c| f(c)).collect::<Vec<f64>>();
+    let colu = |f: &dyn Fn(&CellResult) -> u64| cells.iter().map(|c| f(c)).collect::<Vec<u64>>();
+    for &name in CellResult::COLUMNS {
+        let column = match name {
+            "x_m" => PyArray1::from_vec(py, col(&|c| c.x_m)).into_any(),
+            "y_m" => PyArray1::from_vec(py, col(&|c| c.y_m)).into_any(),
+            "trials" => PyArray1::from_vec(py, colu(&|c| c.trials)).into_any(),
+            "successes" => PyArray1::from_vec(py, colu(&|c| c.successes)).into_any(),
+            "probability" => PyArray1::from_vec(py, col(&|c| c.probability)).into_any(),
+            reason => {
+                let k = OUTCOME_REASONS
+                    .iter()
+                    .position(|r| *r == reason)
+                    .ok_or_else(|| ModelError::new_err(format!("no values for column {reason}")))?;
+                PyArray1::from_vec(py, colu(&|c| c.outcome_counts[k])).into_any()
+            }
+        };
+        d.set_item(name, column)?;
+    }
+    Ok(())
+}
+
+/// The reachable set's columns of `cells` (those of its CSV, [`ReachCell::COLUMNS`])
+/// into `d`: the one layout for the whole call and for its shards.
+pub(crate) fn reach_columns(
+    py: Python<'_>,
+    d: &Bound<'_, PyDict>,
+    cells: &[&ReachCell],
+) -> PyResult<()> {
+    for &name in ReachCell::COLUMNS {
+        let column = match name {
+            "x_m" => PyArray1::from_vec(py, cells.iter().map(|c| c.x_m).collect()).into_any(),
+            "y_m" => PyArray1::from_vec(py, cells.iter().map(|c| c.y_m).collect()).into_any(),
+            "geometric_feasible" => {
+                PyArray1::from_vec(py, cells.iter().map(|c| c.geometric_feasible).collect())
+                    .into_any()
+            }
+            "closed_loop_success" => {
+                PyArray1::from_vec(py, cells.iter().map(|c| c.closed_loop_success).collect())
+                    .into_any()
+            }
+            "outcome" => cells
+                .iter()
+                .map(|c| c.outcome)
+                .collect::<Vec<_>>()
+                .into_pyobject(py)?
+                .into_any(),
+            other => return Err(ModelError::new_err(format!("no values for column {other}"))),
+        };
+        d.set_item(name, column)?;
     }
     Ok(())
 }
@@ -419,32 +452,15 @@ pub fn reachable_set<'py>(
     scenario: Option<&Bound<'py, PyAny>>,
     grid_m: Option<Real>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let grid_m = Real::opt(&grid_m, "grid_m")?;
-    let sim = scenario_or_default(scenario)?;
-    let grid = grid_m.unwrap_or(sim.scenario.study.reachable_grid_m);
-    check_grid(&sim, grid)?;
-    let cells = py.detach(|| lib_reachable_set(&sim, grid, &|_| {}));
+    let request = YawReachableRequest {
+        grid_m: Real::opt(&grid_m, "grid_m")?,
+        ..Default::default()
+    };
+    let study = reachable_study(&request, scenario_or_default(scenario)?)?;
+    let cells = py.detach(|| study.run(&|_| {}));
     let d = PyDict::new(py);
-    d.set_item(
-        "x_m",
-        PyArray1::from_vec(py, cells.iter().map(|c| c.x_m).collect()),
-    )?;
-    d.set_item(
-        "y_m",
-        PyArray1::from_vec(py, cells.iter().map(|c| c.y_m).collect()),
-    )?;
-    d.set_item(
-        "geometric_feasible",
-        PyArray1::from_vec(py, cells.iter().map(|c| c.geometric_feasible).collect()),
-    )?;
-    d.set_item(
-        "closed_loop_success",
-        PyArray1::from_vec(py, cells.iter().map(|c| c.closed_loop_success).collect()),
-    )?;
-    d.set_item(
-        "outcome",
-        cells.iter().map(|c| c.outcome).collect::<Vec<_>>(),
-    )?;
+    let refs: Vec<&ReachCell> = cells.iter().map(|(_, c)| c).collect();
+    reach_columns(py, &d, &refs)?;
     Ok(d)
 }
 

@@ -244,7 +244,12 @@ pub struct YawReachable {
 impl YawReachableRequest {
     /// Loads the scenario and checks the grid and the shard against it.
     pub fn check(&self) -> Result<YawReachable, YawRequestError> {
-        let sim = self.scenario.load()?;
+        self.check_with(self.scenario.load()?)
+    }
+
+    /// [`Self::check`] on a scenario already loaded (`self.scenario` unused): for a
+    /// front end that holds the scenario as an object.
+    pub fn check_with(&self, sim: WindowSim) -> Result<YawReachable, YawRequestError> {
         let grid_m = self.grid_m.unwrap_or(sim.scenario.study.reachable_grid_m);
         positive_grid(grid_m)?;
         if let Err(m) = batch_size(&sim.scenario, grid_m, 1) {
@@ -322,7 +327,12 @@ pub struct YawMontecarlo {
 impl YawMontecarloRequest {
     /// Loads the scenario and checks the grid, trials, threads and shard.
     pub fn check(&self) -> Result<YawMontecarlo, YawRequestError> {
-        let sim = self.scenario.load()?;
+        self.check_with(self.scenario.load()?)
+    }
+
+    /// [`Self::check`] on a scenario already loaded (`self.scenario` unused): for a
+    /// front end that holds the scenario as an object.
+    pub fn check_with(&self, sim: WindowSim) -> Result<YawMontecarlo, YawRequestError> {
         let st = &sim.scenario.study;
         let options = SuccessMapOptions {
             grid_m: self.grid_m.unwrap_or(st.montecarlo_grid_m),
@@ -580,5 +590,40 @@ mod tests {
         let all: Vec<CellResult> = cells.into_iter().map(|(_, c)| c).collect();
         let pct = overall_pct(&all);
         assert!((0.0..=100.0).contains(&pct));
+    }
+
+    #[test]
+    fn a_loaded_scenario_is_checked_as_a_loaded_one() {
+        let sim = ScenarioRequest::default().load().unwrap();
+        let e = field(
+            YawMontecarloRequest {
+                trials: Some(0),
+                ..Default::default()
+            }
+            .check_with(sim.clone())
+            .unwrap_err(),
+        );
+        assert_eq!(
+            (e.field.as_str(), e.message.as_str()),
+            ("trials", "must be at least 1")
+        );
+        let e = field(
+            YawReachableRequest {
+                grid_m: Some(f64::INFINITY),
+                ..Default::default()
+            }
+            .check_with(sim.clone())
+            .unwrap_err(),
+        );
+        assert_eq!(e.field, "grid_m");
+        assert_eq!(e.message, "must be a positive number, got inf");
+        let whole = YawReachableRequest {
+            grid_m: Some(1.0),
+            ..Default::default()
+        };
+        assert_eq!(
+            whole.check_with(sim).unwrap().units,
+            whole.check().unwrap().units
+        );
     }
 }
