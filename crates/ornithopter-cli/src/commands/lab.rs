@@ -16,14 +16,16 @@ use ornithopter::lab::virtual_lab::LabOutput;
 use ornithopter::lab::virtual_lab::VirtualLab;
 use ornithopter::models::reference::FreeFlightPoint;
 use ornithopter::models::sagittal::BodyParams;
+use ornithopter::pipeline::build_request::BuildRequest;
+use ornithopter::pipeline::build_request::BODY_FIELDS;
 use ornithopter::pipeline::mocap::process_campaign;
 use ornithopter::pipeline::mocap::MocapProcessing;
 use ornithopter::pipeline::model_build::build_model;
-use ornithopter::pipeline::model_build::BuildOptions;
+use ornithopter::pipeline::model_build::H2BIRD_MODEL_NAME;
 use ornithopter::pipeline::model_file::read_free_flight;
 use ornithopter::studies::validate::validate as run_validation;
+use ornithopter::studies::validate::validation_report;
 use ornithopter::studies::validate::ModelValidation;
-use serde_json::json;
 
 use crate::args::Format;
 use crate::args::ModelArg;
@@ -95,16 +97,16 @@ pub struct BuildArgs {
     #[arg(long, value_name = "MODEL.toml")]
     pub out: PathBuf,
     /// Model name.
-    #[arg(long, default_value = "H2Bird")]
+    #[arg(long, default_value = H2BIRD_MODEL_NAME)]
     pub name: String,
     /// Mass, kg (not in the logs). Default: the H2Bird's 13.6 g.
-    #[arg(long, default_value_t = 0.0136)]
+    #[arg(long, default_value_t = BodyParams::h2bird().mass_kg)]
     pub mass_kg: f64,
     /// Pitch moment of inertia, kg m^2. Default: the H2Bird's 3.0e-5.
-    #[arg(long, default_value_t = 3.0e-5)]
+    #[arg(long, default_value_t = BodyParams::h2bird().iyy_kgm2)]
     pub iyy_kgm2: f64,
     /// Linear pitch-rate damping, 1/s. Default: the reconstructed H2Bird's 20.
-    #[arg(long, default_value_t = ornithopter::models::sagittal::H2BIRD_PITCH_DAMPING_PER_S)]
+    #[arg(long, default_value_t = BodyParams::h2bird().pitch_damping_per_s)]
     pub pitch_damping_per_s: f64,
     /// `report`: duty of the free-flight point of the equilibrium shift, percent.
     /// [default: the free-flight duty nearest the middle of the flights' duty range]
@@ -140,8 +142,16 @@ pub struct SteadyArgs {
 impl SteadyArgs {
     /// The processing settings: the library's defaults with the flags given.
     pub fn processing(&self) -> Result<MocapProcessing> {
+        let p = self.settings();
+        if let Err(m) = p.check() {
+            bail!("{m}");
+        }
+        Ok(p)
+    }
+    /// The library's defaults with the flags given, unchecked.
+    pub fn settings(&self) -> MocapProcessing {
         let d = MocapProcessing::default();
-        let p = MocapProcessing {
+        MocapProcessing {
             moving_mean_s: self.moving_mean_s.unwrap_or(d.moving_mean_s),
             speed_tolerance_mps: self.steady_speed_tol_mps.unwrap_or(d.speed_tolerance_mps),
             pitch_tolerance_rad: self
@@ -149,11 +159,7 @@ impl SteadyArgs {
                 .map_or(d.pitch_tolerance_rad, f64::to_radians),
             min_steady_s: self.min_steady_s.unwrap_or(d.min_steady_s),
             ..d
-        };
-        if let Err(m) = p.check() {
-            bail!("{m}");
         }
-        Ok(p)
     }
     /// The first flag given, if any.
     pub fn given(&self) -> Option<&'static str> {
@@ -220,41 +226,31 @@ pub fn lab(a: LabArgs) -> Result<()> {
 
 /// `ornithopter model build`.
 pub fn build(a: BuildArgs) -> Result<()> {
-    let body = BodyParams {
-        mass_kg: a.mass_kg,
-        iyy_kgm2: a.iyy_kgm2,
-        gravity_mps2: ornithopter::G_MPS2,
-        pitch_damping_per_s: a.pitch_damping_per_s,
-    };
-    if let Err(m) = body.validate() {
-        bail!("invalid body parameter (--mass-kg, --iyy-kgm2, --pitch-damping-per-s): {m}");
-    }
-    if let Some(d) = a.shift_duty_pct {
-        crate::checks::within("shift-duty-pct", d, 0.0, 100.0, "%")?;
-    }
-    let mocap = a.steady.processing()?;
-    if a.correction != CorrectionArg::Report {
-        crate::checks::unused(
-            "shift-duty-pct",
-            a.shift_duty_pct.is_some(),
-            "without --correction report",
-        )?;
-        crate::checks::unused(
-            "exact-shift-point",
-            a.exact_shift_point,
-            "without --correction report",
-        )?;
-    }
-    crate::output::ready()?;
-    let mut opts = BuildOptions::h2bird(a.correction.into());
-    opts.body = body;
-    opts.name = a.name.clone();
-    opts.mocap = mocap;
-    opts.report = ReportOptions {
+    let request = BuildRequest {
+        method: a.correction.into(),
+        name: a.name.clone(),
+        body: BodyParams {
+            mass_kg: a.mass_kg,
+            iyy_kgm2: a.iyy_kgm2,
+            pitch_damping_per_s: a.pitch_damping_per_s,
+            ..BodyParams::h2bird()
+        },
         shift_duty_pct: a.shift_duty_pct,
-        round_like_the_report: !a.exact_shift_point,
-        ..ReportOptions::default()
+        exact_shift_point: a.exact_shift_point,
+        mocap: a.steady.settings(),
     };
+    let opts = request.check().map_err(|e| {
+        if BODY_FIELDS.contains(&e.field.as_str()) {
+            anyhow::anyhow!(
+                "invalid body parameter (--mass-kg, --iyy-kgm2, --pitch-damping-per-s): {} {}",
+                e.field,
+                e.message
+            )
+        } else {
+            crate::checks::request_error(&e, &crate::checks::flag_of)
+        }
+    })?;
+    crate::output::ready()?;
     let b = build_model(&a.wind_tunnel, &a.free_flight, &opts)
         .context("model build failed; nothing written")?;
     let written = stage_build(&a.out, &b).context("cannot write the model")?;
@@ -309,39 +305,8 @@ fn free_flight_points(
 }
 
 /// The validation as JSON: for each model, its rows.
-pub fn validation_json(v: &[ModelValidation]) -> serde_json::Value {
-    let mut o = serde_json::Map::new();
-    for m in v {
-        let rows: Vec<serde_json::Value> = m
-            .rows
-            .iter()
-            .map(|r| {
-                json!({
-                    "duty_pct": r.duty_pct,
-                    "speed_error_mps": r.speed_error_mps,
-                    "aoa_error_deg": r.aoa_error_deg,
-                    "pitch_error_deg": r.pitch_error_deg,
-                    "status": r.status,
-                    "simulated": r.simulated.map(|s| json!({
-                        "airspeed_mps": s.airspeed_mps,
-                        "aoa_deg": s.aoa_rad.to_degrees(),
-                        "pitch_deg": s.pitch_rad.to_degrees(),
-                    })),
-                    "free_flight": {
-                        "airspeed_mps": r.free_flight.airspeed_mps,
-                        "aoa_deg": r.free_flight.aoa_rad.to_degrees(),
-                        "pitch_deg": r.free_flight.pitch_rad.to_degrees(),
-                    },
-                    "moment_at_free_flight_nmm": r.loads_at_free_flight.moment_nm * 1e3,
-                })
-            })
-            .collect();
-        match &m.unavailable {
-            Some(why) => o.insert(m.model.clone(), json!({ "unavailable": why })),
-            None => o.insert(m.model.clone(), json!(rows)),
-        };
-    }
-    serde_json::Value::Object(o)
+pub fn validation_json(v: &[ModelValidation]) -> Result<serde_json::Value> {
+    Ok(serde_json::to_value(validation_report(v))?)
 }
 
 /// The validation as a text table.
@@ -411,7 +376,7 @@ pub fn validate(a: ValidateArgs) -> Result<()> {
         &ReportOptions::default(),
     )?;
     match a.format {
-        Format::Json => println!("{}", serde_json::to_string_pretty(&validation_json(&v))?),
+        Format::Json => println!("{}", serde_json::to_string_pretty(&validation_json(&v)?)?),
         Format::Text => {
             println!("Validation of {} ({})", m.name, m.path.display());
             if m.reconstructed {

@@ -6,25 +6,17 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
-use ornithopter::analysis::sysid::describe_steps;
 use ornithopter::analysis::sysid::InputKind;
-use ornithopter::analysis::sysid::Output;
 use ornithopter::analysis::sysid::SegmentBound;
 use ornithopter::analysis::sysid::SysIdError;
 use ornithopter::analysis::sysid::SysIdFit;
 use ornithopter::analysis::sysid::SysIdOptions;
-use ornithopter::analysis::sysid::SysIdOutcome;
 use ornithopter::analysis::sysid::SysIdRequest;
-use ornithopter::formats::step_log::parse_heading_log;
 use ornithopter::formats::step_log::read_heading_log;
-use ornithopter::lab::yaw_reconstruction::BUNDLED_YAW_STEP_LOG_CSV;
 
 use crate::args::Format;
-use crate::plot;
-use crate::plot::looks;
-use crate::plot::LinePlot;
-use crate::plot::Series;
-use crate::plot::RECONSTRUCTED_NOTE;
+use crate::report::yaw::bundled_log;
+use crate::report::yaw::figure_4_1;
 
 /// `yaw sysid`.
 #[derive(clap::Args, Debug)]
@@ -162,98 +154,6 @@ fn sysid_json(f: &SysIdFit) -> Result<serde_json::Value> {
     // Also under the name it has always had.
     v["residual_rad"] = serde_json::json!(f.rms_residual_rad);
     Ok(v)
-}
-
-/// Writes the figure of a fit at `stem` (SVG, PNG and the curves as CSV), titled
-/// `prefix` + the steps and the fit; returns the files.
-pub fn figure_4_1(
-    out: &SysIdOutcome,
-    stem: &Path,
-    prefix: &str,
-    reconstructed: bool,
-) -> Result<Vec<PathBuf>> {
-    let (f, c) = (&out.fit, &out.series);
-    let (measured_col, fitted_col, y_label) = match f.output {
-        Output::Heading => (
-            "measured_heading_rad",
-            "fitted_heading_rad",
-            "Yaw rotation [rad]",
-        ),
-        Output::HeadingRate => (
-            "measured_rate_radps",
-            "fitted_rate_radps",
-            "Yaw rate [rad/s]",
-        ),
-    };
-    let mut csv = format!(
-        "time_s,{},{measured_col},{fitted_col}\n",
-        f.input.si_column()
-    );
-    for i in 0..c.time_s.len() {
-        let _ = writeln!(
-            csv,
-            "{:.6},{:.6},{:.6},{:.6}",
-            c.time_s[i], c.input[i], c.measured[i], c.fitted[i]
-        );
-    }
-    let csv_path = crate::output::with_suffix(stem, "csv");
-    write_text(&csv_path, &csv)?;
-    let pts = |v: &[f64]| {
-        c.time_s
-            .iter()
-            .copied()
-            .zip(v.iter().copied())
-            .collect::<Vec<_>>()
-    };
-    // Measured points first and hollow, so the fit drawn over them stays visible.
-    let mut series = vec![Series::with_look(
-        "Measured yaw",
-        pts(&c.measured),
-        looks::MEASURED,
-    )];
-    // Only a reference heading shares the measurement's axis.
-    if f.input == InputKind::ReferenceHeading {
-        series.push(Series::with_look(
-            "Reference yaw",
-            pts(&c.input),
-            looks::REFERENCE,
-        ));
-    }
-    series.push(Series::with_look(
-        "Fitted model",
-        pts(&c.fitted),
-        looks::FITTED,
-    ));
-    let k = if f.input == InputKind::TailCommand {
-        format!("{:.3} deg/s per %", f.k.to_degrees())
-    } else {
-        format!("{:.3}", f.k)
-    };
-    let mut files = plot::write_line_plot(
-        &LinePlot {
-            title: format!(
-                "{prefix}Step response to {}: K = {k}, R = {:.3} s",
-                describe_steps(f),
-                f.r_s
-            ),
-            x_label: "Time [s]".into(),
-            y_label: y_label.into(),
-            series,
-            note: reconstructed.then(|| RECONSTRUCTED_NOTE.to_string()),
-            ..Default::default()
-        },
-        stem,
-    )?;
-    files.push(csv_path);
-    Ok(files)
-}
-
-/// The bundled, reconstructed step log.
-pub fn bundled_log() -> Result<ornithopter::analysis::sysid::HeadingLog> {
-    Ok(parse_heading_log(
-        BUNDLED_YAW_STEP_LOG_CSV,
-        "bundled yaw_step_response.csv",
-    )?)
 }
 
 /// A library error in the command's own flag names.

@@ -111,7 +111,7 @@ pub fn chapter(out: &Path) -> Result<(Vec<FigureEntry>, serde_json::Value)> {
     let summary = json!({
         "note": SYNTHETIC_NOTE,
         "raw_logs": "lab",
-        "errors": validation_json(&v),
+        "errors": validation_json(&v)?,
         "max_abs_speed_error_mps": v.iter().map(|m| (m.model.clone(), json!(m.max_abs_speed_error_mps()))).collect::<serde_json::Map<_, _>>(),
         "max_abs_aoa_error_deg": v.iter().map(|m| (m.model.clone(), json!(m.max_abs_aoa_error_deg()))).collect::<serde_json::Map<_, _>>(),
         "unsettled_flights": b.free_flight.unsettled(),

@@ -3,14 +3,21 @@
 //! reachable`, `yaw montecarlo` and their shard merges), and Figures 4.1 to 4.5 as
 //! `reproduce` writes them.
 
+use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use anyhow::Result;
 use indicatif::{ProgressBar, ProgressStyle};
 use ornithopter::analysis::sysid::describe_steps;
+use ornithopter::analysis::sysid::HeadingLog;
+use ornithopter::analysis::sysid::InputKind;
+use ornithopter::analysis::sysid::Output;
 use ornithopter::analysis::sysid::SysIdOptions;
+use ornithopter::analysis::sysid::SysIdOutcome;
 use ornithopter::analysis::sysid::SysIdRequest;
 use ornithopter::formats::csv_rows as rows;
+use ornithopter::formats::step_log::parse_heading_log;
+use ornithopter::lab::yaw_reconstruction::BUNDLED_YAW_STEP_LOG_CSV;
 use ornithopter::studies::reachability::ReachCell;
 use ornithopter::studies::window::protocol_starts::edge_protocol_starts;
 use ornithopter::studies::window::rows::ProtocolPathRow;
@@ -34,6 +41,7 @@ use crate::plot::looks;
 use crate::plot::HeatmapPlot;
 use crate::plot::LinePlot;
 use crate::plot::Series;
+use crate::plot::RECONSTRUCTED_NOTE;
 use crate::report::FigureEntry;
 
 /// A bar of `len` units of work, labelled `what`.
@@ -373,18 +381,109 @@ fn protocol_figure(
     ))
 }
 
+/// Writes the figure of a fit at `stem` (SVG, PNG and the curves as CSV), titled
+/// `prefix` + the steps and the fit; returns the files.
+pub fn figure_4_1(
+    out: &SysIdOutcome,
+    stem: &Path,
+    prefix: &str,
+    reconstructed: bool,
+) -> Result<Vec<PathBuf>> {
+    let (f, c) = (&out.fit, &out.series);
+    let (measured_col, fitted_col, y_label) = match f.output {
+        Output::Heading => (
+            "measured_heading_rad",
+            "fitted_heading_rad",
+            "Yaw rotation [rad]",
+        ),
+        Output::HeadingRate => (
+            "measured_rate_radps",
+            "fitted_rate_radps",
+            "Yaw rate [rad/s]",
+        ),
+    };
+    let mut csv = format!(
+        "time_s,{},{measured_col},{fitted_col}\n",
+        f.input.si_column()
+    );
+    for i in 0..c.time_s.len() {
+        let _ = writeln!(
+            csv,
+            "{:.6},{:.6},{:.6},{:.6}",
+            c.time_s[i], c.input[i], c.measured[i], c.fitted[i]
+        );
+    }
+    let csv_path = crate::output::with_suffix(stem, "csv");
+    crate::output::write(&csv_path, csv.as_bytes())?;
+    let pts = |v: &[f64]| {
+        c.time_s
+            .iter()
+            .copied()
+            .zip(v.iter().copied())
+            .collect::<Vec<_>>()
+    };
+    // Measured points first and hollow, so the fit drawn over them stays visible.
+    let mut series = vec![Series::with_look(
+        "Measured yaw",
+        pts(&c.measured),
+        looks::MEASURED,
+    )];
+    // Only a reference heading shares the measurement's axis.
+    if f.input == InputKind::ReferenceHeading {
+        series.push(Series::with_look(
+            "Reference yaw",
+            pts(&c.input),
+            looks::REFERENCE,
+        ));
+    }
+    series.push(Series::with_look(
+        "Fitted model",
+        pts(&c.fitted),
+        looks::FITTED,
+    ));
+    let k = if f.input == InputKind::TailCommand {
+        format!("{:.3} deg/s per %", f.k.to_degrees())
+    } else {
+        format!("{:.3}", f.k)
+    };
+    let mut files = plot::write_line_plot(
+        &LinePlot {
+            title: format!(
+                "{prefix}Step response to {}: K = {k}, R = {:.3} s",
+                describe_steps(f),
+                f.r_s
+            ),
+            x_label: "Time [s]".into(),
+            y_label: y_label.into(),
+            series,
+            note: reconstructed.then(|| RECONSTRUCTED_NOTE.to_string()),
+            ..Default::default()
+        },
+        stem,
+    )?;
+    files.push(csv_path);
+    Ok(files)
+}
+
+/// The bundled, reconstructed step log.
+pub fn bundled_log() -> Result<HeadingLog> {
+    Ok(parse_heading_log(
+        BUNDLED_YAW_STEP_LOG_CSV,
+        "bundled yaw_step_response.csv",
+    )?)
+}
+
 /// Writes Figures 4.1 to 4.5 into `out_dir`; returns their entries and the numbers for
 /// `summary.json`.
 pub fn reproduce(out_dir: &Path) -> Result<(Vec<FigureEntry>, serde_json::Value)> {
     let mut figs = Vec::new();
     // 4.1: identification of the bundled log.
     let out = SysIdRequest {
-        log: crate::commands::sysid::bundled_log()?,
+        log: bundled_log()?,
         options: SysIdOptions::default(),
     }
-    .run()
-    .map_err(crate::commands::sysid::sysid_error)?;
-    crate::commands::sysid::figure_4_1(&out, &out_dir.join("fig4_1"), "Figure 4.1: ", true)?;
+    .run()?;
+    figure_4_1(&out, &out_dir.join("fig4_1"), "Figure 4.1: ", true)?;
     let fit = out.fit;
     let radius = fit.min_turn_radius_m.unwrap_or(f64::NAN);
     figs.push(FigureEntry {

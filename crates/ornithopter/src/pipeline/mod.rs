@@ -2,6 +2,7 @@
 //! and motion-capture runs in, the model file (`model.toml` and its tables) out, and the
 //! model file read back for everyone else.
 
+pub mod build_request;
 pub mod import;
 pub mod mocap;
 pub mod model_build;

@@ -69,6 +69,9 @@ pub enum BuildError {
     Aero(#[from] AeroError),
 }
 
+/// Name of the H2Bird's model.
+pub const H2BIRD_MODEL_NAME: &str = "H2Bird";
+
 /// Options of a build.
 #[derive(Debug, Clone, PartialEq)]
 pub struct BuildOptions {
@@ -97,7 +100,7 @@ impl BuildOptions {
             method,
             report: ReportOptions::default(),
             body: BodyParams::h2bird(),
-            name: "H2Bird".into(),
+            name: H2BIRD_MODEL_NAME.into(),
             source: None,
             mocap: MocapProcessing::default(),
             interpolation: Interpolation::Linear,

@@ -211,3 +211,122 @@ pub fn validate(
         })
         .collect())
 }
+
+/// A steady state or a free-flight equilibrium as a user reads it, angles in degrees.
+/// Fields in alphabetical order, the order a JSON object of the validation keeps.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct EquilibriumReport {
+    /// Airspeed, m/s.
+    pub airspeed_mps: f64,
+    /// Angle of attack, degrees.
+    pub aoa_deg: f64,
+    /// Pitch, degrees.
+    pub pitch_deg: f64,
+}
+
+impl EquilibriumReport {
+    fn new(airspeed_mps: f64, aoa_rad: f64, pitch_rad: f64) -> Self {
+        Self {
+            airspeed_mps,
+            aoa_deg: aoa_rad.to_degrees(),
+            pitch_deg: pitch_rad.to_degrees(),
+        }
+    }
+}
+
+/// One row of the validation as the front ends report it (fields in alphabetical order).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ValidationRowReport {
+    /// Angle-of-attack error, degrees.
+    pub aoa_error_deg: Option<f64>,
+    /// Duty cycle, percent.
+    pub duty_pct: f64,
+    /// The free-flight equilibrium.
+    pub free_flight: EquilibriumReport,
+    /// Net pitch moment at the free-flight equilibrium, N mm.
+    pub moment_at_free_flight_nmm: f64,
+    /// Pitch error, degrees.
+    pub pitch_error_deg: Option<f64>,
+    /// The simulated steady state, if the flight settled.
+    pub simulated: Option<EquilibriumReport>,
+    /// Speed error, m/s.
+    pub speed_error_mps: Option<f64>,
+    /// How the flight ended.
+    pub status: String,
+}
+
+/// One model of the validation report: its rows, or why it could not be made.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum ModelValidationReport {
+    /// One row per free-flight duty cycle.
+    Rows(Vec<ValidationRowReport>),
+    /// Why the model could not be made from these data.
+    Unavailable {
+        /// The reason.
+        unavailable: String,
+    },
+}
+
+/// The validation keyed by model name (a later model of the same name replaces an
+/// earlier one), as JSON and the Python package return it.
+pub fn validation_report(
+    v: &[ModelValidation],
+) -> std::collections::BTreeMap<String, ModelValidationReport> {
+    v.iter()
+        .map(|m| {
+            let report = match &m.unavailable {
+                Some(why) => ModelValidationReport::Unavailable {
+                    unavailable: why.clone(),
+                },
+                None => ModelValidationReport::Rows(
+                    m.rows
+                        .iter()
+                        .map(|r| ValidationRowReport {
+                            aoa_error_deg: r.aoa_error_deg,
+                            duty_pct: r.duty_pct,
+                            free_flight: EquilibriumReport::new(
+                                r.free_flight.airspeed_mps,
+                                r.free_flight.aoa_rad,
+                                r.free_flight.pitch_rad,
+                            ),
+                            moment_at_free_flight_nmm: r.loads_at_free_flight.moment_nm * 1e3,
+                            pitch_error_deg: r.pitch_error_deg,
+                            simulated: r.simulated.map(|s| {
+                                EquilibriumReport::new(s.airspeed_mps, s.aoa_rad, s.pitch_rad)
+                            }),
+                            speed_error_mps: r.speed_error_mps,
+                            status: r.status.clone(),
+                        })
+                        .collect(),
+                ),
+            };
+            (m.model.clone(), report)
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_report_keys_models_by_name_and_says_why_one_is_missing() {
+        let v = [
+            ModelValidation {
+                model: "uncorrected".into(),
+                rows: Vec::new(),
+                unavailable: None,
+            },
+            ModelValidation {
+                model: "calibrated".into(),
+                rows: Vec::new(),
+                unavailable: Some("too few duty cycles".into()),
+            },
+        ];
+        assert_eq!(
+            serde_json::to_string(&validation_report(&v)).unwrap(),
+            r#"{"calibrated":{"unavailable":"too few duty cycles"},"uncorrected":[]}"#
+        );
+    }
+}
