@@ -33,7 +33,8 @@ use crate::plot::Style;
 use crate::report::FigureEntry;
 use crate::report::Figures;
 
-use crate::commands::lab::{validation_json, validation_text, SYNTHETIC_NOTE};
+use crate::commands::lab::{validation_json, SYNTHETIC_NOTE};
+use ornithopter::studies::validate::validation_text;
 
 /// The lab's logs under `dir`, which is inside `reproduce`'s staged folder already.
 fn stage_lab_inside(dir: &Path, o: &LabOutput, seed: u64) -> Result<()> {

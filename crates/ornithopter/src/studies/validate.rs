@@ -306,6 +306,53 @@ pub fn validation_report(
         .collect()
 }
 
+/// The validation as a text table.
+pub fn validation_text(v: &[ModelValidation]) -> String {
+    let mut s = String::from(
+        "Steady state of the simulation minus free flight (15 s open loop from 0.85 m/s level, 40 deg pitch; mean of the last 3 s)\n\
+         model         duty %   speed m/s   aoa deg   pitch deg   status\n",
+    );
+    let f = |x: Option<f64>, p: usize| x.map_or("     -".to_string(), |x| format!("{x:+.p$}"));
+    for m in v {
+        if let Some(why) = &m.unavailable {
+            s.push_str(&format!(
+                "{:<12} not made from these data: {why}\n",
+                m.model
+            ));
+        }
+        for r in &m.rows {
+            s.push_str(&format!(
+                "{:<12} {:>6}   {:>9}   {:>7}   {:>9}   {}\n",
+                m.model,
+                r.duty_pct,
+                f(r.speed_error_mps, 3),
+                f(r.aoa_error_deg, 2),
+                f(r.pitch_error_deg, 2),
+                r.status
+            ));
+        }
+    }
+    for m in v.iter().filter(|m| m.unavailable.is_none()) {
+        s.push_str(&format!(
+            "{:<12} max |speed error| {:.3} m/s, max |aoa error| {:.2} deg\n",
+            m.model,
+            m.max_abs_speed_error_mps(),
+            m.max_abs_aoa_error_deg()
+        ));
+    }
+    if let Some(c) = v
+        .iter()
+        .find(|m| m.model == "calibrated" && m.unavailable.is_none())
+    {
+        let met = c.max_abs_speed_error_mps() <= 0.1 && c.max_abs_aoa_error_deg() <= 2.0;
+        s.push_str(&format!(
+            "target of the calibrated model (|speed| <= 0.1 m/s and |aoa| <= 2 deg at every duty): {}\n",
+            if met { "met" } else { "NOT met" }
+        ));
+    }
+    s
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

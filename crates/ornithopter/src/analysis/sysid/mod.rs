@@ -24,6 +24,7 @@ mod error;
 mod fit;
 pub mod model;
 mod prepare;
+pub mod text;
 
 pub use crate::formats::step_log::{HeadingLog, InputKind, Signal, StepLog};
 pub use error::{SegmentBound, SysIdError};
