@@ -33,7 +33,8 @@ use crate::plot::Style;
 use crate::report::FigureEntry;
 use crate::report::Figures;
 
-use crate::commands::lab::{validation_json, validation_text, SYNTHETIC_NOTE};
+use crate::commands::lab::{validation_json, SYNTHETIC_NOTE};
+use ornithopter::studies::validate::validation_text;
 
 /// The lab's logs under `dir`, which is inside `reproduce`'s staged folder already.
 fn stage_lab_inside(dir: &Path, o: &LabOutput, seed: u64) -> Result<()> {
@@ -111,7 +112,7 @@ pub fn chapter(out: &Path) -> Result<(Vec<FigureEntry>, serde_json::Value)> {
     let summary = json!({
         "note": SYNTHETIC_NOTE,
         "raw_logs": "lab",
-        "errors": validation_json(&v),
+        "errors": validation_json(&v)?,
         "max_abs_speed_error_mps": v.iter().map(|m| (m.model.clone(), json!(m.max_abs_speed_error_mps()))).collect::<serde_json::Map<_, _>>(),
         "max_abs_aoa_error_deg": v.iter().map(|m| (m.model.clone(), json!(m.max_abs_aoa_error_deg()))).collect::<serde_json::Map<_, _>>(),
         "unsettled_flights": b.free_flight.unsettled(),
