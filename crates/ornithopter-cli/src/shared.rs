@@ -27,9 +27,9 @@ pub fn trim_json(t: &TrimPoint) -> serde_json::Value {
     json!(TrimInFileUnits::from(t))
 }
 
-/// Prints the linear modes of a trim and whether it is passively stable.
-pub fn print_modes(modes: &[ornithopter::analysis::trim::Mode], passively_stable: bool) {
-    println!("  modes of (u, w, theta, Q) (x and z add two zero eigenvalues):");
+/// Prints one line a linear mode: its eigenvalue, and its damping and period or its
+/// time constant.
+pub fn print_mode_lines(modes: &[ornithopter::analysis::trim::Mode]) {
     for md in modes {
         match md.period_s {
             Some(p) => println!(
@@ -43,6 +43,12 @@ pub fn print_modes(modes: &[ornithopter::analysis::trim::Mode], passively_stable
             ),
         }
     }
+}
+
+/// Prints the linear modes of a trim and whether it is passively stable.
+pub fn print_modes(modes: &[ornithopter::analysis::trim::Mode], passively_stable: bool) {
+    println!("  modes of (u, w, theta, Q) (x and z add two zero eigenvalues):");
+    print_mode_lines(modes);
     println!(
         "  passively stable: {}",
         if passively_stable {

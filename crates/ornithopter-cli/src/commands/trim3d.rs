@@ -146,19 +146,7 @@ fn print_trim(t: &Trim3d, model: &str) {
         t.residual, t.iterations
     );
     println!("  modes of the nine states that feed back (x, y, z add three zero eigenvalues):");
-    for md in &t.modes {
-        match md.period_s {
-            Some(p) => println!(
-                "    {:+.4} +/- {:.4}i 1/s  damping ratio {:.3}, period {:.3} s",
-                md.re_per_s, md.im_radps, md.damping_ratio, p
-            ),
-            None => println!(
-                "    {:+.4} 1/s (real; time constant {:.3} s)",
-                md.re_per_s,
-                -1.0 / md.re_per_s
-            ),
-        }
-    }
+    crate::shared::print_mode_lines(&t.modes);
     println!(
         "  stable: {}",
         if t.stable {
