@@ -8,6 +8,7 @@ pub mod gust;
 pub mod montecarlo;
 pub mod reachability;
 pub mod read_back;
+pub mod reproduce;
 pub mod shard;
 pub mod shard_file;
 pub mod sweep;

@@ -1,0 +1,1 @@
+//! The data of `reproduce`'s body3d chapter.

@@ -1,0 +1,1 @@
+//! The data of `reproduce`'s uncertainty chapter.
