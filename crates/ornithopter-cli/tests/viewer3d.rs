@@ -7,7 +7,7 @@
 //! is missing, a failure under `CI=true` (`.ci/run` installs it).
 
 #[allow(dead_code)]
-#[path = "../src/report/viewer3d/webdriver.rs"]
+#[path = "support/webdriver.rs"]
 mod webdriver;
 
 use std::path::{Path, PathBuf};

@@ -407,13 +407,13 @@ const VIEWER_HTML: &str = r#"<style>
 const VIEWER_JS: &str = include_str!("viewer3d.js");
 
 #[cfg(test)]
-mod browser;
-#[cfg(test)]
-pub(crate) mod webdriver;
-
-#[cfg(test)]
 mod tests {
     use super::*;
+
+    mod browser;
+    #[allow(dead_code)]
+    #[path = "../../../../tests/support/webdriver.rs"]
+    mod webdriver;
 
     pub(crate) fn synthetic_tracks() -> Vec<Track> {
         // A climbing right turn and a straight descending glide, 100 Hz for 6 s.

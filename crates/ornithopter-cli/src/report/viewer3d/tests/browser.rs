@@ -31,7 +31,7 @@ fn val_viewer_draws_plays_rotates_zooms_offline_in_headless_chromium() {
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let page = dir.join("viewer.html");
-    let html = super::standalone_page(&super::tests::synthetic_tracks()).unwrap();
+    let html = super::super::standalone_page(&super::synthetic_tracks()).unwrap();
     std::fs::write(&page, html).unwrap();
     let b = Browser::start(&chromium, &driver).unwrap_or_else(|e| panic!("{e}"));
     b.cmd(

@@ -1,7 +1,7 @@
 //! A small WebDriver client for the viewer's browser tests: Debian's chromium driven by
 //! chromedriver over plain HTTP on localhost (a few requests; no client crate, whose
 //! async stack would cost more to compile than this file). Shared by the unit test in
-//! `viewer3d/browser.rs` and the integration test `tests/viewer3d.rs`.
+//! `src/report/viewer3d/tests/browser.rs` and the integration test `tests/viewer3d.rs`.
 
 use std::io::{Read, Write};
 use std::net::{TcpListener, TcpStream};
