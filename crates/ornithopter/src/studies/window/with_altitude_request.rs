@@ -19,6 +19,7 @@ use std::path::PathBuf;
 
 use crate::formats::error::DataError;
 use crate::formats::io::BUNDLED_MODEL;
+use crate::limits::fmt_value;
 use crate::limits::human_count;
 use crate::limits::MAX_BATCH_STEPS;
 use crate::limits::MAX_WINDOW3D_FLIGHTS;
@@ -283,7 +284,10 @@ impl Window3dMonteCarloRequest {
         if cells.is_empty() {
             return Err(budget(
                 "grid_m",
-                "no start cells: the grid has no point inside the view and the room".into(),
+                format!(
+                    "no start cells: {grid_name} = {} m leaves no grid point inside the view and the room; use a smaller spacing",
+                    fmt_value(grid)
+                ),
             ));
         }
         let units = cells.len() as u64;
@@ -700,6 +704,19 @@ mod tests {
         let m = e.to_string();
         assert!(m.contains("(`grid_m` 0.01) x `trials` 1000000"), "{m}");
         assert!(m.contains("limit of 5000000"), "{m}");
+    }
+
+    #[test]
+    fn a_grid_with_no_start_cell_names_the_grid_and_its_value() {
+        let e = refused(&Window3dMonteCarloRequest {
+            grid_m: Some(1e12),
+            trials: Some(1),
+            ..Default::default()
+        });
+        assert_eq!(field_of(&e), "grid_m");
+        let m = e.to_string();
+        assert!(m.contains("`grid_m` = 1e12 m"), "{m}");
+        assert!(m.contains("use a smaller spacing"), "{m}");
     }
 
     #[test]
