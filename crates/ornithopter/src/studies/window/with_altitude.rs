@@ -30,6 +30,8 @@
 //! A flight succeeds only by crossing the window plane with its lateral and vertical
 //! offsets from the opening's centre inside the opening less the clearances.
 
+use nalgebra::UnitQuaternion;
+use nalgebra::Vector3;
 use rand::Rng;
 use serde::Serialize;
 
@@ -82,6 +84,22 @@ pub struct Launch3d {
     pub pitch_rad: f64,
     /// Launch flight-path angle, rad (positive climbing).
     pub flight_path_rad: f64,
+    /// Launch roll angle, rad (right wing down positive); 0 unless
+    /// `window3d.launch_roll_std_deg` is above 0.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub roll_rad: f64,
+    /// Body rates at release (roll, pitch, yaw), rad/s; 0 unless
+    /// `window3d.launch_rate_std_dps` is above 0.
+    #[serde(skip_serializing_if = "are_zero")]
+    pub body_rates_radps: [f64; 3],
+}
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
+}
+
+fn are_zero(x: &[f64; 3]) -> bool {
+    x.iter().all(|v| *v == 0.0)
 }
 
 /// How a 3-D flight ended.
@@ -457,6 +475,8 @@ impl Window3dSim {
             speed_mps: p.launch_speed_mps,
             pitch_rad: p.launch_pitch_deg.to_radians(),
             flight_path_rad: p.launch_flight_path_deg.to_radians(),
+            roll_rad: 0.0,
+            body_rates_radps: [0.0; 3],
         }
     }
 
@@ -485,11 +505,28 @@ impl Window3dSim {
             pitch_rad: launch.pitch_rad + p.launch_pitch_std_deg.to_radians() * gaussian(rng),
             flight_path_rad: launch.flight_path_rad
                 + p.launch_flight_path_std_deg.to_radians() * gaussian(rng),
+            roll_rad: if p.launch_roll_std_deg > 0.0 {
+                launch.roll_rad + p.launch_roll_std_deg.to_radians() * gaussian(rng)
+            } else {
+                launch.roll_rad
+            },
+            body_rates_radps: if p.launch_rate_std_dps > 0.0 {
+                let sd = p.launch_rate_std_dps.to_radians();
+                let r = launch.body_rates_radps;
+                [
+                    r[0] + sd * gaussian(rng),
+                    r[1] + sd * gaussian(rng),
+                    r[2] + sd * gaussian(rng),
+                ]
+            } else {
+                launch.body_rates_radps
+            },
         }
     }
 
-    /// The 3-D body's state at a launch: wings level, the launch's heading and pitch,
-    /// velocity along the heading at the flight-path angle, no rates.
+    /// The 3-D body's state at a launch: the launch's roll, pitch and heading, velocity
+    /// along the heading at the flight-path angle (the hand's throw, whatever the roll),
+    /// the launch's body rates.
     pub fn initial_state(&self, l: &Launch3d) -> State3d {
         let s = SagittalState::from_world_velocity(
             0.0,
@@ -499,13 +536,23 @@ impl Window3dSim {
             l.pitch_rad,
             0.0,
         );
+        let level = [s.u_mps, 0.0, s.w_mps];
+        let velocity_body_mps = if l.roll_rad == 0.0 {
+            level
+        } else {
+            // The same world velocity seen from the rolled body.
+            let q0 = UnitQuaternion::from_euler_angles(0.0, l.pitch_rad, l.heading_rad);
+            let q = UnitQuaternion::from_euler_angles(l.roll_rad, l.pitch_rad, l.heading_rad);
+            let v = q.inverse() * (q0 * Vector3::from(level));
+            [v.x, v.y, v.z]
+        };
         State3d::from_euler(
             [l.y_m, -l.x_m, l.z_m],
-            0.0,
+            l.roll_rad,
             l.pitch_rad,
             l.heading_rad,
-            [s.u_mps, 0.0, s.w_mps],
-            [0.0; 3],
+            velocity_body_mps,
+            l.body_rates_radps,
         )
     }
 
@@ -920,6 +967,91 @@ mod tests {
 
     fn sim_with(p: Window3dParams) -> Window3dSim {
         Window3dSim::new(&WindowScenario::default(), &p, &vehicle()).unwrap()
+    }
+
+    #[test]
+    fn a_rolled_launch_keeps_the_thrown_velocity_and_carries_its_rates() {
+        let s = sim();
+        let mut l = s.nominal_launch(0.2, 0.5, 1.0, 0.3);
+        let level = s.initial_state(&l);
+        l.roll_rad = 0.4;
+        l.body_rates_radps = [0.5, -0.2, 1.0];
+        let rolled = s.initial_state(&l);
+        let world = |x: &State3d| {
+            let q = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+                x.attitude[0],
+                x.attitude[1],
+                x.attitude[2],
+                x.attitude[3],
+            ));
+            q * Vector3::from(x.velocity_body_mps)
+        };
+        assert!((world(&rolled) - world(&level)).norm() < 1e-12);
+        assert!((rolled.euler_rad().0 - 0.4).abs() < 1e-12);
+        assert!(rolled.velocity_body_mps[1].abs() > 0.01);
+        assert_eq!(rolled.rates_body_radps, [0.5, -0.2, 1.0]);
+        assert_eq!(level.rates_body_radps, [0.0; 3]);
+    }
+
+    #[test]
+    fn roll_and_rate_dispersion_leave_the_other_draws_as_they_are() {
+        let plain = sim();
+        let dispersed = sim_with(Window3dParams {
+            launch_roll_std_deg: 20.0,
+            launch_rate_std_dps: 90.0,
+            ..Window3dParams::default()
+        });
+        let l0 = plain.nominal_launch(0.0, 0.5, 1.0, 0.0);
+        let a = plain.perturb_launch(&l0, &mut rand_pcg::Pcg64::seed_from_u64(7));
+        let b = dispersed.perturb_launch(&l0, &mut rand_pcg::Pcg64::seed_from_u64(7));
+        assert_eq!((a.roll_rad, a.body_rates_radps), (0.0, [0.0; 3]));
+        assert_eq!(
+            Launch3d {
+                roll_rad: 0.0,
+                body_rates_radps: [0.0; 3],
+                ..b
+            },
+            a
+        );
+        assert!(b.roll_rad != 0.0 && b.body_rates_radps.iter().all(|r| *r != 0.0));
+        // Over many draws the spread is the one asked for.
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(11);
+        let n = 4000;
+        let rolls: Vec<f64> = (0..n)
+            .map(|_| {
+                dispersed
+                    .perturb_launch(&l0, &mut rng)
+                    .roll_rad
+                    .to_degrees()
+            })
+            .collect();
+        let sd = (rolls.iter().map(|r| r * r).sum::<f64>() / n as f64).sqrt();
+        assert!((sd - 20.0).abs() < 1.0, "{sd}");
+    }
+
+    #[test]
+    fn roll_and_rate_dispersion_are_refused_out_of_range_naming_the_key() {
+        for (p, key) in [
+            (
+                Window3dParams {
+                    launch_roll_std_deg: 50.0,
+                    ..Window3dParams::default()
+                },
+                "window3d.launch_roll_std_deg",
+            ),
+            (
+                Window3dParams {
+                    launch_rate_std_dps: f64::NAN,
+                    ..Window3dParams::default()
+                },
+                "window3d.launch_rate_std_dps",
+            ),
+        ] {
+            let e = Window3dSim::new(&WindowScenario::default(), &p, &vehicle())
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains(key), "{e}");
+        }
     }
 
     fn sim() -> Window3dSim {

@@ -51,6 +51,17 @@ pub struct Window3dParams {
     /// (ASSUMED, as the pitch). The launch position noise is `launch.position_std_m`
     /// in all three axes, the speed noise `launch.speed_std_mps`.
     pub launch_flight_path_std_deg: f64,
+    /// Standard deviation of the launch roll angle, degrees. Default 0 (wings level at
+    /// release; see docs/3d.md, "Launch dispersion", for the sweep over it). Drawn only
+    /// when above 0, after every other launch draw, so a zero leaves the other draws as
+    /// they are.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub launch_roll_std_deg: f64,
+    /// Standard deviation of each body rate (roll, pitch, yaw) at release, degrees per
+    /// second. Default 0 (no rates at release; see docs/3d.md, "Launch dispersion").
+    /// Drawn only when above 0, after the roll.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub launch_rate_std_dps: f64,
     /// Whether the ground station commands the duty from the vertical image error.
     /// Default true; false holds the trim duty (the 2-D study's assumption that the
     /// altitude looks after itself).
@@ -81,6 +92,12 @@ pub struct Window3dParams {
     pub height_grid_m: f64,
 }
 
+/// Keeps a dispersion left at its default of 0 out of a shard's settings, so the
+/// settings of a study without it read as they always have.
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
+}
+
 impl Default for Window3dParams {
     fn default() -> Self {
         Self {
@@ -94,6 +111,8 @@ impl Default for Window3dParams {
             launch_flight_path_deg: 0.0,
             launch_pitch_std_deg: 5.0,
             launch_flight_path_std_deg: 5.0,
+            launch_roll_std_deg: 0.0,
+            launch_rate_std_dps: 0.0,
             altitude_guidance: true,
             trim_duty_pct: 85.0,
             min_duty_pct: 60.0,
@@ -191,6 +210,18 @@ impl Window3dParams {
             "window3d.launch_flight_path_std_deg",
             p.launch_flight_path_std_deg,
             "a standard deviation from 0 to 45 degrees",
+        )?;
+        check(
+            nonneg(p.launch_roll_std_deg) && p.launch_roll_std_deg <= 45.0,
+            "window3d.launch_roll_std_deg",
+            p.launch_roll_std_deg,
+            "a standard deviation from 0 to 45 degrees",
+        )?;
+        check(
+            nonneg(p.launch_rate_std_dps) && p.launch_rate_std_dps <= 720.0,
+            "window3d.launch_rate_std_dps",
+            p.launch_rate_std_dps,
+            "a standard deviation from 0 to 720 degrees per second",
         )?;
         let (g0, g1) = duty_grid_pct;
         check(
