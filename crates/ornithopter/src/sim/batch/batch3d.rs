@@ -44,6 +44,12 @@ use crate::sim::batch::VehicleStatus;
 
 /// Per-vehicle parameters of the 3-D body; `None` takes the model's value (1 for a scale
 /// factor, no wind).
+///
+/// The mass and inertia overrides change the body only: the model's corrections stay as
+/// the model was loaded, including the equilibrium shift solved at the model file's mass.
+/// A vehicle with `mass_kg` overridden is the nominal vehicle's aerodynamics carrying
+/// another mass; a model file with another mass re-solves the shift and is pinned at the
+/// free-flight point again (docs/batch.md, "Overrides and the model's corrections").
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
 pub struct Vehicle3dParams {
     /// Mass, kg, above 0 up to [`crate::limits::MAX_MASS_KG`]. Default: the model body's.

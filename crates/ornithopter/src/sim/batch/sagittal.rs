@@ -29,6 +29,12 @@ use crate::sim::batch::VehicleStatus;
 
 /// Per-vehicle parameters; `None` takes the model's value (or 1 for a scale factor, 0
 /// for the wind).
+///
+/// The mass and inertia overrides change the body only: the model's corrections stay as
+/// the model was loaded, including the equilibrium shift solved at the model file's mass.
+/// A vehicle with `mass_kg` overridden is the nominal vehicle's aerodynamics carrying
+/// another mass; a model file with another mass re-solves the shift and is pinned at the
+/// free-flight point again (docs/batch.md, "Overrides and the model's corrections").
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
 pub struct VehicleParams {
     /// Mass, kg. Default: the model body's.
