@@ -31,8 +31,9 @@ its only control. One environment step is one control period of 0.01 s (10 RK4 s
   within +-that fraction of the model's value (seeded by the reset's seed).
 
 :class:`AltitudeHoldVectorEnv` is the native vector version (one Rust batch, not N
-environments), autoreset mode ``SAME_STEP``; :class:`SB3VecEnv` adapts it to
-stable-baselines3's ``VecEnv``.
+environments), autoreset mode ``SAME_STEP``; :class:`WindowVectorEnv` and
+:class:`Window3dVectorEnv` are those of the window task (see :class:`WindowEnv`);
+:class:`SB3VecEnv` adapts any of them to stable-baselines3's ``VecEnv``.
 """
 
 from __future__ import annotations
@@ -487,16 +488,118 @@ class WindowEnv(gym.Env):
         return obs, float(reward), bool(term), bool(trunc), {"outcome": outcome, "position_m": self._task.position_m}
 
 
+class WindowVectorEnv(gym.vector.VectorEnv):
+    """The native vector version of ``ornithopter/Window-v0`` (``three_d=False``) and
+    ``ornithopter/Window3d-v0`` (``three_d=True``; also :class:`Window3dVectorEnv`):
+    ``num_envs`` window tasks in one Rust object, stepped in one call with the GIL released
+    and the environments spread over the rayon threads. Spaces, reward, termination,
+    options and ``overrides`` are :class:`WindowEnv`'s, batched.
+
+    - seeding: ``reset(seed=s)`` seeds sub-environment ``i`` with ``s + i`` (a list of
+      ``num_envs`` seeds gives each its own), so sub-environment ``i`` flies the episodes a
+      :class:`WindowEnv` reset with ``seed=s + i`` flies, autoresets included (each draws
+      its next launch from its own generator).
+    - autoreset mode ``SAME_STEP``: a finished sub-environment is reset inside the step
+      that finished it; its last observation is in ``info["final_obs"]`` (mask
+      ``info["_final_obs"]``) and how it ended in ``info["final_info"]["outcome"]``.
+    - ``info["position_m"]``: every vehicle's position, (n, 2) in 2-D, (n, 3) in 3-D, m
+      (after an autoreset: the new launch's).
+    """
+
+    metadata = {"autoreset_mode": gym.vector.AutoresetMode.SAME_STEP, "render_modes": []}
+
+    def __init__(self, num_envs: int = 64, three_d: bool = False, *, model=None, scenario=None,
+                 overrides=(), render_mode=None):
+        if render_mode is not None:
+            raise ValueError(f"render_mode: this environment does not render, got {render_mode!r}")
+        if isinstance(overrides, str):
+            raise TypeError("overrides: expected a list of 'section.key=value' strings, got one string")
+        self.three_d = _flag("three_d", three_d)
+        self._task = _core.WindowTaskBatch(num_envs, self.three_d, model, scenario, overrides)
+        self.num_envs = int(self._task.num_envs)
+        lo = np.array(self._task.action_low, np.float32)
+        hi = np.array(self._task.action_high, np.float32)
+        self.single_action_space = spaces.Box(lo, hi, dtype=np.float32)
+        self.single_observation_space = spaces.Box(
+            -np.inf, np.inf, shape=(self._task.obs_len,), dtype=np.float32
+        )
+        self.action_space = gym.vector.utils.batch_space(self.single_action_space, self.num_envs)
+        self.observation_space = gym.vector.utils.batch_space(self.single_observation_space, self.num_envs)
+        self.dt = self._task.period_s
+        self._names = np.array([None] + list(self._task.outcome_names), dtype=object)
+        self._gens = None
+        self._noise = True
+        self._all = list(range(self.num_envs))
+        self._reset_needed: Optional[str] = _BEFORE_RESET
+
+    def _launch_seeds(self, idx) -> list:
+        return [int(self._gens[i].integers(0, 2**63 - 1)) for i in idx]
+
+    def reset(self, *, seed=None, options: Optional[dict] = None):
+        n = self.num_envs
+        if seed is not None and not isinstance(seed, (int, np.integer)):
+            seeds = list(seed) if isinstance(seed, (list, tuple, np.ndarray)) else None
+            if seeds is None or len(seeds) != n:
+                raise TypeError(f"seed: expected None, an int or a list of {n} ints, got {_show(seed)}")
+            self._gens = [gym.utils.seeding.np_random(_seed(s))[0] for s in seeds]
+        elif seed is not None:
+            s = _seed(seed)
+            self._gens = [gym.utils.seeding.np_random(s + i)[0] for i in range(n)]
+        elif self._gens is None:
+            self._gens = [gym.utils.seeding.np_random()[0] for _ in range(n)]
+        noise = True
+        if options is not None:
+            _check_keys("options", options, ("noise",))
+            noise = _flag("options['noise']", options.get("noise", True))
+        self._noise = noise
+        obs = self._task.reset(self._all, self._launch_seeds(self._all), noise)
+        self._reset_needed = None
+        return obs, {"position_m": self._task.positions_m}
+
+    def step(self, actions):
+        if self._reset_needed:
+            raise ResetNeeded(self._reset_needed)
+        n, k = self.num_envs, self.single_action_space.shape[0]
+        shapes = ((n, k), (n,)) if k == 1 else ((n, k),)
+        a = _real_array("actions", actions, shapes).reshape(n, k)
+        obs, reward, term, trunc, code = self._task.step(np.ascontiguousarray(a, dtype=np.float64))
+        infos: Dict[str, Any] = {}
+        done = term | trunc
+        if done.any():
+            idx = np.flatnonzero(done)
+            final_obs = np.empty(n, dtype=object)
+            final_obs[idx] = list(obs[idx])
+            infos["final_obs"] = final_obs
+            infos["_final_obs"] = done
+            outcome = self._names[code]
+            infos["final_info"] = {"outcome": outcome, "_outcome": done}
+            infos["_final_info"] = done
+            ids = [int(i) for i in idx]
+            obs = self._task.reset(ids, self._launch_seeds(ids), self._noise)
+        infos["position_m"] = self._task.positions_m
+        return obs, reward, term, trunc, infos
+
+
+class Window3dVectorEnv(WindowVectorEnv):
+    """:class:`WindowVectorEnv` with the 3-D body (``ornithopter/Window3d-v0``)."""
+
+    def __init__(self, num_envs: int = 64, *, model=None, scenario=None, overrides=(), render_mode=None):
+        super().__init__(num_envs, True, model=model, scenario=scenario, overrides=overrides,
+                         render_mode=render_mode)
+
+
 class SB3VecEnv:
-    """Adapts :class:`AltitudeHoldVectorEnv` to stable-baselines3's ``VecEnv`` protocol
+    """Adapts :class:`AltitudeHoldVectorEnv` or :class:`WindowVectorEnv` to stable-baselines3's ``VecEnv`` protocol
     (``reset() -> obs``, ``step_async``/``step_wait -> obs, rewards, dones, infos``, a list
     of dicts with ``terminal_observation`` and ``TimeLimit.truncated``). stable-baselines3
     rejects Gymnasium ``VectorEnv``s, hence this. Use :func:`make_sb3_vec_env` to get a
     subclass of SB3's ``VecEnv`` when stable-baselines3 is installed."""
 
-    def __init__(self, venv: AltitudeHoldVectorEnv):
-        if not isinstance(venv, AltitudeHoldVectorEnv):
-            raise TypeError(f"venv: expected an ornithopter.envs.AltitudeHoldVectorEnv, got {_show(venv)}")
+    def __init__(self, venv):
+        if not isinstance(venv, (AltitudeHoldVectorEnv, WindowVectorEnv)):
+            raise TypeError(
+                f"venv: expected an ornithopter.envs.AltitudeHoldVectorEnv or WindowVectorEnv, got {_show(venv)}"
+            )
         self.venv = venv
         self.num_envs = venv.num_envs
         self.observation_space = venv.single_observation_space
@@ -518,8 +621,9 @@ class SB3VecEnv:
         self._actions = actions
 
     def step_wait(self):
-        n = self.num_envs
-        actions = _real_array("actions", self._actions, ((n, 1), (n,))).reshape(n, 1)
+        n, k = self.num_envs, self.action_space.shape[0]
+        shapes = ((n, k), (n,)) if k == 1 else ((n, k),)
+        actions = _real_array("actions", self._actions, shapes).reshape(n, k)
         obs, rew, term, trunc, info = self.venv.step(actions)
         dones = term | trunc
         infos = [{} for _ in range(self.num_envs)]
@@ -559,7 +663,7 @@ class SB3VecEnv:
         return indices
 
 
-def make_sb3_vec_env(venv: AltitudeHoldVectorEnv):
+def make_sb3_vec_env(venv):
     """An instance of a subclass of ``stable_baselines3.common.vec_env.VecEnv`` over
     ``venv`` (needs stable-baselines3: ``pip install stable-baselines3``)."""
     try:
@@ -585,6 +689,8 @@ def register_envs() -> None:
             max_episode_steps=None,
         )
     if "ornithopter/Window-v0" not in gym.registry:
-        gym.register(id="ornithopter/Window-v0", entry_point="ornithopter.envs:WindowEnv", kwargs={"three_d": False})
+        gym.register(id="ornithopter/Window-v0", entry_point="ornithopter.envs:WindowEnv",
+                     vector_entry_point="ornithopter.envs:WindowVectorEnv", kwargs={"three_d": False})
     if "ornithopter/Window3d-v0" not in gym.registry:
-        gym.register(id="ornithopter/Window3d-v0", entry_point="ornithopter.envs:WindowEnv", kwargs={"three_d": True})
+        gym.register(id="ornithopter/Window3d-v0", entry_point="ornithopter.envs:WindowEnv",
+                     vector_entry_point="ornithopter.envs:WindowVectorEnv", kwargs={"three_d": True})

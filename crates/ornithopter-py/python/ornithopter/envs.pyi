@@ -1,4 +1,4 @@
-from typing import Any, Dict, Optional, Sequence, Tuple
+from typing import Any, Dict, Optional, Sequence, Tuple, Union
 
 import gymnasium as gym
 import numpy as np
@@ -71,13 +71,38 @@ class WindowEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
         render_mode: Optional[str] = None,
     ) -> None: ...
 
+class WindowVectorEnv(gym.vector.VectorEnv):
+    three_d: bool
+    dt: float
+    def __init__(
+        self,
+        num_envs: int = 64,
+        three_d: bool = False,
+        *,
+        model: Optional[Model] = None,
+        scenario: Optional[str] = None,
+        overrides: Sequence[str] = (),
+        render_mode: Optional[str] = None,
+    ) -> None: ...
+
+class Window3dVectorEnv(WindowVectorEnv):
+    def __init__(
+        self,
+        num_envs: int = 64,
+        *,
+        model: Optional[Model] = None,
+        scenario: Optional[str] = None,
+        overrides: Sequence[str] = (),
+        render_mode: Optional[str] = None,
+    ) -> None: ...
+
 class SB3VecEnv:
     num_envs: int
-    def __init__(self, venv: AltitudeHoldVectorEnv) -> None: ...
+    def __init__(self, venv: Union[AltitudeHoldVectorEnv, WindowVectorEnv]) -> None: ...
     def reset(self) -> npt.NDArray[np.float32]: ...
     def step_async(self, actions: npt.ArrayLike) -> None: ...
     def step_wait(self) -> Tuple[npt.NDArray[np.float32], npt.NDArray[np.float32], npt.NDArray[np.bool_], list]: ...
     def close(self) -> None: ...
 
-def make_sb3_vec_env(venv: AltitudeHoldVectorEnv) -> Any: ...
+def make_sb3_vec_env(venv: Union[AltitudeHoldVectorEnv, WindowVectorEnv]) -> Any: ...
 def register_envs() -> None: ...
