@@ -94,13 +94,20 @@ fn schedule_pairs(s: &Bound<'_, PyAny>) -> PyResult<Vec<(f64, f64)>> {
     Ok(out)
 }
 
+fn d2() -> ornithopter::sim::request::SimulateRequest {
+    ornithopter::sim::request::SimulateRequest::default()
+}
+
 /// Flies one sagittal flight; see `simulate` in `__init__.pyi`.
 #[pyfunction]
-#[pyo3(signature = (model, *, duty_pct=None, duration_s=Real::from(15.0), x_m=Real::from(0.0),
-    z_m=Real::from(0.0), vx_mps=Real::from(0.85), vz_mps=Real::from(0.0), pitch_deg=Real::from(40.0),
-    q_dps=Real::from(0.0), controller=None, schedule=None, target_z_m=None,
+// Defaults are the library request's (`d2()`), so Python states none of its own.
+#[pyo3(signature = (model, *, duty_pct=None, duration_s=Real::from(d2().duration_s),
+    x_m=Real::from(d2().x_m), z_m=Real::from(d2().z_m), vx_mps=Real::from(d2().vx_mps),
+    vz_mps=Real::from(d2().vz_mps), pitch_deg=Real::from(d2().pitch_deg),
+    q_dps=Real::from(d2().q_dps), controller=None, schedule=None, target_z_m=None,
     kp_pct_per_m=None, ki_pct_per_m_s=None, kd_pct_per_mps=None, control_period_s=None,
-    integrator=Text::from("rk4".to_string()), step_s=None, record_every_s=Real::from(0.01),
+    integrator=Text::from("rk4".to_string()), step_s=None,
+    record_every_s=Real::from(ornithopter::sim::request::DEFAULT_RECORD_EVERY_S),
     ground_z_m=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn simulate<'py>(

@@ -506,14 +506,21 @@ fn gust_triples(g: &Bound<'_, PyAny>) -> PyResult<Vec<(f64, f64, [f64; 3])>> {
     Ok(out)
 }
 
+fn d3() -> Simulate3dRequest {
+    Simulate3dRequest::default()
+}
+
 /// Flies the 3-D body; see `simulate3d` in `__init__.pyi`.
 #[pyfunction]
+// Defaults are the library request's (`d3()`), so Python states none of its own.
 #[pyo3(signature = (model, *, duty_pct, heading_command_deg=None, heading_step_deg=None,
-    heading_step_at_s=None, elevator_deg=Real::from(0.0), wind_mps=None, gusts=None,
-    turbulence=None, turbulence_altitude_m=None, seed=None, duration_s=Real::from(15.0),
-    x_m=Real::from(0.0), y_m=Real::from(0.0), z_m=Real::from(0.0), vx_mps=Real::from(0.85),
-    vz_mps=Real::from(0.0), pitch_deg=Real::from(40.0), q_dps=Real::from(0.0),
-    heading_deg=Real::from(0.0), step_s=Real::from(0.001), record_every_s=Real::from(0.01)))]
+    heading_step_at_s=None, elevator_deg=Real::from(d3().elevator_deg), wind_mps=None, gusts=None,
+    turbulence=None, turbulence_altitude_m=None, seed=None, duration_s=Real::from(d3().duration_s),
+    x_m=Real::from(d3().x_m), y_m=Real::from(d3().y_m), z_m=Real::from(d3().z_m),
+    vx_mps=Real::from(d3().vx_mps), vz_mps=Real::from(d3().vz_mps),
+    pitch_deg=Real::from(d3().pitch_deg), q_dps=Real::from(d3().q_dps),
+    heading_deg=Real::from(d3().heading_deg), step_s=Real::from(d3().step_s),
+    record_every_s=Real::from(ornithopter::sim::request3d::DEFAULT_RECORD_EVERY_S)))]
 #[allow(clippy::too_many_arguments)]
 pub fn simulate3d<'py>(
     py: Python<'py>,
