@@ -5,7 +5,7 @@
 
 use numpy::ToPyArray;
 use numpy::{PyArray1, PyArray2, PyUntypedArray, PyUntypedArrayMethods};
-use ornithopter::limits::{MAX_BATCH_VEHICLES, MAX_BATCH_VEHICLE_STEPS, MAX_THREADS};
+use ornithopter::limits::{MAX_BATCH_VEHICLES, MAX_BATCH_VEHICLE_STEPS};
 use ornithopter::models::body3d::{Input3d, State3d, Vehicle3d};
 use ornithopter::models::sagittal::SagittalState;
 use ornithopter::sim::batch::{Batch3d as Engine, Batch3dConfig, Batch3dVehicle, BatchMath};
@@ -136,15 +136,14 @@ impl Batch3d {
         let step_s = step_s.get("step_s")?;
         check_positive("step_s", step_s, "s")?;
         let threads = threads.get("threads")?;
-        if !(1..=MAX_THREADS as u64).contains(&threads) {
-            return Err(bad_arg(
-                "threads",
-                format!("must be 1 to {MAX_THREADS}, got {threads}"),
-            ));
-        }
+        let threads = ornithopter::request::threads(
+            "threads",
+            Some(usize::try_from(threads).unwrap_or(usize::MAX)),
+        )
+        .map_err(|e| bad_arg(&e.field, e.message))?;
         let cfg = Batch3dConfig {
             step_s,
-            threads: threads as usize,
+            threads,
             math: parse_math(&math.get("math")?)?,
             ..Batch3dConfig::default()
         };

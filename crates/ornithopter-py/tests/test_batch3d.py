@@ -106,8 +106,10 @@ def test_batch3d_bad_inputs_are_refused_and_change_nothing():
         o.Batch3d(m, 2, duty_pct=80.0, step_s=float("nan"))
     with pytest.raises(ValueError, match="math: must be one of"):
         o.Batch3d(m, 2, duty_pct=80.0, math="avx9")
-    with pytest.raises(ValueError, match="threads: must be 1 to"):
+    with pytest.raises(ValueError, match="threads: must be at least 1, got 0"):
         o.Batch3d(m, 2, duty_pct=80.0, threads=0)
+    with pytest.raises(ValueError, match=r"threads: 10000 is above the limit of 256 threads"):
+        o.Batch3d(m, 2, duty_pct=80.0, threads=10_000)
     with pytest.raises(ValueError, match=r"duty_pct: expected a 1-D array of shape \(2,\), got shape \(3,\)"):
         o.Batch3d(m, 2, duty_pct=np.array([80.0, 80.0, 80.0]))
     with pytest.raises(ValueError, match="vehicle 1: duty_pct must be between 0 and 100"):

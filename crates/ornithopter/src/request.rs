@@ -68,6 +68,22 @@ pub fn positive(field: &str, v: f64) -> Result<(), RequestError> {
     Ok(())
 }
 
+/// Worker threads: `given`, 1 to [`crate::limits::MAX_THREADS`], or the library's
+/// default (every core, `limits::default_threads`). The one thread rule of every request
+/// and front end.
+pub fn threads(field: &str, given: Option<usize>) -> Result<usize, RequestError> {
+    use crate::limits::MAX_THREADS;
+    match given {
+        Some(0) => Err(RequestError::new(field, "must be at least 1, got 0")),
+        Some(n) if n > MAX_THREADS => Err(RequestError::new(
+            field,
+            format!("{n} is above the limit of {MAX_THREADS} threads (docs/limits.md)"),
+        )),
+        Some(n) => Ok(n),
+        None => Ok(crate::limits::default_threads()),
+    }
+}
+
 /// `field` was given but does nothing without `needs`.
 pub fn unused(field: &str, given: bool, needs: &str) -> Result<(), RequestError> {
     if given {
@@ -82,6 +98,22 @@ pub fn unused(field: &str, given: bool, needs: &str) -> Result<(), RequestError>
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn threads_are_one_to_the_limit_or_every_core() {
+        assert_eq!(threads("threads", Some(3)), Ok(3));
+        assert_eq!(
+            threads("threads", None),
+            Ok(crate::limits::default_threads())
+        );
+        let e = threads("threads", Some(0)).unwrap_err();
+        assert_eq!(e.to_string(), "threads: must be at least 1, got 0");
+        let e = threads("threads", Some(100_000)).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "threads: 100000 is above the limit of 256 threads (docs/limits.md)"
+        );
+    }
 
     #[test]
     fn refusals_name_the_field_the_value_and_the_limit() {

@@ -15,7 +15,7 @@ use std::path::PathBuf;
 
 use crate::limits::{
     fmt_value, human_count, MAX_BATCH_RECORDED_SAMPLES, MAX_BATCH_VEHICLES,
-    MAX_BATCH_VEHICLE_STEPS, MAX_POSITION_M, MAX_THREADS,
+    MAX_BATCH_VEHICLE_STEPS, MAX_POSITION_M,
 };
 use crate::models::body3d::{Input3d, State3d, Vehicle3d};
 use crate::models::sagittal::SagittalState;
@@ -183,17 +183,7 @@ impl BatchRequest {
                 format!("{} is shorter than the step, {h} s", self.duration_s),
             ));
         }
-        let threads = match self.threads {
-            Some(0) => return Err(field("threads", "must be at least 1, got 0")),
-            Some(n) if n > MAX_THREADS => {
-                return Err(field(
-                    "threads",
-                    format!("{n} is above the limit of {MAX_THREADS} threads (docs/limits.md)"),
-                ))
-            }
-            Some(n) => n,
-            None => crate::limits::default_threads(),
-        };
+        let threads = crate::request::threads("threads", self.threads)?;
         let every = self.record_steps(h)?;
         let n_steps = (self.duration_s / h).round();
         if let Some(n) = self.vehicles {
