@@ -653,3 +653,55 @@ fn regress_bad_override_exits_non_zero_with_the_key() {
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(e.contains("no_such_gain"), "{e}");
 }
+
+#[test]
+fn regress_a_yaw_sidecar_missing_or_adding_a_setting_is_refused_naming_file_and_key() {
+    let d = scratch("sidecar-keys");
+    for i in 0..2 {
+        let sh = format!("{i}/2");
+        let out = format!("r{i}.csv");
+        let a = [
+            "yaw",
+            "reachable",
+            "--grid-m",
+            "0.5",
+            "--shard",
+            &sh,
+            "--out",
+            &out,
+        ];
+        let o = run_in(&d, &a);
+        assert!(o.status.success(), "{}", stderr(&o));
+    }
+    let side = std::fs::read_to_string(d.join("r0.csv.json")).unwrap();
+    let side1 = std::fs::read_to_string(d.join("r1.csv.json")).unwrap();
+    let edit = |f: &dyn Fn(&mut serde_json::Map<String, serde_json::Value>)| {
+        for (k, s) in [&side, &side1].iter().enumerate() {
+            let mut v: serde_json::Value = serde_json::from_str(s).unwrap();
+            f(v["shard"]["settings"].as_object_mut().unwrap());
+            let text = serde_json::to_string_pretty(&v).unwrap();
+            std::fs::write(d.join(format!("r{k}.csv.json")), text).unwrap();
+        }
+    };
+    let merge = ["merge-shards", "--out", "m.csv", "r0.csv", "r1.csv"];
+    edit(&|s| {
+        s.remove("grid_m");
+    });
+    let o = run_in(&d, &merge);
+    assert!(!o.status.success());
+    let e = stderr(&o);
+    assert!(
+        e.contains("r0.csv.json") && e.contains("missing field `grid_m`"),
+        "{e}"
+    );
+    edit(&|s| {
+        s.insert("trials".into(), 40.into());
+    });
+    let e = stderr(&run_in(&d, &merge));
+    assert!(
+        e.contains("r0.csv.json") && e.contains("unknown field `trials`"),
+        "{e}"
+    );
+    assert!(!d.join("m.csv").exists());
+    let _ = std::fs::remove_dir_all(d);
+}

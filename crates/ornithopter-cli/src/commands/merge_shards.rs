@@ -45,8 +45,8 @@ pub fn run(a: MergeArgs) -> Result<()> {
         }
     }
     match set.study.as_str() {
-        crate::commands::yaw::MONTECARLO_STUDY => crate::commands::yaw::merge_montecarlo(&set, &out_arg),
-        crate::commands::yaw::REACHABLE_STUDY => crate::commands::yaw::merge_reachable(&set, &out_arg),
+        crate::commands::yaw::MONTECARLO_STUDY => crate::commands::yaw::merge_montecarlo(&set, &a.shards, &out_arg),
+        crate::commands::yaw::REACHABLE_STUDY => crate::commands::yaw::merge_reachable(&set, &a.shards, &out_arg),
         crate::commands::window3d::MONTECARLO_STUDY => {
             crate::commands::window3d::merge_montecarlo(&set, &out_arg)
         }

@@ -14,8 +14,8 @@ use ornithopter::analysis::sysid::SysIdRequest;
 use ornithopter::formats::step_log::read_heading_log;
 
 use crate::args::Format;
-use crate::report::yaw::bundled_log;
 use crate::report::yaw::figure_4_1;
+use ornithopter::studies::reproduce::yaw::bundled_log;
 
 /// `yaw sysid`.
 #[derive(clap::Args, Debug)]

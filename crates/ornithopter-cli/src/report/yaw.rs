@@ -1,40 +1,31 @@
-//! The yaw-plane chapter of the report (Section 1.2 and Chapter 4): the scene drawn
-//! under every yaw figure, Figures 4.4 and 4.5 with their CSVs (shared by `yaw
-//! reachable`, `yaw montecarlo` and their shard merges), and Figures 4.1 to 4.5 as
-//! `reproduce` writes them.
+//! The yaw-plane chapter of the report (Section 1.2 and Chapter 4) as figures: the
+//! scene drawn under every yaw figure, Figures 4.4 and 4.5 with their CSVs (shared by
+//! `yaw reachable`, `yaw montecarlo` and their shard merges), and Figures 4.1 to 4.5 as
+//! `reproduce` writes them from `studies::reproduce::yaw`.
 
-use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use anyhow::Result;
 use indicatif::{ProgressBar, ProgressStyle};
 use ornithopter::analysis::sysid::describe_steps;
-use ornithopter::analysis::sysid::HeadingLog;
 use ornithopter::analysis::sysid::InputKind;
 use ornithopter::analysis::sysid::Output;
-use ornithopter::analysis::sysid::SysIdOptions;
 use ornithopter::analysis::sysid::SysIdOutcome;
-use ornithopter::analysis::sysid::SysIdRequest;
 use ornithopter::formats::csv_rows as rows;
-use ornithopter::formats::step_log::parse_heading_log;
-use ornithopter::lab::yaw_reconstruction::BUNDLED_YAW_STEP_LOG_CSV;
 use ornithopter::studies::reachability::ReachCell;
-use ornithopter::studies::window::protocol_starts::edge_protocol_starts;
-use ornithopter::studies::window::rows::ProtocolPathRow;
-use ornithopter::studies::window::rows::ProtocolRow;
-use ornithopter::studies::window::scenario::WindowScenario;
-use ornithopter::studies::window::trials::protocol_trials;
-use ornithopter::studies::window::trials::without_index;
-use ornithopter::studies::window::trials::Select;
+use ornithopter::studies::reproduce::yaw::fit_curves_csv;
+use ornithopter::studies::reproduce::yaw::ProbabilityGrid;
+use ornithopter::studies::reproduce::yaw::ProtocolFlights;
+use ornithopter::studies::reproduce::yaw::ReachCounts;
+use ornithopter::studies::reproduce::yaw::SceneLines;
+use ornithopter::studies::reproduce::yaw::YawChapter;
+use ornithopter::studies::reproduce::yaw::FRONT_LAUNCH_M;
+use ornithopter::studies::reproduce::yaw::FRONT_REGION_RADIUS_M;
 use ornithopter::studies::window::yaw_plane::CellResult;
-use ornithopter::studies::window::yaw_plane::ProtocolTrial2d;
 use ornithopter::studies::window::yaw_plane::WindowSim;
 use ornithopter::studies::window::yaw_request::YawFlight;
 use ornithopter::studies::window::yaw_request::YawMontecarlo;
-use ornithopter::studies::window::yaw_request::YawMontecarloRequest;
 use ornithopter::studies::window::yaw_request::YawReachable;
-use ornithopter::studies::window::yaw_request::YawReachableRequest;
-use rand::SeedableRng;
 
 use crate::plot;
 use crate::plot::looks;
@@ -61,66 +52,33 @@ fn write_text(path: &Path, text: &str) -> Result<()> {
 
 /// Field-of-view edges from the camera to the window plane, the window, and the walls.
 fn scene_overlay(sim: &WindowSim) -> Vec<Series> {
-    let sc = &sim.scenario;
-    let c = &sim.camera;
-    let plane = sc.window.plane_y_m;
-    let mut fov = Vec::new();
-    for side in [-1.0, 1.0] {
-        let a = c.heading_rad + side * 0.5 * c.hfov_rad;
-        let (sa, ca) = a.sin_cos();
-        // Run the edge to the window plane or the side wall, whichever comes first.
-        let mut range = if ca > 1e-9 {
-            (plane - c.y_m) / ca
-        } else {
-            10.0
-        };
-        if sa.abs() > 1e-9 {
-            let wall = if sa > 0.0 {
-                sc.room.x_max_m
-            } else {
-                sc.room.x_min_m
-            };
-            range = range.min((wall - c.x_m) / sa);
-        }
-        fov.push((c.x_m + range * sa, c.y_m + range * ca));
-        if side < 0.0 {
-            fov.push((c.x_m, c.y_m));
-        }
-    }
-    let hw = 0.5 * sc.window.width_m;
+    let l = SceneLines::of(sim);
     vec![
-        Series::with_look("Camera field of view", fov, looks::FIELD_OF_VIEW),
-        Series::with_look(
-            "Window",
-            vec![
-                (sc.window.center_x_m - hw, plane),
-                (sc.window.center_x_m + hw, plane),
-            ],
-            looks::WINDOW,
-        ),
-        Series::with_look(
-            "Walls",
-            vec![
-                (sc.room.x_min_m, plane),
-                (sc.room.x_min_m, sc.room.y_min_m),
-                (sc.room.x_max_m, sc.room.y_min_m),
-                (sc.room.x_max_m, plane),
-                (sc.room.x_min_m, plane),
-            ],
-            looks::WALLS,
-        ),
+        Series::with_look("Camera field of view", l.fov_m, looks::FIELD_OF_VIEW),
+        Series::with_look("Window", l.window_m, looks::WINDOW),
+        Series::with_look("Walls", l.walls_m, looks::WALLS),
     ]
 }
 
-/// Plot ranges `(x, y)` of the room, m.
-type RoomRanges = (Option<(f64, f64)>, Option<(f64, f64)>);
-
-fn room_ranges(sim: &WindowSim) -> RoomRanges {
-    let r = &sim.scenario.room;
-    (
-        Some((r.x_min_m - 0.1, r.x_max_m + 0.1)),
-        Some((r.y_min_m - 0.1, sim.scenario.window.plane_y_m + 0.3)),
-    )
+/// A plot of the room seen from above, with the camera at the origin.
+fn room_plot(
+    sim: &WindowSim,
+    title: String,
+    series: Vec<Series>,
+    note: Option<String>,
+) -> LinePlot {
+    let (r, plane) = (&sim.scenario.room, sim.scenario.window.plane_y_m);
+    LinePlot {
+        title,
+        x_label: "x [m]".into(),
+        y_label: "y [m] (camera at origin)".into(),
+        series,
+        note,
+        x_range: Some((r.x_min_m - 0.1, r.x_max_m + 0.1)),
+        y_range: Some((r.y_min_m - 0.1, plane + 0.3)),
+        equal_aspect: true,
+        ..Default::default()
+    }
 }
 
 /// The picture of one approach of `yaw simulate`: the scene and the flight, in the
@@ -136,21 +94,8 @@ pub fn flight_figure(sim: &WindowSim, flight: &YawFlight, stem: &Path) -> Result
             looks::FAILURE
         },
     ));
-    let (xr, yr) = room_ranges(sim);
-    Ok(plot::write_line_plot(
-        &LinePlot {
-            title: "Window approach".into(),
-            x_label: "x [m]".into(),
-            y_label: "y [m] (camera at origin)".into(),
-            series,
-            note: None,
-            x_range: xr,
-            y_range: yr,
-            equal_aspect: true,
-            ..Default::default()
-        },
-        stem,
-    )?)
+    let plot = room_plot(sim, "Window approach".into(), series, None);
+    Ok(plot::write_line_plot(&plot, stem)?)
 }
 
 fn figure_4_4(sim: &WindowSim, cells: &[ReachCell], stem: &Path) -> Result<Vec<PathBuf>> {
@@ -179,22 +124,12 @@ fn figure_4_4(sim: &WindowSim, cells: &[ReachCell], stem: &Path) -> Result<Vec<P
         ),
     ];
     series.extend(scene_overlay(sim));
-    let (xr, yr) = room_ranges(sim);
+    let title = format!(
+        "Figure 4.4: Backward reachable set, launch facing the window (r_min = {:.2} m)",
+        sim.scenario.vehicle.min_radius_m()
+    );
     Ok(plot::write_line_plot(
-        &LinePlot {
-            title: format!(
-                "Figure 4.4: Backward reachable set, launch facing the window (r_min = {:.2} m)",
-                sim.scenario.vehicle.min_radius_m()
-            ),
-            x_label: "x [m]".into(),
-            y_label: "y [m] (camera at origin)".into(),
-            series,
-            note: None,
-            x_range: xr,
-            y_range: yr,
-            equal_aspect: true,
-            ..Default::default()
-        },
+        &room_plot(sim, title, series, None),
         stem,
     )?)
 }
@@ -206,25 +141,14 @@ fn figure_4_5(
     trials: u64,
     stem: &Path,
 ) -> Result<Vec<PathBuf>> {
-    let ix = |v: f64| (v / grid_m).round() as i64;
-    let (i0, i1) = cells.iter().fold((i64::MAX, i64::MIN), |(a, b), c| {
-        (a.min(ix(c.x_m)), b.max(ix(c.x_m)))
-    });
-    let (j0, j1) = cells.iter().fold((i64::MAX, i64::MIN), |(a, b), c| {
-        (a.min(ix(c.y_m)), b.max(ix(c.y_m)))
-    });
-    let xs: Vec<f64> = (i0..=i1).map(|i| i as f64 * grid_m).collect();
-    let ys: Vec<f64> = (j0..=j1).map(|j| j as f64 * grid_m).collect();
-    let mut values = vec![vec![f64::NAN; xs.len()]; ys.len()];
-    for c in cells {
-        values[(ix(c.y_m) - j0) as usize][(ix(c.x_m) - i0) as usize] = c.probability;
-    }
+    let grid = ProbabilityGrid::of(cells, grid_m);
     let mut overlay = scene_overlay(sim);
     overlay.pop(); // walls clutter the map
+    let ((x0, y0), r) = (FRONT_LAUNCH_M, FRONT_REGION_RADIUS_M);
     let circle: Vec<(f64, f64)> = (0..=48)
         .map(|k| {
             let a = k as f64 / 48.0 * std::f64::consts::TAU;
-            (0.15 * a.cos(), 0.8 + 0.15 * a.sin())
+            (x0 + r * a.cos(), y0 + r * a.sin())
         })
         .collect();
     overlay.push(Series::with_look(
@@ -242,9 +166,9 @@ fn figure_4_5(
             x_label: "x [m]".into(),
             y_label: "y [m] (camera at origin)".into(),
             colorbar_label: "P(success)".into(),
-            xs,
-            ys,
-            values,
+            xs: grid.xs_m,
+            ys: grid.ys_m,
+            values: grid.p,
             value_range: Some((0.0, 1.0)),
             overlay,
             note: None,
@@ -292,10 +216,6 @@ pub fn write_montecarlo(
 
 // ----- reproduce -----
 
-/// Seeds of the simulated experiment protocols (Figures 4.2 and 4.3).
-const FRONT_PROTOCOL_SEED: u64 = 42;
-const EDGE_PROTOCOL_SEED: u64 = 43;
-
 /// One series per trajectory, in the look of its outcome; all successes share one legend
 /// entry and all failures another, each with its launch point marked.
 fn outcome_series(mut trajectories: Vec<(bool, Vec<(f64, f64)>)>) -> Vec<Series> {
@@ -313,72 +233,39 @@ fn outcome_series(mut trajectories: Vec<(bool, Vec<(f64, f64)>)>) -> Vec<Series>
         .collect()
 }
 
+/// Stages a protocol's figure and its CSVs; its entry, captioned `caption`.
 fn protocol_figure(
     sim: &WindowSim,
-    trials: &[ProtocolTrial2d],
-    id: &str,
-    title: &str,
+    p: &ProtocolFlights,
+    (id, title, caption): (&str, &str, String),
     out_dir: &Path,
-) -> Result<(FigureEntry, f64)> {
+) -> Result<FigureEntry> {
     let stem = format!("fig{}", id.replace('.', "_"));
     let mut series = scene_overlay(sim);
-    let mut trajectories = Vec::new();
-    let mut paths = Vec::new();
-    for (trial, t) in trials.iter().enumerate() {
-        let mut rec = Vec::new();
-        let mut rng = rand_pcg::Pcg64::seed_from_u64(t.noise_seed);
-        sim.fly(&t.launch, Some(&mut rng), Some(&mut rec));
-        paths.extend(
-            rec.iter()
-                .step_by(10)
-                .map(|&point| ProtocolPathRow { trial, point }),
-        );
-        let points = rec.iter().step_by(5).map(|p| (p.x_m, p.y_m)).collect();
-        trajectories.push((t.outcome.is_success(), points));
-    }
-    let successes = trajectories.iter().filter(|(ok, _)| *ok).count();
-    let rate = successes as f64 / trials.len().max(1) as f64;
-    series.extend(outcome_series(trajectories));
-    let launches: Vec<ProtocolRow> = (0..)
-        .zip(trials)
-        .map(|(trial, flown)| ProtocolRow { trial, flown })
-        .collect();
-    write_text(
-        &out_dir.join(format!("{stem}.csv")),
-        &rows::csv_text(&launches)?,
-    )?;
-    write_text(
-        &out_dir.join(format!("{stem}_trajectories.csv")),
-        &rows::csv_text(&paths)?,
-    )?;
-    let (xr, yr) = room_ranges(sim);
+    let trajectories = p.trials.iter().zip(&p.paths).map(|(t, path)| {
+        let points = path.iter().step_by(5).map(|p| (p.x_m, p.y_m)).collect();
+        (t.outcome.is_success(), points)
+    });
+    series.extend(outcome_series(trajectories.collect()));
+    let csv = [format!("{stem}.csv"), format!("{stem}_trajectories.csv")];
+    write_text(&out_dir.join(&csv[0]), &p.launches_csv()?)?;
+    write_text(&out_dir.join(&csv[1]), &p.paths_csv()?)?;
+    let title_rate = format!(
+        "Figure {id}: {title}: {:.0} % success (simulated)",
+        100.0 * p.success_rate
+    );
+    let note = Some("Simulated stand-in for the report's flight experiments".into());
     plot::write_line_plot(
-        &LinePlot {
-            title: format!(
-                "Figure {id}: {title}: {:.0} % success (simulated)",
-                100.0 * rate
-            ),
-            x_label: "x [m]".into(),
-            y_label: "y [m] (camera at origin)".into(),
-            series,
-            note: Some("Simulated stand-in for the report's flight experiments".into()),
-            x_range: xr,
-            y_range: yr,
-            equal_aspect: true,
-            ..Default::default()
-        },
+        &room_plot(sim, title_rate, series, note),
         &out_dir.join(&stem),
     )?;
-    Ok((
-        FigureEntry {
-            id: id.into(),
-            title: title.into(),
-            caption: String::new(),
-            stem: stem.clone(),
-            csv: vec![format!("{stem}.csv"), format!("{stem}_trajectories.csv")],
-        },
-        rate,
-    ))
+    Ok(FigureEntry {
+        id: id.into(),
+        title: title.into(),
+        caption,
+        stem,
+        csv: csv.into(),
+    })
 }
 
 /// Writes the figure of a fit at `stem` (SVG, PNG and the curves as CSV), titled
@@ -390,31 +277,12 @@ pub fn figure_4_1(
     reconstructed: bool,
 ) -> Result<Vec<PathBuf>> {
     let (f, c) = (&out.fit, &out.series);
-    let (measured_col, fitted_col, y_label) = match f.output {
-        Output::Heading => (
-            "measured_heading_rad",
-            "fitted_heading_rad",
-            "Yaw rotation [rad]",
-        ),
-        Output::HeadingRate => (
-            "measured_rate_radps",
-            "fitted_rate_radps",
-            "Yaw rate [rad/s]",
-        ),
+    let y_label = match f.output {
+        Output::Heading => "Yaw rotation [rad]",
+        Output::HeadingRate => "Yaw rate [rad/s]",
     };
-    let mut csv = format!(
-        "time_s,{},{measured_col},{fitted_col}\n",
-        f.input.si_column()
-    );
-    for i in 0..c.time_s.len() {
-        let _ = writeln!(
-            csv,
-            "{:.6},{:.6},{:.6},{:.6}",
-            c.time_s[i], c.input[i], c.measured[i], c.fitted[i]
-        );
-    }
     let csv_path = crate::output::with_suffix(stem, "csv");
-    crate::output::write(&csv_path, csv.as_bytes())?;
+    crate::output::write(&csv_path, fit_curves_csv(out).as_bytes())?;
     let pts = |v: &[f64]| {
         c.time_s
             .iter()
@@ -465,135 +333,76 @@ pub fn figure_4_1(
     Ok(files)
 }
 
-/// The bundled, reconstructed step log.
-pub fn bundled_log() -> Result<HeadingLog> {
-    Ok(parse_heading_log(
-        BUNDLED_YAW_STEP_LOG_CSV,
-        "bundled yaw_step_response.csv",
-    )?)
+/// Flies the chapter behind one bar, restarted for each grid study.
+fn run_chapter() -> Result<YawChapter> {
+    let pb = progress_bar(0, "reachable");
+    let chapter = YawChapter::run(&|what, done, of| {
+        if pb.prefix() != what {
+            pb.reset();
+            pb.set_prefix(what.to_string());
+        }
+        pb.set_length(of);
+        pb.set_position(done);
+    });
+    pb.finish_and_clear();
+    Ok(chapter?)
 }
 
 /// Writes Figures 4.1 to 4.5 into `out_dir`; returns their entries and the numbers for
 /// `summary.json`.
 pub fn reproduce(out_dir: &Path) -> Result<(Vec<FigureEntry>, serde_json::Value)> {
-    let mut figs = Vec::new();
-    // 4.1: identification of the bundled log.
-    let out = SysIdRequest {
-        log: bundled_log()?,
-        options: SysIdOptions::default(),
-    }
-    .run()?;
-    figure_4_1(&out, &out_dir.join("fig4_1"), "Figure 4.1: ", true)?;
-    let fit = out.fit;
-    let radius = fit.min_turn_radius_m.unwrap_or(f64::NAN);
-    figs.push(FigureEntry {
-        id: "4.1".into(),
-        title: "Yaw step response and fitted heading model".into(),
-        caption: format!(
+    let ch = run_chapter()?;
+    let (sim, summary) = (&ch.sim, ch.summary());
+    figure_4_1(&ch.fit, &out_dir.join("fig4_1"), "Figure 4.1: ", true)?;
+    let fit = &ch.fit.fit;
+    let entry = |id: &str, title: &str, caption: String| FigureEntry {
+        id: id.into(),
+        title: title.into(),
+        caption,
+        stem: format!("fig{}", id.replace('.', "_")),
+        csv: vec![format!("fig{}.csv", id.replace('.', "_"))],
+    };
+    let mut figs = vec![entry(
+        "4.1",
+        "Yaw step response and fitted heading model",
+        format!(
             "Step response to {} (reconstructed log) and the fitted model K/(1+Rs): K = {:.3} +- {:.3}, R = {:.3} +- {:.3} s (report: 0.95, 0.62 s); R^2 = {:.4}, RMS residual {:.1} % of the step; 10-90 % rise time {:.2} s, minimum turning radius {:.2} m at 1.2 m/s (report: 1.4 s, 1.07 m).",
-            describe_steps(&fit), fit.k, fit.k_std, fit.r_s, fit.r_s_std, fit.r_squared, 100.0 * fit.rms_residual_fraction, fit.rise_time_s, radius
+            describe_steps(fit), fit.k, fit.k_std, fit.r_s, fit.r_s_std, fit.r_squared, 100.0 * fit.rms_residual_fraction, fit.rise_time_s, summary.sysid.min_turn_radius_m
         ),
-        stem: "fig4_1".into(),
-        csv: vec!["fig4_1.csv".into()],
-    });
-    let sim = WindowSim::new(&WindowScenario::default())?;
+    )];
     // 4.2 and 4.3: the report's experiment protocols, in simulation.
-    let front = protocol_trials(&sim, &[(0.0, 0.8); 20], FRONT_PROTOCOL_SEED, Select::All);
-    let front = without_index(front);
-    let (mut e, rate) = protocol_figure(
-        &sim,
-        &front,
-        "4.2",
-        "20 launches 0.8 m in front of the camera",
-        out_dir,
-    )?;
-    let front_rate = rate;
-    e.caption = format!("Camera field of view and 20 simulated hand launches from 0.8 m in front of the camera, facing the window with the scenario's launch noise: {:.0} % succeed (report's flight experiments: 80 %). Successful flights are solid green, failed ones dashed red-orange; a dot or a cross marks each launch point.", 100.0 * rate);
-    figs.push(e);
-    let edge = protocol_trials(
-        &sim,
-        &edge_protocol_starts(&sim),
-        EDGE_PROTOCOL_SEED,
-        Select::All,
-    );
-    let edge = without_index(edge);
-    let (mut e, rate) = protocol_figure(
-        &sim,
-        &edge,
-        "4.3",
-        "60 launches along the edges of the view",
-        out_dir,
-    )?;
-    let edge_rate = rate;
-    e.caption = format!("Camera field of view and 60 simulated launches along its edges in 5 cm steps of distance from the window plane: {:.0} % succeed (report's flight experiments: 50 %). Successful flights are solid green, failed ones dashed red-orange; a dot or a cross marks each launch point.", 100.0 * rate);
-    figs.push(e);
-    // 4.4: reachable sets.
-    let reach = YawReachableRequest::default().check()?;
-    let grid = reach.grid_m;
-    let cells: Vec<ReachCell> = run_reachable(&reach).into_iter().map(|(_, c)| c).collect();
-    write_reachable(&sim, &cells, &out_dir.join("fig4_4.csv"))?;
-    let geo_bad = cells.iter().filter(|c| !c.geometric_feasible).count();
-    let sim_bad = cells
-        .iter()
-        .filter(|c| c.geometric_feasible && !c.closed_loop_success)
-        .count();
-    figs.push(FigureEntry {
-        id: "4.4".into(),
-        title: "Backward reachable set".into(),
-        caption: format!(
-            "Starts on a {:.0} cm grid in the camera view, launched facing the window: {} cells, {} geometrically infeasible (minimum turning radius {:.2} m), {} more where the noise-free closed loop fails.",
-            grid * 100.0, cells.len(), geo_bad, sim.scenario.vehicle.min_radius_m(), sim_bad
-        ),
-        stem: "fig4_4".into(),
-        csv: vec!["fig4_4.csv".into()],
-    });
-    // 4.5: Monte Carlo.
-    let st = &sim.scenario.study;
-    let map = YawMontecarloRequest::default().check()?;
-    let opts = map.options;
-    let mc = without_index(run_montecarlo(&map)?);
+    let caption = format!("Camera field of view and 20 simulated hand launches from 0.8 m in front of the camera, facing the window with the scenario's launch noise: {:.0} % succeed (report's flight experiments: 80 %). Successful flights are solid green, failed ones dashed red-orange; a dot or a cross marks each launch point.", 100.0 * ch.front.success_rate);
+    let what = ("4.2", "20 launches 0.8 m in front of the camera", caption);
+    figs.push(protocol_figure(sim, &ch.front, what, out_dir)?);
+    let caption = format!("Camera field of view and 60 simulated launches along its edges in 5 cm steps of distance from the window plane: {:.0} % succeed (report's flight experiments: 50 %). Successful flights are solid green, failed ones dashed red-orange; a dot or a cross marks each launch point.", 100.0 * ch.edge.success_rate);
+    let what = ("4.3", "60 launches along the edges of the view", caption);
+    figs.push(protocol_figure(sim, &ch.edge, what, out_dir)?);
+    write_reachable(sim, &ch.reachable, &out_dir.join("fig4_4.csv"))?;
+    let n = ReachCounts::of(&ch.reachable);
+    figs.push(entry("4.4", "Backward reachable set", format!(
+        "Starts on a {:.0} cm grid in the camera view, launched facing the window: {} cells, {} geometrically infeasible (minimum turning radius {:.2} m), {} more where the noise-free closed loop fails.",
+        ch.reachable_grid_m * 100.0, n.cells, n.geometric_infeasible, sim.scenario.vehicle.min_radius_m(), n.closed_loop_infeasible_only
+    )));
+    let (st, opts) = (&sim.scenario.study, ch.montecarlo_options);
     write_montecarlo(
-        &sim,
-        &mc,
+        sim,
+        &ch.montecarlo,
         opts.grid_m,
         opts.trials,
         &out_dir.join("fig4_5.csv"),
     )?;
-    let p_front = mc
-        .iter()
-        .find(|c| c.x_m.abs() < 1e-9 && (c.y_m - 0.8).abs() < 1e-9)
-        .map(|c| c.probability);
-    figs.push(FigureEntry {
-        id: "4.5".into(),
-        title: "Monte Carlo probability of success".into(),
-        caption: format!(
-            "Probability of success per {:.0} cm cell, {} trials each, launch heading uniform in [{:.0}, {:.0}] degrees plus launch noise (seed {}). At 0.8 m in front of the camera: {}. The circle marks the launch region of Figure 4.2.",
-            opts.grid_m * 100.0, opts.trials, st.heading_min_deg, st.heading_max_deg, opts.seed,
-            p_front.map(|p| format!("{:.0} %", 100.0 * p)).unwrap_or_else(|| "no cell".into())
-        ),
-        stem: "fig4_5".into(),
-        csv: vec!["fig4_5.csv".into()],
-    });
-    let summary = serde_json::json!({
-        "sysid": {
-            "k": fit.k, "k_std": fit.k_std, "r_s": fit.r_s, "r_s_std": fit.r_s_std,
-            "rise_time_s": fit.rise_time_s, "min_turn_radius_m": radius,
-            "r_squared": fit.r_squared, "rms_residual_fraction": fit.rms_residual_fraction,
-            "report": { "k": 0.95, "r_s": 0.62, "rise_time_s": 1.4, "min_turn_radius_m": 1.07 },
-        },
-        "protocol_success": {
-            "front_0p8m": front_rate, "front_report": 0.8,
-            "view_edges": edge_rate, "view_edges_report": 0.5,
-        },
-        "reachable": { "grid_m": grid, "cells": cells.len(), "geometric_infeasible": geo_bad, "closed_loop_infeasible_only": sim_bad },
-        "montecarlo": { "grid_m": opts.grid_m, "trials_per_cell": opts.trials, "seed": opts.seed, "cells": mc.len(), "p_success_0p8m_front": p_front },
-    });
-    Ok((figs, summary))
+    figs.push(entry("4.5", "Monte Carlo probability of success", format!(
+        "Probability of success per {:.0} cm cell, {} trials each, launch heading uniform in [{:.0}, {:.0}] degrees plus launch noise (seed {}). At 0.8 m in front of the camera: {}. The circle marks the launch region of Figure 4.2.",
+        opts.grid_m * 100.0, opts.trials, st.heading_min_deg, st.heading_max_deg, opts.seed,
+        ch.p_front().map(|p| format!("{:.0} %", 100.0 * p)).unwrap_or_else(|| "no cell".into())
+    )));
+    Ok((figs, serde_json::to_value(summary)?))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use ornithopter::studies::window::scenario::WindowScenario;
 
     #[test]
     fn protocol_figures_have_one_legend_entry_per_kind() {

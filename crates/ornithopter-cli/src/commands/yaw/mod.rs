@@ -9,6 +9,7 @@ use std::path::{Path, PathBuf};
 use anyhow::Result;
 use ornithopter::formats::csv_rows as rows;
 use ornithopter::studies::reachability::ReachCell;
+use ornithopter::studies::reproduce::yaw::ReachCounts;
 use ornithopter::studies::window::trials::without_index;
 use ornithopter::studies::window::yaw_plane::CellResult;
 use ornithopter::studies::window::yaw_plane::WindowSim;
@@ -52,6 +53,7 @@ impl ScenarioArgs {
         ScenarioRequest {
             file: self.scenario.clone(),
             overrides: self.set.clone(),
+            resolved: None,
         }
     }
 }
@@ -208,18 +210,6 @@ fn simulate(a: SimulateArgs) -> Result<()> {
     Ok(())
 }
 
-/// The settings that fix a sharded study's result, for its sidecar.
-fn shard_settings(
-    s: &ScenarioArgs,
-    sim: &WindowSim,
-    mut v: serde_json::Value,
-) -> serde_json::Value {
-    v["scenario_file"] = serde_json::json!(s.scenario);
-    v["overrides"] = serde_json::json!(s.set);
-    v["scenario"] = serde_json::json!(sim.scenario);
-    v
-}
-
 fn reachable(a: ReachableArgs) -> Result<()> {
     crate::output::require_ext(&a.out, "csv", "--out")?;
     let study = YawReachableRequest {
@@ -238,11 +228,7 @@ fn reachable(a: ReachableArgs) -> Result<()> {
         &a.out,
         &ShardFile {
             study: REACHABLE_STUDY,
-            settings: shard_settings(
-                &a.scenario,
-                &study.sim,
-                serde_json::json!({ "grid_m": study.grid_m }),
-            ),
+            settings: study.settings()?,
             shard: sh,
             units: study.units,
             unit: "cell",
@@ -260,13 +246,10 @@ fn reachable(a: ReachableArgs) -> Result<()> {
 /// and the merge of its shards).
 fn write_reachable(sim: &WindowSim, cells: &[ReachCell], out: &Path) -> Result<()> {
     let files = figures::write_reachable(sim, cells, out)?;
-    let geo = cells.iter().filter(|c| c.geometric_feasible).count();
-    let cl = cells.iter().filter(|c| c.closed_loop_success).count();
+    let n = ReachCounts::of(cells);
     println!(
         "{} cells: {} geometrically feasible, {} closed-loop success",
-        cells.len(),
-        geo,
-        cl
+        n.cells, n.geometric_feasible, n.closed_loop_success
     );
     crate::output::commit()?;
     println!("wrote {} and {}", out.display(), join_paths(&files));
@@ -307,16 +290,11 @@ fn montecarlo(a: MontecarloArgs) -> Result<()> {
         println!("wrote {} and {}", a.out.display(), join_paths(&files));
         return Ok(());
     };
-    let settings = serde_json::json!({
-        "grid_m": opts.grid_m,
-        "trials": opts.trials,
-        "seed": opts.seed,
-    });
     let files = crate::shard::write(
         &a.out,
         &ShardFile {
             study: MONTECARLO_STUDY,
-            settings: shard_settings(&a.scenario, &study.sim, settings),
+            settings: study.settings()?,
             shard: sh,
             units: study.units,
             unit: "cell",

@@ -10,6 +10,12 @@
 //! An error names the value the user gave: a field of the request (`grid_m`), or the
 //! scenario's key (`study.montecarlo_grid_m`) when the request leaves the value to the
 //! scenario.
+//!
+//! The grid studies' requests serialise as the `settings` of a shard's sidecar
+//! (docs/distributed.md): a checked study's `settings` is its request with the grid,
+//! trials, seed and scenario resolved, and a merge deserialises them back into the
+//! request whose `check` rebuilds the study the shards flew. Every key must be there
+//! and no other, so a sidecar of another layout is refused by the key it lacks or adds.
 
 use std::path::PathBuf;
 
@@ -23,6 +29,7 @@ use crate::studies::reachability::ReachCell;
 use crate::studies::shard::Shard;
 use crate::studies::shard::ShardError;
 use crate::studies::window::scenario::ScenarioParamError;
+use crate::studies::window::scenario::WindowScenario;
 use crate::studies::window::scenario_checks::batch_size;
 use crate::studies::window::scenario_file::load_scenario;
 use crate::studies::window::scenario_file::ScenarioError;
@@ -57,21 +64,48 @@ pub enum YawRequestError {
 }
 
 /// The scenario of a request: a TOML file (`None`: the report's set-up) and
-/// `section.key=value` overrides applied on top.
-#[derive(Debug, Clone, Default, PartialEq)]
+/// `section.key=value` overrides applied on top, or the scenario they resolved to. Field
+/// names are those of a shard sidecar's `settings`.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ScenarioRequest {
     /// Scenario file.
+    #[serde(rename = "scenario_file", deserialize_with = "required")]
     pub file: Option<PathBuf>,
     /// Overrides, in order.
     pub overrides: Vec<String>,
+    /// The resolved scenario to fly instead of the one `file` and `overrides` give (a
+    /// merge: the one the shards recorded).
+    #[serde(rename = "scenario", deserialize_with = "required")]
+    pub resolved: Option<WindowScenario>,
 }
 
 impl ScenarioRequest {
     /// The scenario loaded, overridden and checked, as a simulation.
     pub fn load(&self) -> Result<WindowSim, YawRequestError> {
-        let sc = load_scenario(self.file.as_deref(), &self.overrides)?;
+        let sc = match &self.resolved {
+            Some(sc) => sc.clone(),
+            None => load_scenario(self.file.as_deref(), &self.overrides)?,
+        };
         Ok(WindowSim::new(&sc)?)
     }
+
+    /// This request with `sim`'s scenario as the resolved one.
+    fn resolved(&self, sim: &WindowSim) -> Self {
+        Self {
+            resolved: Some(sim.scenario.clone()),
+            ..self.clone()
+        }
+    }
+}
+
+/// An optional value whose key must be present (`null` for none): a sidecar without
+/// the key is of another layout, not a request that leaves the value to its default.
+fn required<'de, D, T>(d: D) -> Result<Option<T>, D::Error>
+where
+    D: serde::Deserializer<'de>,
+    T: serde::Deserialize<'de>,
+{
+    <Option<T> as serde::Deserialize>::deserialize(d)
 }
 
 /// `grid_m` must be finite and positive (the message shows the value as given).
@@ -218,19 +252,25 @@ pub fn outcome_detail(o: &Outcome) -> String {
 }
 
 /// The backward reachable sets (Figure 4.4) on a grid, whole or one shard.
-#[derive(Debug, Clone, Default, PartialEq)]
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct YawReachableRequest {
     /// The scenario.
+    #[serde(flatten)]
     pub scenario: ScenarioRequest,
     /// Grid spacing, m. Default: the scenario's `study.reachable_grid_m`.
+    #[serde(deserialize_with = "required")]
     pub grid_m: Option<f64>,
-    /// Only this shard of the cells.
+    /// Only this shard of the cells; not recorded (the sidecar names it apart).
+    #[serde(skip)]
     pub shard: Option<Shard>,
 }
 
 /// A checked [`YawReachableRequest`].
 #[derive(Debug, Clone)]
 pub struct YawReachable {
+    /// The request, with its grid and scenario resolved.
+    pub request: YawReachableRequest,
     /// The scenario's simulation.
     pub sim: WindowSim,
     /// Grid spacing, m.
@@ -265,6 +305,11 @@ impl YawReachableRequest {
         let units = start_units(&sim, grid_m)?;
         shard_fits(self.shard, units)?;
         Ok(YawReachable {
+            request: Self {
+                scenario: self.scenario.resolved(&sim),
+                grid_m: Some(grid_m),
+                shard: self.shard,
+            },
             sim,
             grid_m,
             shard: self.shard,
@@ -274,6 +319,11 @@ impl YawReachableRequest {
 }
 
 impl YawReachable {
+    /// The shard sidecar's settings: the resolved request.
+    pub fn settings(&self) -> Result<serde_json::Value, serde_json::Error> {
+        serde_json::to_value(&self.request)
+    }
+
     /// Cells flown, for a progress bar.
     pub fn work(&self) -> u64 {
         self.shard.map_or(self.units, |sh| sh.len(self.units))
@@ -293,25 +343,35 @@ impl YawReachable {
 }
 
 /// The Monte Carlo success map (Figure 4.5), whole or one shard.
-#[derive(Debug, Clone, Default, PartialEq)]
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct YawMontecarloRequest {
     /// The scenario.
+    #[serde(flatten)]
     pub scenario: ScenarioRequest,
     /// Grid spacing, m. Default: the scenario's `study.montecarlo_grid_m`.
+    #[serde(deserialize_with = "required")]
     pub grid_m: Option<f64>,
     /// Trials per cell. Default: `study.trials`.
+    #[serde(deserialize_with = "required")]
     pub trials: Option<u64>,
     /// Seed. Default: `study.seed`.
+    #[serde(deserialize_with = "required")]
     pub seed: Option<u64>,
-    /// Worker threads, 1 to [`MAX_THREADS`]. Default: every core.
+    /// Worker threads, 1 to [`MAX_THREADS`]. Default: every core. Not recorded (the
+    /// results do not depend on it).
+    #[serde(skip)]
     pub threads: Option<usize>,
-    /// Only this shard of the cells.
+    /// Only this shard of the cells; not recorded (the sidecar names it apart).
+    #[serde(skip)]
     pub shard: Option<Shard>,
 }
 
 /// A checked [`YawMontecarloRequest`].
 #[derive(Debug, Clone)]
 pub struct YawMontecarlo {
+    /// The request, with its grid, trials, seed and scenario resolved.
+    pub request: YawMontecarloRequest,
     /// The scenario's simulation.
     pub sim: WindowSim,
     /// Grid, trials and seed.
@@ -370,6 +430,13 @@ impl YawMontecarloRequest {
         let units = start_units(&sim, options.grid_m)?;
         shard_fits(self.shard, units)?;
         Ok(YawMontecarlo {
+            request: Self {
+                scenario: self.scenario.resolved(&sim),
+                grid_m: Some(options.grid_m),
+                trials: Some(options.trials),
+                seed: Some(options.seed),
+                ..self.clone()
+            },
             sim,
             options,
             threads,
@@ -380,6 +447,11 @@ impl YawMontecarloRequest {
 }
 
 impl YawMontecarlo {
+    /// The shard sidecar's settings: the resolved request.
+    pub fn settings(&self) -> Result<serde_json::Value, serde_json::Error> {
+        serde_json::to_value(&self.request)
+    }
+
     /// Flights to fly, for a progress bar.
     pub fn work(&self) -> u64 {
         self.shard.map_or(self.units, |sh| sh.len(self.units)) * self.options.trials
@@ -466,8 +538,8 @@ mod tests {
     fn a_bad_override_is_the_scenarios_error() {
         let r = YawSimulateRequest {
             scenario: ScenarioRequest {
-                file: None,
                 overrides: vec!["vehicle.k=0".into()],
+                ..Default::default()
             },
             ..Default::default()
         };
@@ -503,8 +575,8 @@ mod tests {
         let e = field(
             YawReachableRequest {
                 scenario: ScenarioRequest {
-                    file: None,
                     overrides: vec!["study.reachable_grid_m=1e-6".into()],
+                    ..Default::default()
                 },
                 ..Default::default()
             }
@@ -625,5 +697,86 @@ mod tests {
             whole.check_with(sim).unwrap().units,
             whole.check().unwrap().units
         );
+    }
+
+    #[test]
+    fn settings_deserialise_into_the_request_that_rebuilds_the_study() {
+        let study = YawMontecarloRequest {
+            grid_m: Some(0.5),
+            trials: Some(2),
+            threads: Some(1),
+            ..Default::default()
+        }
+        .check()
+        .unwrap();
+        let settings = study.settings().unwrap();
+        let keys: Vec<&str> = settings
+            .as_object()
+            .unwrap()
+            .keys()
+            .map(String::as_str)
+            .collect();
+        assert_eq!(
+            keys,
+            [
+                "grid_m",
+                "overrides",
+                "scenario",
+                "scenario_file",
+                "seed",
+                "trials"
+            ]
+        );
+        assert_eq!(settings["seed"], 2013);
+        assert_eq!(settings["scenario_file"], serde_json::Value::Null);
+        let back: YawMontecarloRequest = serde_json::from_value(settings.clone()).unwrap();
+        assert_eq!(back.scenario.resolved.as_ref(), Some(&study.sim.scenario));
+        let again = back.check().unwrap();
+        assert_eq!((again.options, again.units), (study.options, study.units));
+        let reach = YawReachableRequest {
+            grid_m: Some(1.0),
+            ..Default::default()
+        }
+        .check()
+        .unwrap();
+        let back: YawReachableRequest = serde_json::from_value(reach.settings().unwrap()).unwrap();
+        assert_eq!(back.check().unwrap().units, reach.units);
+    }
+
+    #[test]
+    fn settings_missing_or_adding_a_key_are_refused_naming_it() {
+        let study = YawMontecarloRequest {
+            grid_m: Some(0.5),
+            trials: Some(2),
+            ..Default::default()
+        }
+        .check()
+        .unwrap();
+        let refused = |edit: &dyn Fn(&mut serde_json::Value)| {
+            let mut v = study.settings().unwrap();
+            edit(&mut v);
+            serde_json::from_value::<YawMontecarloRequest>(v)
+                .unwrap_err()
+                .to_string()
+        };
+        for key in [
+            "trials",
+            "seed",
+            "grid_m",
+            "scenario_file",
+            "scenario",
+            "overrides",
+        ] {
+            let e = refused(&|v| {
+                v.as_object_mut().unwrap().remove(key);
+            });
+            assert!(e.contains(&format!("missing field `{key}`")), "{key}: {e}");
+        }
+        let e = refused(&|v| v["threads"] = 2.into());
+        assert!(e.contains("unknown field `threads`"), "{e}");
+        let mut v = study.settings().unwrap();
+        v.as_object_mut().unwrap().remove("trials");
+        let e = serde_json::from_value::<YawReachableRequest>(v).unwrap_err();
+        assert!(e.to_string().contains("unknown field `seed`"), "{e}");
     }
 }
