@@ -14,13 +14,13 @@ use ornithopter::analysis::sysid::SysIdOutcome;
 use ornithopter::formats::csv_rows as rows;
 use ornithopter::studies::reachability::ReachCell;
 use ornithopter::studies::reproduce::yaw::fit_curves_csv;
+use ornithopter::studies::reproduce::yaw::front_region_outline_m;
 use ornithopter::studies::reproduce::yaw::ProbabilityGrid;
 use ornithopter::studies::reproduce::yaw::ProtocolFlights;
 use ornithopter::studies::reproduce::yaw::ReachCounts;
+use ornithopter::studies::reproduce::yaw::ReachRegion;
 use ornithopter::studies::reproduce::yaw::SceneLines;
 use ornithopter::studies::reproduce::yaw::YawChapter;
-use ornithopter::studies::reproduce::yaw::FRONT_LAUNCH_M;
-use ornithopter::studies::reproduce::yaw::FRONT_REGION_RADIUS_M;
 use ornithopter::studies::window::yaw_plane::CellResult;
 use ornithopter::studies::window::yaw_plane::WindowSim;
 use ornithopter::studies::window::yaw_request::YawFlight;
@@ -99,30 +99,17 @@ pub fn flight_figure(sim: &WindowSim, flight: &YawFlight, stem: &Path) -> Result
 }
 
 fn figure_4_4(sim: &WindowSim, cells: &[ReachCell], stem: &Path) -> Result<Vec<PathBuf>> {
-    let pick = |f: &dyn Fn(&ReachCell) -> bool| {
-        cells
-            .iter()
-            .filter(|c| f(c))
-            .map(|c| (c.x_m, c.y_m))
-            .collect::<Vec<_>>()
-    };
-    let mut series = vec![
-        Series::with_look(
-            "Feasible region",
-            pick(&|c| c.geometric_feasible && c.closed_loop_success),
-            looks::FEASIBLE,
-        ),
-        Series::with_look(
+    let looks = [
+        ("Feasible region", looks::FEASIBLE),
+        (
             "Geometric and simulation infeasible region",
-            pick(&|c| !c.geometric_feasible),
             looks::GEOMETRIC_INFEASIBLE,
         ),
-        Series::with_look(
-            "Simulation infeasible region",
-            pick(&|c| c.geometric_feasible && !c.closed_loop_success),
-            looks::SIMULATION_INFEASIBLE,
-        ),
+        ("Simulation infeasible region", looks::SIMULATION_INFEASIBLE),
     ];
+    let mut series: Vec<Series> = (ReachRegion::ALL.iter().zip(looks))
+        .map(|(r, (label, look))| Series::with_look(label, r.points(cells), look))
+        .collect();
     series.extend(scene_overlay(sim));
     let title = format!(
         "Figure 4.4: Backward reachable set, launch facing the window (r_min = {:.2} m)",
@@ -144,16 +131,10 @@ fn figure_4_5(
     let grid = ProbabilityGrid::of(cells, grid_m);
     let mut overlay = scene_overlay(sim);
     overlay.pop(); // walls clutter the map
-    let ((x0, y0), r) = (FRONT_LAUNCH_M, FRONT_REGION_RADIUS_M);
-    let circle: Vec<(f64, f64)> = (0..=48)
-        .map(|k| {
-            let a = k as f64 / 48.0 * std::f64::consts::TAU;
-            (x0 + r * a.cos(), y0 + r * a.sin())
-        })
-        .collect();
+    let region = front_region_outline_m();
     overlay.push(Series::with_look(
         "Launch region of Figure 4.2",
-        circle,
+        region,
         looks::REGION,
     ));
     let st = &sim.scenario.study;

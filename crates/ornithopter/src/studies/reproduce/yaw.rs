@@ -184,6 +184,57 @@ impl ProbabilityGrid {
     }
 }
 
+/// The outline of the front protocol's launch region as Figure 4.5 marks it: a circle of
+/// [`FRONT_REGION_RADIUS_M`] around [`FRONT_LAUNCH_M`], closed, `(x, y)` m.
+pub fn front_region_outline_m() -> Vec<(f64, f64)> {
+    let ((x0, y0), r) = (FRONT_LAUNCH_M, FRONT_REGION_RADIUS_M);
+    (0..=48)
+        .map(|k| {
+            let a = k as f64 / 48.0 * std::f64::consts::TAU;
+            (x0 + r * a.cos(), y0 + r * a.sin())
+        })
+        .collect()
+}
+
+/// Figure 4.4's regions of a reachable cell, in the order the figure draws them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ReachRegion {
+    /// A turn of the minimum radius reaches the window and the closed loop gets through.
+    Feasible,
+    /// No turn of the minimum radius reaches the window (nor does the closed loop).
+    GeometricInfeasible,
+    /// Geometrically feasible, but the noise-free closed loop fails.
+    SimulationInfeasible,
+}
+
+impl ReachRegion {
+    /// Every region, in drawing order.
+    pub const ALL: [ReachRegion; 3] = [
+        ReachRegion::Feasible,
+        ReachRegion::GeometricInfeasible,
+        ReachRegion::SimulationInfeasible,
+    ];
+
+    /// The region of `c`; a cell without a feasible turn is geometrically infeasible
+    /// whatever its closed loop did.
+    pub fn of(c: &ReachCell) -> Self {
+        match (c.geometric_feasible, c.closed_loop_success) {
+            (true, true) => Self::Feasible,
+            (false, _) => Self::GeometricInfeasible,
+            (true, false) => Self::SimulationInfeasible,
+        }
+    }
+
+    /// The positions `(x, y)` m of the cells in this region.
+    pub fn points(self, cells: &[ReachCell]) -> Vec<(f64, f64)> {
+        cells
+            .iter()
+            .filter(|c| Self::of(c) == self)
+            .map(|c| (c.x_m, c.y_m))
+            .collect()
+    }
+}
+
 /// The counts of a reachable set that `yaw reachable` prints and the chapter reports.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 pub struct ReachCounts {
@@ -543,6 +594,16 @@ mod tests {
     }
 
     #[test]
+    fn the_launch_region_is_a_closed_circle_around_the_front_launch() {
+        let o = front_region_outline_m();
+        assert_eq!(o.first().map(|p| p.0), o.last().map(|p| p.0));
+        for (x, y) in o {
+            let r = (x - FRONT_LAUNCH_M.0).hypot(y - FRONT_LAUNCH_M.1);
+            assert!((r - FRONT_REGION_RADIUS_M).abs() < 1e-12);
+        }
+    }
+
+    #[test]
     fn reach_counts_split_the_cells_into_their_regions() {
         let c = |g: bool, cl: bool| ReachCell {
             x_m: 0.0,
@@ -551,7 +612,17 @@ mod tests {
             closed_loop_success: cl,
             outcome: "missed",
         };
-        let n = ReachCounts::of(&[c(true, true), c(true, false), c(false, false)]);
+        let cells = [c(true, true), c(true, false), c(false, false)];
+        let pts: Vec<usize> = ReachRegion::ALL
+            .iter()
+            .map(|r| r.points(&cells).len())
+            .collect();
+        assert_eq!(pts, [1, 1, 1]);
+        assert_eq!(
+            ReachRegion::of(&cells[1]),
+            ReachRegion::SimulationInfeasible
+        );
+        let n = ReachCounts::of(&cells);
         assert_eq!(n.cells, 3);
         assert_eq!((n.geometric_feasible, n.closed_loop_success), (2, 1));
         assert_eq!(
