@@ -58,18 +58,38 @@ fn scenario_from_text(text: &str, overrides: Vec<String>) -> PyResult<WindowScen
     Ok(WindowScenario { sim })
 }
 
-/// Number of start cells of the window grid of spacing `grid_m` (default: the
-/// scenario's Monte Carlo grid): the units a sharded map or reachable set splits.
+/// Number of start cells `study` (`"window_success_map"` or `"reachable_set"`) splits
+/// into shards at spacing `grid_m` (default: that study's grid in the scenario, as its
+/// request resolves it).
 #[pyfunction]
-#[pyo3(signature = (scenario=None, *, grid_m=None))]
-pub fn window_cells(scenario: Option<&Bound<'_, PyAny>>, grid_m: Option<Real>) -> PyResult<u64> {
+#[pyo3(signature = (scenario=None, *, study=Text::from("window_success_map".to_string()), grid_m=None))]
+pub fn window_cells(
+    scenario: Option<&Bound<'_, PyAny>>,
+    study: Text,
+    grid_m: Option<Real>,
+) -> PyResult<u64> {
     let grid_m = Real::opt(&grid_m, "grid_m")?;
     let sim = sim_of(scenario)?;
-    let request = YawReachableRequest {
-        grid_m: Some(grid_m.unwrap_or(sim.scenario.study.montecarlo_grid_m)),
-        ..Default::default()
-    };
-    Ok(reachable_study(&request, sim)?.units)
+    match study.get("study")?.as_str() {
+        "window_success_map" => {
+            let request = YawMontecarloRequest {
+                grid_m,
+                ..Default::default()
+            };
+            Ok(montecarlo_study(&request, sim)?.units)
+        }
+        "reachable_set" => {
+            let request = YawReachableRequest {
+                grid_m,
+                ..Default::default()
+            };
+            Ok(reachable_study(&request, sim)?.units)
+        }
+        other => Err(bad_arg(
+            "study",
+            format!("expected 'window_success_map' or 'reachable_set', got {other:?}"),
+        )),
+    }
 }
 
 /// Shard `shard_index` of `shard_count` of `window_success_map`: the cells `i` with

@@ -112,10 +112,7 @@ def shard_tasks(study: str, n_shards: int, scenario: Any = None, **options: Any)
             raise ValueError(f"n_shards: expected 1 to {cells} (the study's cells), got {n}")
         return [(study, i, n, text, dict(opts)) for i in range(n)]
     sc = None if text is None else _core.window_scenario_from_toml(text)
-    grid = options.get("grid_m")
-    if study == "reachable_set" and grid is None:
-        grid = (sc or _core.window_scenario()).reachable_grid_m
-    cells = _core.window_cells(sc, grid_m=grid)
+    cells = _core.window_cells(sc, study=study, grid_m=options.get("grid_m"))
     if n < 1 or n > cells:
         raise ValueError(
             f"n_shards: expected 1 to {cells} (the study's cells), got {n}"
