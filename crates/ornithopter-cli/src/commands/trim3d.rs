@@ -14,13 +14,13 @@ use ornithopter::models::yaw::DEFAULT_MIN_TURN_RADIUS_M;
 use ornithopter::models::yaw::DEFAULT_SPEED_MPS;
 use ornithopter::pipeline::LoadedModel;
 use ornithopter::studies::trim_request::Trim3dRequest;
+use ornithopter::studies::turn_radius::ManeuverEnvelopeRequest;
 
 use crate::args::Format;
 use crate::args::ModelArg;
 use crate::checks;
 use crate::commands::control::refusal;
 use crate::report::body3d::envelope_outputs;
-use crate::report::body3d::trim3d_json;
 use crate::shared::load;
 
 /// Arguments of `trim3d`.
@@ -99,7 +99,11 @@ pub fn run(a: Trim3dArgs) -> Result<()> {
     let task = request.check(&v).map_err(|e| refusal(&e))?;
     let t = task.run(&v).context("no 3-D trim")?;
     match a.format {
-        Format::Json => println!("{}", serde_json::to_string_pretty(&trim3d_json(&t))?),
+        // Through a `Value`, so the keys come out in its (alphabetical) order.
+        Format::Json => println!(
+            "{}",
+            serde_json::to_string_pretty(&serde_json::to_value(t.in_file_units())?)?
+        ),
         Format::Text => print_trim(&t, &m.name),
     }
     Ok(())
@@ -158,7 +162,9 @@ fn print_trim(t: &Trim3d, model: &str) {
 }
 
 fn envelope(m: &LoadedModel, v: &Vehicle3d, out: &Path, format: Format) -> Result<()> {
-    let (env, summary) = envelope_outputs(m, v, out)?;
+    let request = ManeuverEnvelopeRequest::default();
+    let env = (request.check(v).map_err(|e| refusal(&e))?).run(v)?;
+    let summary = envelope_outputs(m, v, &request.settings, &env, out)?;
     let written = crate::output::commit()?;
     match format {
         Format::Json => println!("{}", serde_json::to_string_pretty(&summary)?),

@@ -77,7 +77,9 @@ pub fn truth_study(
     Ok((b, c))
 }
 
-fn cell(x: Option<f64>) -> String {
+/// A number of the truth's tables, rounded to 1e-9 (so conversion noise does not show);
+/// empty when missing or not finite, so pandas reads it as NaN.
+pub fn cell(x: Option<f64>) -> String {
     match x {
         Some(v) if v.is_finite() => format!("{}", (v * 1e9).round() / 1e9),
         _ => String::new(),
