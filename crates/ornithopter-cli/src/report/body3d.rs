@@ -13,7 +13,6 @@ use ornithopter::pipeline::LoadedModel;
 use ornithopter::sim::simulate3d::Sample3d;
 use ornithopter::studies::gust::GustRun;
 use ornithopter::studies::reproduce::body3d::envelope_summary;
-use ornithopter::studies::reproduce::body3d::vehicles;
 use ornithopter::studies::reproduce::body3d::Body3dChapter;
 use ornithopter::studies::reproduce::body3d::Body3dError;
 use ornithopter::studies::turn_radius::ManeuverEnvelope;
@@ -110,8 +109,7 @@ pub fn reproduce(m: &LoadedModel, out: &Path) -> Result<(Vec<FigureEntry>, serde
         stem: "fig3d_1".into(),
         csv: vec!["paths3d.csv".into()],
     }];
-    let (_, v3) = vehicles(m);
-    envelope_outputs(m, &v3, &c.envelope_settings, &c.envelope, out)?;
+    envelope_outputs(m, &c.vehicle, &c.envelope_settings, &c.envelope, out)?;
     figs.push(FigureEntry {
         id: "3D.2".into(),
         title: "Maneuver envelope".into(),

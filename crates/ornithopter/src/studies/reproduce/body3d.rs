@@ -93,6 +93,8 @@ pub struct GustResponse {
 /// Everything the chapter draws and summarises.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Body3dChapter {
+    /// The 3-D vehicle flown (the model with the default lateral parameters).
+    pub vehicle: Vehicle3d,
     /// The path figure's flights.
     pub paths: Vec<Flight3d>,
     /// The maneuver envelope over duty and the minimum radius at 1.2 m/s.
@@ -217,6 +219,7 @@ impl Body3dChapter {
             .map_err(Body3dError::Envelope)?;
         let gust = GustResponse::run(&v2, &v3).map_err(Body3dError::Gust)?;
         Ok(Self {
+            vehicle: v3,
             paths,
             envelope,
             envelope_settings: request.settings,
