@@ -3,7 +3,6 @@
 //! names the flag, the value and the limit.
 
 use anyhow::{bail, Result};
-use ornithopter::limits::fmt_value;
 use ornithopter::limits::MAX_THREADS;
 
 /// The flag of a library request's field: `duration_s` is `--duration-s`.
@@ -20,17 +19,6 @@ pub fn request_error(
     anyhow::anyhow!("{} {}", flag(&e.field), e.render_message(flag))
 }
 
-/// `flag` must be finite and within `[lo, hi]` (`unit` for the message).
-pub fn within(flag: &str, v: f64, lo: f64, hi: f64, unit: &str) -> Result<()> {
-    if !(v.is_finite() && v >= lo && v <= hi) {
-        bail!(
-            "--{flag} must be between {lo} and {hi} {unit}, got {}",
-            fmt_value(v)
-        );
-    }
-    Ok(())
-}
-
 /// Worker threads for `--threads n`: at least 1 and at most [`MAX_THREADS`]; above the
 /// machine's available parallelism a warning on stderr (the results do not change).
 pub fn threads(n: usize) -> Result<usize> {
@@ -40,13 +28,19 @@ pub fn threads(n: usize) -> Result<usize> {
     if n > MAX_THREADS {
         bail!("--threads {n} is above the limit of {MAX_THREADS} threads (docs/limits.md)");
     }
+    warn_above_cores(n);
+    Ok(n)
+}
+
+/// A warning on stderr when `n` worker threads (already checked) are more than the
+/// machine's available parallelism: the results do not change, the run only slows.
+pub fn warn_above_cores(n: usize) {
     let cores = std::thread::available_parallelism().map_or(1, |c| c.get());
     if n > cores {
         eprintln!(
             "warning: --threads {n} is more than this machine's {cores} available cores; the extra threads only add overhead (results do not depend on the thread count)"
         );
     }
-    Ok(n)
 }
 
 /// `--threads`: the count given (checked by [`threads`]) or the library's default,

@@ -7,11 +7,12 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{anyhow, Result};
 use clap::{Args, Subcommand};
-use ornithopter::analysis::linear::LinearModel;
 use ornithopter::analysis::linear::STATE_NAMES;
 use ornithopter::pipeline::LoadedModel;
 use ornithopter::sim::request3d::RequestError;
 use ornithopter::studies::compare_request::CompareRequest;
+use ornithopter::studies::reproduce::index::computed_from;
+use ornithopter::studies::trim_request::LinearInFileUnits;
 use ornithopter::studies::trim_request::LinearizeRequest;
 use ornithopter::studies::trim_request::TrimSweepRequest;
 use serde_json::json;
@@ -19,9 +20,7 @@ use serde_json::json;
 use crate::args::Format;
 use crate::args::ModelArg;
 use crate::checks::flag_of;
-use crate::report::control::vehicle;
 use crate::shared::load;
-use crate::shared::trim_json;
 
 /// A library request's refusal with its fields spelt as flags; one of the request as a
 /// whole (no field) is its message alone.
@@ -40,19 +39,10 @@ fn write_text(path: &Path, text: &str) -> Result<()> {
 /// Stages the sidecar `NAME.csv.json` of a CSV written by a command on its own (in a
 /// report, summary.json states the provenance once): the CSV has no comment lines.
 fn write_sidecar(csv: &Path, m: &LoadedModel) -> Result<()> {
-    let what = format!(
-        "computed by `ornithopter` from the model {}{}",
-        crate::report::model_label(m),
-        if m.reconstructed {
-            " (RECONSTRUCTED H2Bird data set, not the report's measurements)"
-        } else {
-            ""
-        }
-    );
     let sidecar = ornithopter::formats::io::sidecar_path(csv);
     write_text(
         &sidecar,
-        &ornithopter::formats::io::sidecar_json(&what, m.reconstructed),
+        &ornithopter::formats::io::sidecar_json(&computed_from(m), m.reconstructed),
     )
 }
 
@@ -111,7 +101,7 @@ pub fn trim_sweep(model: &ModelArg, a: &SweepArgs, format: Format) -> Result<()>
     .check()
     .map_err(|e| refusal(&e))?;
     let m = load(model)?;
-    let env = sweep.run(&vehicle(&m));
+    let env = sweep.run(&m.vehicle());
     crate::report::control::write_trim_envelope(
         &m,
         &env,
@@ -173,27 +163,10 @@ pub struct LinearizeArgs {
     pub out: Option<PathBuf>,
 }
 
-/// The linear model as JSON (SI units; the input is the duty in percent).
-pub fn linear_json(lm: &LinearModel) -> serde_json::Value {
-    json!({
-        "trim": trim_json(&lm.trim),
-        "states": STATE_NAMES,
-        "input": "duty_pct",
-        "a": (0..6).map(|r| (0..6).map(|c| lm.a[(r, c)]).collect::<Vec<_>>()).collect::<Vec<_>>(),
-        "b": lm.b.iter().collect::<Vec<_>>(),
-        "units": "A in SI per state unit (e.g. 1/s, m/s^2 per rad); B per percent of duty",
-        "differentiation": "exact: analytic gradient of the interpolated table chained through alpha = atan2(w, u), V = |(u, w)|",
-        "kinks": lm.kinks,
-        "out_of_grid": lm.out_of_grid,
-        "modes": lm.modes,
-        "passively_stable": lm.passively_stable,
-    })
-}
-
 /// `ornithopter linearize`.
 pub fn linearize(a: LinearizeArgs) -> Result<()> {
     let m = load(&a.model)?;
-    let v = vehicle(&m);
+    let v = m.vehicle();
     let request = LinearizeRequest {
         duty_pct: a.duty_pct,
         flight_path_deg: a.flight_path_deg,
@@ -203,7 +176,7 @@ pub fn linearize(a: LinearizeArgs) -> Result<()> {
         eprintln!("note: {n} trims reach {g} deg; using the first (lowest duty)");
     }
     let lm = lin.model;
-    let j = linear_json(&lm);
+    let j = json!(LinearInFileUnits::from(&lm));
     if let Some(p) = &a.out {
         write_text(p, &serde_json::to_string_pretty(&j)?)?;
     }
@@ -300,9 +273,10 @@ pub fn run(c: ControlCommand) -> Result<()> {
     .map_err(|e| refusal(&e))?;
     let m = load(&a.model)?;
     let pb = crate::progress::spinner("flying PID, LQR and MPC through the four tasks");
-    let (figs, summary) = crate::report::control::compare_into(&m, &comparison, &a.out)?;
+    let runs = comparison.run(&m.vehicle())?;
+    let (figs, summary) = crate::report::control::write_comparison(&m, &comparison, &runs, &a.out)?;
     pb.finish_and_clear();
-    print_table(&summary);
+    print_table(&json!(summary));
     let written = crate::output::commit()?;
     println!(
         "wrote {} files ({} figures as SVG + PNG with their time histories, control_compare.csv, control_compare.json):",

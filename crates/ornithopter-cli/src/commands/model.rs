@@ -196,7 +196,7 @@ pub fn model(c: ModelCommand) -> Result<()> {
             };
             let provenance = format!(
                 "{what} exported from {}{}",
-                crate::report::model_label(&m),
+                ornithopter::studies::reproduce::index::model_label(&m),
                 if m.reconstructed {
                     " (RECONSTRUCTED H2Bird data, not measurements)"
                 } else {

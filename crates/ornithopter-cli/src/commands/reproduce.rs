@@ -124,7 +124,7 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
     let figure_ids: Vec<&str> = r.figures.list.iter().map(|f| f.id.as_str()).collect();
     summary["figures"] = json!(figure_ids);
     summary["validation"] = validation;
-    summary["model"]["path"] = json!(crate::report::model_label(&m));
+    summary["model"]["path"] = json!(ornithopter::studies::reproduce::index::model_label(&m));
     crate::output::write(
         &staging.join("summary.json"),
         serde_json::to_string_pretty(&summary)?.as_bytes(),

@@ -4,8 +4,7 @@ use crate::shared::{load, print_modes, trim_json};
 
 use anyhow::{Context, Result};
 use clap::Args;
-use ornithopter::analysis::trim::solve_trim;
-use ornithopter::models::Vehicle;
+use ornithopter::studies::trim_request::TrimRequest;
 
 use crate::args::Format;
 
@@ -39,13 +38,11 @@ pub fn trim(a: TrimArgs) -> Result<()> {
     let duty_pct = a
         .duty_pct
         .context("--duty-pct is required unless --sweep")?;
-    crate::checks::within("duty-pct", duty_pct, 0.0, 100.0, "%")?;
+    let trim = TrimRequest { duty_pct }
+        .check()
+        .map_err(|e| crate::commands::control::refusal(&e))?;
     let m = load(&a.model)?;
-    let v = Vehicle {
-        body: m.body,
-        aero: m.aero,
-    };
-    let t = solve_trim(&v, duty_pct)?;
+    let t = trim.run(&m.vehicle())?;
     match a.format {
         Format::Json => println!("{}", serde_json::to_string_pretty(&trim_json(&t))?),
         Format::Text => {

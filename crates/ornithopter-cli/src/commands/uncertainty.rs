@@ -8,6 +8,8 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Result;
 use indicatif::{ProgressBar, ProgressStyle};
+use ornithopter::studies::reproduce::index::path_label;
+use ornithopter::studies::reproduce::uncertainty::Provenance;
 use ornithopter::studies::uncertainty::Method;
 use ornithopter::studies::uncertainty::Spread;
 use ornithopter::studies::uncertainty_request::UncertaintyRequest;
@@ -15,7 +17,7 @@ use ornithopter::studies::uncertainty_request::{duties_json, flights_csv, uncert
 use serde_json::json;
 
 use crate::args::ModelArg;
-use crate::report::uncertainty::{path_label, provenance_json, study_error, write_figures};
+use crate::report::uncertainty::{study_error, write_figures};
 use crate::shared::load;
 
 /// Arguments of `uncertainty`.
@@ -68,7 +70,6 @@ pub enum SpreadArg {
 
 /// `ornithopter uncertainty`.
 pub fn run(a: UncertaintyArgs) -> Result<()> {
-    let threads = crate::checks::thread_count(a.threads)?;
     let request = UncertaintyRequest {
         samples: a.samples,
         seed: a.seed,
@@ -80,12 +81,14 @@ pub fn run(a: UncertaintyArgs) -> Result<()> {
             SpreadArg::Sem => Spread::Sem,
             SpreadArg::Std => Spread::Std,
         },
+        threads: a.threads,
         ..UncertaintyRequest::default()
     };
     let m = load(&a.model)?;
     let study = request
         .check(&m)
         .map_err(|e| study_error(e, &crate::checks::flag_of))?;
+    crate::checks::warn_above_cores(study.threads);
     let (opts, spread) = (&study.opts, &study.free_flight_spread);
     crate::output::ready()?;
     let staging = crate::output::stage_dir(&a.out, "uncertainty.csv")?;
@@ -97,7 +100,7 @@ pub fn run(a: UncertaintyArgs) -> Result<()> {
             .progress_chars("=> "),
     );
     pb.set_prefix("uncertainty");
-    let r = crate::checks::on_threads(threads, || study.run(&m, &|d| pb.set_position(d)))??;
+    let r = study.run(&m, &|d| pb.set_position(d))?;
     pb.finish_and_clear();
     let elapsed = t0.elapsed().as_secs_f64();
     let mut files = Vec::new();
@@ -113,7 +116,7 @@ pub fn run(a: UncertaintyArgs) -> Result<()> {
     let summary = json!({
         "command": "ornithopter uncertainty",
         "version": env!("CARGO_PKG_VERSION"),
-        "provenance": provenance_json(&m, &study.tables, opts),
+        "provenance": Provenance::new(&m, &study.tables, opts),
         "free_flight_spread": spread.as_ref().map(|(p, _)| path_label(p)),
         "duties": duties_json(&r),
         "models_rejected": r.rejected.iter().map(|(i, e)| json!({"sample": i, "reason": e})).collect::<Vec<_>>(),

@@ -6,19 +6,18 @@ use std::path::Path;
 
 use anyhow::Result;
 use ornithopter::analysis::envelope::DutyRow;
-use ornithopter::analysis::trim::solve_trim;
 use ornithopter::analysis::trim::TrimPoint;
 use ornithopter::formats::csv_rows::csv_text;
 use ornithopter::formats::csv_rows::CsvRow;
-use ornithopter::models::Vehicle;
 use ornithopter::pipeline::LoadedModel;
 use ornithopter::sim::Sample;
-use ornithopter::studies::compare::BuiltinOptions;
-use ornithopter::studies::compare::TaskSettings;
 use ornithopter::studies::compare_request::Comparison;
+use ornithopter::studies::compare_request::ComparisonRuns;
 use ornithopter::studies::compare_request::HistoryRecord;
+use ornithopter::studies::reproduce::control::no_equilibrium_bands;
+use ornithopter::studies::reproduce::control::CompareSummary;
+use ornithopter::studies::reproduce::control::ControlChapter;
 use ornithopter::studies::trim_request::TrimEnvelope;
-use ornithopter::studies::trim_request::TrimSweepRequest;
 use serde_json::json;
 
 use crate::plot::looks;
@@ -29,15 +28,6 @@ use crate::plot::Series;
 use crate::plot::Style;
 use crate::plot::RECONSTRUCTED_NOTE;
 use crate::report::FigureEntry;
-use crate::shared::trim_json;
-
-/// The sagittal vehicle of a loaded model.
-pub fn vehicle(m: &LoadedModel) -> Vehicle {
-    Vehicle {
-        body: m.body,
-        aero: m.aero.clone(),
-    }
-}
 
 fn note(m: &LoadedModel) -> Option<String> {
     m.reconstructed.then(|| RECONSTRUCTED_NOTE.to_string())
@@ -137,40 +127,6 @@ fn envelope_figure(m: &LoadedModel, rows: &[DutyRow], title: &str, stem: &Path) 
     Ok(())
 }
 
-/// Duty intervals `(from, to)` of consecutive rows without an equilibrium, each row
-/// covering half the way to its neighbours, clamped to 0 to 100 %.
-fn no_equilibrium_bands(rows: &[DutyRow]) -> Vec<(f64, f64)> {
-    let half = |i: usize, j: usize| 0.5 * (rows[i].duty_pct + rows[j].duty_pct);
-    let mut bands: Vec<(f64, f64)> = Vec::new();
-    let mut open: Option<f64> = None;
-    for i in 0..rows.len() {
-        let lo = if i == 0 {
-            rows[0].duty_pct
-        } else {
-            half(i - 1, i)
-        };
-        let hi = if i + 1 == rows.len() {
-            rows[i].duty_pct
-        } else {
-            half(i, i + 1)
-        };
-        match (rows[i].primary().is_none(), open) {
-            (true, None) => open = Some(lo),
-            (false, Some(start)) => {
-                bands.push((start.max(0.0), lo.min(100.0)));
-                open = None;
-            }
-            _ => {}
-        }
-        if i + 1 == rows.len() {
-            if let Some(start) = open.take() {
-                bands.push((start.max(0.0), hi.min(100.0)));
-            }
-        }
-    }
-    bands
-}
-
 /// The style-table look of a built-in controller (by its name), so PID, LQR and MPC keep
 /// theirs in every figure and the LQR stays visible under a coinciding MPC.
 fn controller_look(name: &str) -> Option<crate::plot::Look> {
@@ -182,14 +138,15 @@ fn controller_look(name: &str) -> Option<crate::plot::Look> {
     }
 }
 
-/// Runs the comparison and writes its table, time histories and figures into `out`;
-/// returns the figure entries (ids `C.2` to `C.5`) and a JSON summary.
-pub fn compare_into(
+/// Writes the comparison's table, time histories, figures and summary
+/// (`control_compare.json`) into `out`; returns the figure entries (ids `C.2` to `C.5`)
+/// and the summary.
+pub fn write_comparison<'a>(
     m: &LoadedModel,
-    c: &Comparison,
+    c: &'a Comparison,
+    runs: &'a ComparisonRuns,
     out: &Path,
-) -> Result<(Vec<FigureEntry>, serde_json::Value)> {
-    let runs = c.run(&vehicle(m))?;
+) -> Result<(Vec<FigureEntry>, CompareSummary<'a>)> {
     let mut figs = Vec::new();
     for (i, (sc, rs)) in runs.tasks.iter().enumerate() {
         let id = format!("C.{}", i + 2);
@@ -279,29 +236,11 @@ pub fn compare_into(
             csv: vec![history, "control_compare.csv".into()],
         });
     }
-    let records = runs.records();
-    write_table(&out.join("control_compare.csv"), &records)?;
-    let rows_json: Vec<serde_json::Value> = (records.iter())
-        .map(|l| {
-            let (sc, r) = (l.scenario, l.run);
-            json!({
-                "task": sc.task.name(), "controller": r.controller, "diverged": r.diverged,
-                "tracked": sc.tracked_label(), "metrics": r.metrics, "mpc_solve_stats": r.solve_stats,
-            })
-        })
-        .collect();
-    let summary = json!({
-        "settings": c.settings,
-        "mpc_horizon": c.options.mpc_horizon,
-        "mpc_duty_min_pct": c.options.mpc_duty_min_pct,
-        "note": "MPC solve times are wall-clock times of this run (debug or release build as invoked)",
-        "model": crate::report::model_label(m),
-        "reconstructed": m.reconstructed,
-        "runs": rows_json,
-    });
+    write_table(&out.join("control_compare.csv"), &runs.records())?;
+    let summary = CompareSummary::new(m, c, runs);
     crate::output::write(
         &out.join("control_compare.json"),
-        serde_json::to_string_pretty(&summary)?.as_bytes(),
+        serde_json::to_string_pretty(&json!(summary))?.as_bytes(),
     )?;
     Ok((figs, summary))
 }
@@ -309,13 +248,10 @@ pub fn compare_into(
 /// The control study of `reproduce`: the trim envelope (Figure C.1) and the comparison
 /// (Figures C.2 to C.5), written into `out`; returns the figures and a summary.
 pub fn reproduce(m: &LoadedModel, out: &Path) -> Result<(Vec<FigureEntry>, serde_json::Value)> {
-    let sweep = TrimSweepRequest::default()
-        .check()
-        .map_err(|e| crate::checks::request_error(&e, &crate::checks::flag_of))?;
-    let env = sweep.run(&vehicle(m));
+    let chapter = ControlChapter::run(m)?;
     write_trim_envelope(
         m,
-        &env,
+        &chapter.envelope,
         "Figure C.1: Trim envelope over duty cycle",
         out,
         "figC_1",
@@ -327,42 +263,7 @@ pub fn reproduce(m: &LoadedModel, out: &Path) -> Result<(Vec<FigureEntry>, serde
         stem: "figC_1".into(),
         csv: vec!["trim_envelope.csv".into(), "trim_flight_path.csv".into()],
     }];
-    let comparison = Comparison {
-        settings: TaskSettings::default(),
-        options: BuiltinOptions::default(),
-    };
-    let (f, summary) = compare_into(m, &comparison, out)?;
+    let (f, _) = write_comparison(m, &chapter.comparison, &chapter.runs, out)?;
     figs.extend(f);
-    let level = solve_trim(&vehicle(m), 85.0).ok().map(|t| trim_json(&t));
-    Ok((
-        figs,
-        json!({ "comparison": summary, "trim_at_85_pct": level }),
-    ))
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::args::ModelArg;
-    use crate::shared::load;
-    use ornithopter::analysis::envelope::duty_envelope;
-
-    #[test]
-    fn duties_without_an_equilibrium_become_bands() {
-        let m = load(&ModelArg { model: None }).unwrap();
-        let duties = TrimSweepRequest::default().check().unwrap().duties_pct;
-        let mut rows = duty_envelope(&vehicle(&m), &duties);
-        // The bundled tables start at 50 %: one band from 0 to half-way to 50 %.
-        assert_eq!(no_equilibrium_bands(&rows), [(0.0, 48.75)]);
-        // A gap inside the sweep and one at its end get bands of their own, reaching
-        // half-way to their neighbours and no further than the sweep.
-        let gap = duties.iter().position(|&d| d == 70.0).unwrap();
-        rows[gap].equilibria.clear();
-        rows.last_mut().unwrap().equilibria.clear();
-        assert_eq!(
-            no_equilibrium_bands(&rows),
-            [(0.0, 48.75), (68.75, 71.25), (98.75, 100.0)]
-        );
-        assert!(no_equilibrium_bands(&rows[20..22]).is_empty());
-    }
+    Ok((figs, json!(chapter.summary(m))))
 }

@@ -10,38 +10,7 @@ pub mod uncertainty;
 pub mod viewer3d;
 pub mod yaw;
 
-/// One figure of the reproduced report.
-#[derive(Debug, Clone)]
-pub struct FigureEntry {
-    /// The report's figure number, e.g. "3.1" or "4.5".
-    pub id: String,
-    /// Short title.
-    pub title: String,
-    /// Caption shown under the figure in `index.html`.
-    pub caption: String,
-    /// File stem relative to the output folder; `{stem}.svg` and `{stem}.png` exist.
-    pub stem: String,
-    /// CSV files (relative to the output folder) holding the figure's data.
-    pub csv: Vec<String>,
-}
-
-/// File stem of Figure `id` in a report's folder: `fig` and the number with `_` for `.`
-/// (`3.1` -> `fig3_1`, `3D.2` -> `fig3d_2`, `C.2` -> `figC_2`). Every figure of
-/// `reproduce` is named by this one rule.
-pub fn figure_stem(id: &str) -> String {
-    let (chapter, n) = id.split_once('.').unwrap_or((id, ""));
-    // "3D" is written "3d", as the 3-D figures always were; letters alone stay capital.
-    let chapter = if chapter.starts_with(|c: char| c.is_ascii_digit()) {
-        chapter.to_ascii_lowercase()
-    } else {
-        chapter.to_string()
-    };
-    if n.is_empty() {
-        format!("fig{chapter}")
-    } else {
-        format!("fig{chapter}_{n}")
-    }
-}
+pub use ornithopter::studies::reproduce::index::{figure_stem, FigureEntry};
 
 /// Draws Figure `id` (title "Figure {id}: {title}", footnote `note`) into `out`: one line
 /// plot, or several stacked as panels of one figure, and returns its entry (no data yet).
@@ -104,21 +73,8 @@ impl<'a> Figures<'a> {
     /// Stages the table `name` (the header line, then one row per line, numbers rounded
     /// to 1e-9, non-finite cells empty so pandas reads them as NaN) and returns its name.
     pub fn csv(&self, name: &str, header: &str, rows: &[Vec<f64>]) -> anyhow::Result<String> {
-        let mut s = String::with_capacity(header.len() + 1 + rows.len() * 64);
-        s.push_str(header);
-        s.push('\n');
-        for r in rows {
-            for (i, v) in r.iter().enumerate() {
-                if i > 0 {
-                    s.push(',');
-                }
-                if v.is_finite() {
-                    s.push_str(&format!("{}", (v * 1e9).round() / 1e9));
-                }
-            }
-            s.push('\n');
-        }
-        crate::output::write(&self.out.join(name), s.as_bytes())?;
+        let text = ornithopter::studies::reproduce::index::rounded_table(header, rows);
+        crate::output::write(&self.out.join(name), text.as_bytes())?;
         Ok(name.to_string())
     }
 
@@ -197,19 +153,6 @@ impl<'a> Figures<'a> {
     }
 }
 
-/// How a report names its model file: the bundled one by its place in the source tree,
-/// another by its file name only, so no machine path ends up in a shared report.
-pub fn model_label(m: &ornithopter::pipeline::LoadedModel) -> String {
-    let p = m.path.to_string_lossy();
-    match p.strip_prefix(ornithopter::formats::io::BUNDLED_PREFIX) {
-        Some(rest) => format!("bundled {rest}"),
-        None => m
-            .path
-            .file_name()
-            .map_or_else(|| p.to_string(), |n| n.to_string_lossy().into_owned()),
-    }
-}
-
 /// The `index.html` that shows every figure with its caption and data, and extra HTML
 /// sections (e.g. the interactive 3-D view) after the figures. The page's
 /// Content-Security-Policy forbids any network access.
@@ -228,7 +171,7 @@ pub fn index_html(
     s.push_str(&format!(
         "<p>Model: <b>{}</b> ({})</p>\n",
         crate::html::escape(&m.name),
-        crate::html::escape(&model_label(m))
+        crate::html::escape(&ornithopter::studies::reproduce::index::model_label(m))
     ));
     if m.reconstructed {
         s.push_str("<p class=\"warn\"><b>Reconstructed data.</b> The report's measurements are not public; every figure here is computed from the bundled <i>reconstructed</i> H2Bird data set (documented generator: docs/data.md), not from the report's measurements.</p>\n");

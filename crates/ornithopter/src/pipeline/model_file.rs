@@ -287,6 +287,14 @@ pub struct LoadedModel {
 }
 
 impl LoadedModel {
+    /// The sagittal vehicle of this model: its body with its effective tables.
+    pub fn vehicle(&self) -> crate::models::Vehicle {
+        crate::models::Vehicle {
+            body: self.body,
+            aero: self.aero.clone(),
+        }
+    }
+
     /// The model with only the correction steps for which `keep(index)` is true
     /// enabled (for the report's stage-by-stage Figures 2.14 to 2.16). `None` for a model
     /// loaded from an effective table.

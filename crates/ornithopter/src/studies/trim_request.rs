@@ -1,11 +1,14 @@
-//! Trims as a user asks for them: the sagittal trim envelope over duty and flight-path
-//! angle (`ornithopter trim --sweep`), the linear model about one trim (`linearize`) and
-//! one steady 3-D flight (`trim3d`). Each request's `check` refuses a value before any
-//! work, naming its field, the value and the limit, and builds what its `run` computes.
+//! Trims as a user asks for them: one sagittal trim at a duty (`ornithopter trim`), the
+//! sagittal trim envelope over duty and flight-path angle (`trim --sweep`), the linear
+//! model about one trim (`linearize`, written in file units by [`LinearInFileUnits`])
+//! and one steady 3-D flight (`trim3d`). Each request's `check` refuses a value before
+//! any work, naming its field, the value and the limit, and builds what its `run`
+//! computes.
 //!
 //! An error whose field is empty concerns the request as a whole (no trim asked for,
 //! too many unknowns fixed); its message names the fields in backticks.
 
+use serde::Serialize;
 use thiserror::Error;
 
 use crate::analysis::envelope::duty_envelope;
@@ -16,7 +19,11 @@ use crate::analysis::envelope::DutyRecord;
 use crate::analysis::envelope::DutyRow;
 use crate::analysis::envelope::FlightPathRecord;
 use crate::analysis::envelope::TrimCondition;
+use crate::analysis::envelope::TrimInFileUnits;
 use crate::analysis::linear::LinearModel;
+use crate::analysis::linear::STATE_NAMES;
+use crate::analysis::trim::solve_trim;
+use crate::analysis::trim::TrimError;
 use crate::analysis::trim::TrimPoint;
 use crate::analysis::trim3d::solve_trim3d;
 use crate::analysis::trim3d::Trim3d;
@@ -195,6 +202,33 @@ impl TrimEnvelope {
     }
 }
 
+/// One sagittal trim as asked for (`ornithopter trim`): the equilibrium at a duty.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrimRequest {
+    /// Duty cycle, percent, within 0 to 100 (outside the model's duty grid the trim
+    /// itself reports that no equilibrium is claimed).
+    pub duty_pct: f64,
+}
+
+/// A checked trim: the duty it solves at, percent.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrimAt(pub f64);
+
+impl TrimRequest {
+    /// Checks the duty against 0 to 100 %.
+    pub fn check(&self) -> Result<TrimAt, RequestError> {
+        within("duty_pct", self.duty_pct, 0.0, 100.0, "%")?;
+        Ok(TrimAt(self.duty_pct))
+    }
+}
+
+impl TrimAt {
+    /// Solves the equilibrium of `v` at the duty.
+    pub fn run(&self, v: &Vehicle) -> Result<TrimPoint, TrimError> {
+        solve_trim(v, self.0)
+    }
+}
+
 /// The trim to linearise about: at a duty, or at a commanded flight-path angle with
 /// the duty solved for (give one).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -293,6 +327,54 @@ impl Linearization {
                 trims_found: trims.len(),
             }),
             None => Err(NoTrim(reason.unwrap_or_default())),
+        }
+    }
+}
+
+/// A linear model as `linearize` writes it: the trim in file units, the matrices in SI
+/// units per state unit (the input is the duty in percent), and how they were taken.
+/// Its JSON objects list their keys in alphabetical order when serialised through a
+/// `serde_json::Value`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LinearInFileUnits<'a> {
+    /// The trim linearised about.
+    pub trim: TrimInFileUnits<'a>,
+    /// The states, in the matrices' order.
+    pub states: [&'static str; 6],
+    /// The one input.
+    pub input: &'static str,
+    /// State matrix, row by row.
+    pub a: Vec<Vec<f64>>,
+    /// Input matrix, per percent of duty.
+    pub b: Vec<f64>,
+    /// The matrices' units.
+    pub units: &'static str,
+    /// How the derivatives were taken.
+    pub differentiation: &'static str,
+    /// Axes on which the trim lies on a table node.
+    pub kinks: &'a [&'static str],
+    /// The trim's look-up lies outside the grid on some axis.
+    pub out_of_grid: bool,
+    /// Modes of the (u, w, theta, Q) block, least stable first.
+    pub modes: &'a [crate::analysis::trim::Mode],
+    /// Every mode decays.
+    pub passively_stable: bool,
+}
+
+impl<'a> From<&'a LinearModel> for LinearInFileUnits<'a> {
+    fn from(lm: &'a LinearModel) -> Self {
+        Self {
+            trim: TrimInFileUnits::from(&lm.trim),
+            states: STATE_NAMES,
+            input: "duty_pct",
+            a: (0..6).map(|r| (0..6).map(|c| lm.a[(r, c)]).collect()).collect(),
+            b: lm.b.iter().copied().collect(),
+            units: "A in SI per state unit (e.g. 1/s, m/s^2 per rad); B per percent of duty",
+            differentiation: "exact: analytic gradient of the interpolated table chained through alpha = atan2(w, u), V = |(u, w)|",
+            kinks: &lm.kinks,
+            out_of_grid: lm.out_of_grid,
+            modes: &lm.modes,
+            passively_stable: lm.passively_stable,
         }
     }
 }
@@ -420,6 +502,42 @@ mod tests {
         let path =
             std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/h2bird/model.toml");
         crate::pipeline::load_model(&path).unwrap()
+    }
+
+    #[test]
+    fn a_trim_refuses_a_duty_outside_0_to_100_and_solves_inside() {
+        for d in [f64::NAN, -1.0, 150.0, f64::NEG_INFINITY] {
+            let e = TrimRequest { duty_pct: d }.check().unwrap_err();
+            assert_eq!(e.field, "duty_pct");
+            assert!(
+                e.message.starts_with("must be between 0 and 100 %, got"),
+                "{e}"
+            );
+        }
+        let v = model().vehicle();
+        let t = TrimRequest { duty_pct: 85.0 }
+            .check()
+            .unwrap()
+            .run(&v)
+            .unwrap();
+        assert_eq!(t.duty_pct, 85.0);
+        assert!(
+            t.airspeed_mps > 0.5 && t.airspeed_mps < 3.0,
+            "{}",
+            t.airspeed_mps
+        );
+        // Inside 0 to 100 but below the bundled grid's 50 %: checked, then refused by
+        // the trim itself, naming the grid.
+        let e = TrimRequest { duty_pct: 30.0 }
+            .check()
+            .unwrap()
+            .run(&v)
+            .unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("outside the model's duty grid (50 to 100 %)"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -1,6 +1,6 @@
 //! An uncertainty study as a user asks for it (`ornithopter uncertainty`, and the bands
 //! `reproduce` adds to Figures 3.5 to 3.7): the samples, the seed, how the cells' errors
-//! are related and which sigma a cell has. [`UncertaintyRequest::check`] checks every
+//! are related, which sigma a cell has and the worker threads. [`UncertaintyRequest::check`] checks every
 //! value against the limits and the model and loads the tables' uncertainty;
 //! [`UncertaintyStudy::run`] runs it. The study's tables (`uncertainty.csv`,
 //! `flights.csv`) and its per-duty JSON are written here, so every front end writes the
@@ -11,7 +11,8 @@ use std::path::PathBuf;
 use serde_json::json;
 
 use crate::formats::error::DataError;
-use crate::limits::{human_count, MAX_UNCERTAINTY_SAMPLES, MAX_UNCERTAINTY_STEPS};
+use crate::limits::{default_threads, human_count, MAX_THREADS};
+use crate::limits::{MAX_UNCERTAINTY_SAMPLES, MAX_UNCERTAINTY_STEPS};
 use crate::models::Vehicle;
 use crate::pipeline::uncertainty_files::{
     free_flight_spread, load_table_uncertainty, FlightSpread, TableUncertainty,
@@ -37,6 +38,9 @@ pub struct UncertaintyRequest {
     pub spread: Spread,
     /// Duties flown, percent. Default the report's seven.
     pub duties_pct: Vec<f64>,
+    /// Worker threads, 1 to [`MAX_THREADS`] (the results do not depend on it). Default:
+    /// every core.
+    pub threads: Option<usize>,
 }
 
 impl Default for UncertaintyRequest {
@@ -48,6 +52,7 @@ impl Default for UncertaintyRequest {
             method: o.method,
             spread: o.spread,
             duties_pct: o.duties_pct,
+            threads: None,
         }
     }
 }
@@ -78,6 +83,8 @@ pub struct UncertaintyStudy {
     pub tables: TableUncertainty,
     /// The free flights' table and spread per duty, if the model has one.
     pub free_flight_spread: Option<(PathBuf, Vec<FlightSpread>)>,
+    /// Worker threads.
+    pub threads: usize,
 }
 
 impl UncertaintyRequest {
@@ -93,9 +100,21 @@ impl UncertaintyRequest {
         }
     }
 
-    /// Checks the samples against the limits and the study against `m`, and loads the
-    /// tables' uncertainty and the free flights' spread.
+    /// Checks the threads and the samples against the limits and the study against
+    /// `m`, and loads the tables' uncertainty and the free flights' spread.
     pub fn check(&self, m: &LoadedModel) -> Result<UncertaintyStudy, UncertaintyRequestError> {
+        let threads = match self.threads {
+            Some(0) => return Err(RequestError::new("threads", "must be at least 1, got 0").into()),
+            Some(n) if n > MAX_THREADS => {
+                return Err(RequestError::new(
+                    "threads",
+                    format!("{n} is above the limit of {MAX_THREADS} threads (docs/limits.md)"),
+                )
+                .into())
+            }
+            Some(n) => n,
+            None => default_threads(),
+        };
         let opts = self.options();
         let samples = self.samples;
         if samples == 0 || samples > MAX_UNCERTAINTY_SAMPLES {
@@ -133,19 +152,24 @@ impl UncertaintyRequest {
             opts,
             tables,
             free_flight_spread,
+            threads,
         })
     }
 }
 
 impl UncertaintyStudy {
-    /// Runs the study on `m`; `progress` receives the finished flights (of `(samples +
-    /// 1) x duties`).
+    /// Runs the study on `m` on its worker threads; `progress` receives the finished
+    /// flights (of `(samples + 1) x duties`).
     pub fn run(
         &self,
         m: &LoadedModel,
         progress: &(dyn Fn(u64) + Sync),
     ) -> Result<UncertaintyResult, UncertaintyError> {
-        run_uncertainty(m, &self.tables, &self.opts, progress)
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(self.threads)
+            .build()
+            .map_err(|e| UncertaintyError::InvalidSetting(format!("worker threads: {e}")))?;
+        pool.install(|| run_uncertainty(m, &self.tables, &self.opts, progress))
     }
 
     /// Flights the study flies: `(samples + 1) x duties`.
@@ -322,6 +346,27 @@ mod tests {
     }
 
     #[test]
+    fn refused_threads_name_the_field_and_limit() {
+        let e = refused(&UncertaintyRequest {
+            threads: Some(0),
+            ..UncertaintyRequest::default()
+        });
+        assert_eq!(e.field, "threads");
+        assert_eq!(e.message, "must be at least 1, got 0");
+        let e = refused(&UncertaintyRequest {
+            threads: Some(MAX_THREADS + 1),
+            samples: 0,
+            ..UncertaintyRequest::default()
+        });
+        // The threads are checked first, before the samples.
+        assert_eq!(e.field, "threads");
+        assert_eq!(
+            e.message,
+            "257 is above the limit of 256 threads (docs/limits.md)"
+        );
+    }
+
+    #[test]
     fn val_a_checked_study_has_the_bundled_tables_and_its_flights() {
         let m = load_model(std::path::Path::new(crate::formats::io::BUNDLED_MODEL)).unwrap();
         let s = UncertaintyRequest {
@@ -331,6 +376,7 @@ mod tests {
         .check(&m)
         .unwrap();
         assert_eq!(s.flights(), 4 * 7);
+        assert_eq!(s.threads, default_threads());
         assert_eq!(s.opts.samples, 3);
         assert!(s.free_flight_spread.is_some());
         assert_eq!(

@@ -4,6 +4,7 @@
 
 pub mod body3d;
 pub mod control;
+pub mod index;
 pub mod lab;
 pub mod sagittal;
 pub mod truth;
