@@ -11,6 +11,7 @@ use ornithopter::analysis::linear::STATE_NAMES;
 use ornithopter::pipeline::LoadedModel;
 use ornithopter::sim::request3d::RequestError;
 use ornithopter::studies::compare_request::CompareRequest;
+use ornithopter::studies::reproduce::control::CompareSummary;
 use ornithopter::studies::reproduce::index::computed_from;
 use ornithopter::studies::trim_request::LinearInFileUnits;
 use ornithopter::studies::trim_request::LinearizeRequest;
@@ -276,7 +277,7 @@ pub fn run(c: ControlCommand) -> Result<()> {
     let runs = comparison.run(&m.vehicle())?;
     let (figs, summary) = crate::report::control::write_comparison(&m, &comparison, &runs, &a.out)?;
     pb.finish_and_clear();
-    print_table(&json!(summary));
+    print_table(&summary);
     let written = crate::output::commit()?;
     println!(
         "wrote {} files ({} figures as SVG + PNG with their time histories, control_compare.csv, control_compare.json):",
@@ -289,34 +290,32 @@ pub fn run(c: ControlCommand) -> Result<()> {
     Ok(())
 }
 
-fn print_table(summary: &serde_json::Value) {
+/// Prints the table of measures. A value serde_json would write as `null` (none, or
+/// not finite) is a `-`, as it has always been read back from the summary.
+fn print_table(summary: &CompareSummary) {
     println!(
         "{:<18} {:<5} {:>8} {:>10} {:>9} {:>9} {:>8} {:>6} {:>10}",
         "task", "ctrl", "rise s", "overshoot%", "settle s", "peak err", "effort%", "viol", "MPC ms"
     );
-    let f = |v: &serde_json::Value| v.as_f64().map_or("-".to_string(), |x| format!("{x:.2}"));
-    for r in summary["runs"].as_array().into_iter().flatten() {
-        let m = &r["metrics"];
+    let finite = |v: Option<f64>| v.filter(|x| x.is_finite());
+    let f = |v: Option<f64>| finite(v).map_or("-".to_string(), |x| format!("{x:.2}"));
+    for r in &summary.runs {
+        let m = r.metrics.as_ref();
         println!(
             "{:<18} {:<5} {:>8} {:>10} {:>9} {:>9.4} {:>8} {:>6} {:>10}{}",
-            r["task"].as_str().unwrap_or(""),
-            r["controller"].as_str().unwrap_or(""),
-            f(&m["rise_time_s"]),
-            f(&m["overshoot_pct"]),
-            f(&m["settling_time_s"]),
-            m["peak_error"].as_f64().unwrap_or(f64::NAN),
-            f(&m["effort_rms_pct"]),
-            m["constraint_violations"]
-                .as_u64()
-                .map_or("-".into(), |x| x.to_string()),
-            r["mpc_solve_stats"]["mean_s"]
-                .as_f64()
+            r.task,
+            r.controller,
+            f(m.and_then(|m| m.rise_time_s)),
+            f(m.and_then(|m| m.overshoot_pct)),
+            f(m.and_then(|m| m.settling_time_s)),
+            finite(m.map(|m| m.peak_error)).unwrap_or(f64::NAN),
+            f(m.map(|m| m.effort_rms_pct)),
+            m.map_or("-".into(), |m| m.constraint_violations.to_string()),
+            finite(r.mpc_solve_stats.map(|s| s.mean_s))
                 .map_or(String::new(), |s| format!("{:.3}", s * 1e3)),
-            if r["diverged"].is_null() {
-                String::new()
-            } else {
-                format!("  DIVERGED: {}", r["diverged"])
-            }
+            r.diverged
+                .as_ref()
+                .map_or(String::new(), |d| format!("  DIVERGED: {}", json!(d)))
         );
     }
 }

@@ -8,12 +8,11 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Result;
 use indicatif::{ProgressBar, ProgressStyle};
-use ornithopter::studies::reproduce::index::path_label;
-use ornithopter::studies::reproduce::uncertainty::Provenance;
+use ornithopter::studies::reproduce::uncertainty::StudySummary;
 use ornithopter::studies::uncertainty::Method;
 use ornithopter::studies::uncertainty::Spread;
 use ornithopter::studies::uncertainty_request::UncertaintyRequest;
-use ornithopter::studies::uncertainty_request::{duties_json, flights_csv, uncertainty_csv};
+use ornithopter::studies::uncertainty_request::{flights_csv, uncertainty_csv};
 use serde_json::json;
 
 use crate::args::ModelArg;
@@ -113,15 +112,7 @@ pub fn run(a: UncertaintyArgs) -> Result<()> {
     put("flights.csv", flights_csv(&r).as_bytes())?;
     files.extend(write_figures(&m, &r, opts, spread.as_ref(), &staging)?);
     files.push("summary.json".into());
-    let summary = json!({
-        "command": "ornithopter uncertainty",
-        "version": env!("CARGO_PKG_VERSION"),
-        "provenance": Provenance::new(&m, &study.tables, opts),
-        "free_flight_spread": spread.as_ref().map(|(p, _)| path_label(p)),
-        "duties": duties_json(&r),
-        "models_rejected": r.rejected.iter().map(|(i, e)| json!({"sample": i, "reason": e})).collect::<Vec<_>>(),
-        "files": files,
-    });
+    let summary = json!(StudySummary::new(&m, &study, &r, files.clone()));
     crate::output::write(
         &staging.join("summary.json"),
         serde_json::to_string_pretty(&summary)?.as_bytes(),

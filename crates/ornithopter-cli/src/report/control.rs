@@ -1,6 +1,7 @@
 //! The control chapter of `reproduce`: the trim envelope (Figure C.1) and the
-//! controller comparison (Figures C.2 to C.5) with their tables; `trim --sweep` and
-//! `control compare` draw and write the same figures and tables.
+//! controller comparison (Figures C.2 to C.5) drawn, with their tables and summary
+//! staged; `trim --sweep` and `control compare` draw and write the same figures and
+//! tables. The flights, trims and summary are `studies::reproduce::control`'s.
 
 use std::path::Path;
 

@@ -1,10 +1,10 @@
 //! An uncertainty study as a user asks for it (`ornithopter uncertainty`, and the bands
 //! `reproduce` adds to Figures 3.5 to 3.7): the samples, the seed, how the cells' errors
-//! are related, which sigma a cell has and the worker threads. [`UncertaintyRequest::check`] checks every
-//! value against the limits and the model and loads the tables' uncertainty;
-//! [`UncertaintyStudy::run`] runs it. The study's tables (`uncertainty.csv`,
-//! `flights.csv`) and its per-duty JSON are written here, so every front end writes the
-//! same bytes.
+//! are related, which sigma a cell has and the worker threads.
+//! [`UncertaintyRequest::check`] checks every value against the limits and the model
+//! and loads the tables' uncertainty; [`UncertaintyStudy::run`] runs it on its threads.
+//! The study's tables (`uncertainty.csv`, `flights.csv`) and its per-duty JSON are
+//! written here, so every front end writes the same bytes.
 
 use std::path::PathBuf;
 

@@ -25,6 +25,7 @@ use crate::studies::uncertainty_request::duties_json;
 use crate::studies::uncertainty_request::uncertainty_csv;
 use crate::studies::uncertainty_request::UncertaintyRequest;
 use crate::studies::uncertainty_request::UncertaintyRequestError;
+use crate::studies::uncertainty_request::UncertaintyStudy;
 
 /// Degrees per radian, as the figures have always scaled their angles.
 const DEG: f64 = 180.0 / std::f64::consts::PI;
@@ -328,10 +329,63 @@ pub struct BandsSummary {
     pub file: &'static str,
 }
 
+/// A sample whose perturbed tables the model refused, in a study's summary.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RejectedSample<'a> {
+    /// The sample's index.
+    pub sample: u64,
+    /// Why the model refused it.
+    pub reason: &'a str,
+}
+
+/// The summary of `ornithopter uncertainty` (its `summary.json`): the command, the
+/// provenance, the per-duty results, the rejected samples and the files written.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct StudySummary<'a> {
+    /// The command that wrote it.
+    pub command: &'static str,
+    /// The program's version.
+    pub version: &'static str,
+    /// How the study was drawn and flown.
+    pub provenance: Provenance,
+    /// The free flights' per-flight table, if the model has one.
+    pub free_flight_spread: Option<String>,
+    /// Per duty, as `uncertainty_request::duties_json` writes it.
+    pub duties: serde_json::Value,
+    /// Samples the model refused.
+    pub models_rejected: Vec<RejectedSample<'a>>,
+    /// The files written, the summary last.
+    pub files: Vec<String>,
+}
+
+impl<'a> StudySummary<'a> {
+    /// The summary of `study`'s result `r` on `m`, which wrote `files`.
+    pub fn new(
+        m: &LoadedModel,
+        study: &UncertaintyStudy,
+        r: &'a UncertaintyResult,
+        files: Vec<String>,
+    ) -> Self {
+        Self {
+            command: "ornithopter uncertainty",
+            version: env!("CARGO_PKG_VERSION"),
+            provenance: Provenance::new(m, &study.tables, &study.opts),
+            free_flight_spread: (study.free_flight_spread.as_ref()).map(|(p, _)| path_label(p)),
+            duties: duties_json(r),
+            models_rejected: (r.rejected.iter())
+                .map(|(sample, reason)| RejectedSample {
+                    sample: *sample,
+                    reason,
+                })
+                .collect(),
+            files,
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::studies::uncertainty_request::UncertaintyStudy;
 
     fn model() -> LoadedModel {
         crate::pipeline::load_model(Path::new(crate::formats::io::BUNDLED_MODEL)).unwrap()
@@ -404,6 +458,12 @@ mod tests {
         assert_eq!(p.duration_s, 15.0);
         let j = serde_json::to_value(&p).unwrap();
         assert_eq!(j["initial_condition"]["pitch_deg"], 40.0);
+        let (study, r) = small_study(&m);
+        let s = StudySummary::new(&m, &study, &r, vec!["summary.json".into()]);
+        assert_eq!(s.command, "ornithopter uncertainty");
+        assert_eq!(s.duties.as_array().map(Vec::len), Some(2));
+        assert!(s.models_rejected.is_empty());
+        assert_eq!(s.provenance, p);
     }
 
     #[test]
