@@ -7,11 +7,13 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{anyhow, Result};
 use clap::{Args, Subcommand};
-use ornithopter::analysis::linear::LinearModel;
 use ornithopter::analysis::linear::STATE_NAMES;
 use ornithopter::pipeline::LoadedModel;
 use ornithopter::sim::request3d::RequestError;
 use ornithopter::studies::compare_request::CompareRequest;
+use ornithopter::studies::reproduce::control::CompareSummary;
+use ornithopter::studies::reproduce::index::computed_from;
+use ornithopter::studies::trim_request::LinearInFileUnits;
 use ornithopter::studies::trim_request::LinearizeRequest;
 use ornithopter::studies::trim_request::TrimSweepRequest;
 use serde_json::json;
@@ -19,9 +21,7 @@ use serde_json::json;
 use crate::args::Format;
 use crate::args::ModelArg;
 use crate::checks::flag_of;
-use crate::report::control::vehicle;
 use crate::shared::load;
-use crate::shared::trim_json;
 
 /// A library request's refusal with its fields spelt as flags; one of the request as a
 /// whole (no field) is its message alone.
@@ -40,19 +40,10 @@ fn write_text(path: &Path, text: &str) -> Result<()> {
 /// Stages the sidecar `NAME.csv.json` of a CSV written by a command on its own (in a
 /// report, summary.json states the provenance once): the CSV has no comment lines.
 fn write_sidecar(csv: &Path, m: &LoadedModel) -> Result<()> {
-    let what = format!(
-        "computed by `ornithopter` from the model {}{}",
-        crate::report::model_label(m),
-        if m.reconstructed {
-            " (RECONSTRUCTED H2Bird data set, not the report's measurements)"
-        } else {
-            ""
-        }
-    );
     let sidecar = ornithopter::formats::io::sidecar_path(csv);
     write_text(
         &sidecar,
-        &ornithopter::formats::io::sidecar_json(&what, m.reconstructed),
+        &ornithopter::formats::io::sidecar_json(&computed_from(m), m.reconstructed),
     )
 }
 
@@ -111,7 +102,7 @@ pub fn trim_sweep(model: &ModelArg, a: &SweepArgs, format: Format) -> Result<()>
     .check()
     .map_err(|e| refusal(&e))?;
     let m = load(model)?;
-    let env = sweep.run(&vehicle(&m));
+    let env = sweep.run(&m.vehicle());
     crate::report::control::write_trim_envelope(
         &m,
         &env,
@@ -173,27 +164,10 @@ pub struct LinearizeArgs {
     pub out: Option<PathBuf>,
 }
 
-/// The linear model as JSON (SI units; the input is the duty in percent).
-pub fn linear_json(lm: &LinearModel) -> serde_json::Value {
-    json!({
-        "trim": trim_json(&lm.trim),
-        "states": STATE_NAMES,
-        "input": "duty_pct",
-        "a": (0..6).map(|r| (0..6).map(|c| lm.a[(r, c)]).collect::<Vec<_>>()).collect::<Vec<_>>(),
-        "b": lm.b.iter().collect::<Vec<_>>(),
-        "units": "A in SI per state unit (e.g. 1/s, m/s^2 per rad); B per percent of duty",
-        "differentiation": "exact: analytic gradient of the interpolated table chained through alpha = atan2(w, u), V = |(u, w)|",
-        "kinks": lm.kinks,
-        "out_of_grid": lm.out_of_grid,
-        "modes": lm.modes,
-        "passively_stable": lm.passively_stable,
-    })
-}
-
 /// `ornithopter linearize`.
 pub fn linearize(a: LinearizeArgs) -> Result<()> {
     let m = load(&a.model)?;
-    let v = vehicle(&m);
+    let v = m.vehicle();
     let request = LinearizeRequest {
         duty_pct: a.duty_pct,
         flight_path_deg: a.flight_path_deg,
@@ -203,7 +177,7 @@ pub fn linearize(a: LinearizeArgs) -> Result<()> {
         eprintln!("note: {n} trims reach {g} deg; using the first (lowest duty)");
     }
     let lm = lin.model;
-    let j = linear_json(&lm);
+    let j = json!(LinearInFileUnits::from(&lm));
     if let Some(p) = &a.out {
         write_text(p, &serde_json::to_string_pretty(&j)?)?;
     }
@@ -300,7 +274,8 @@ pub fn run(c: ControlCommand) -> Result<()> {
     .map_err(|e| refusal(&e))?;
     let m = load(&a.model)?;
     let pb = crate::progress::spinner("flying PID, LQR and MPC through the four tasks");
-    let (figs, summary) = crate::report::control::compare_into(&m, &comparison, &a.out)?;
+    let runs = comparison.run(&m.vehicle())?;
+    let (figs, summary) = crate::report::control::write_comparison(&m, &comparison, &runs, &a.out)?;
     pb.finish_and_clear();
     print_table(&summary);
     let written = crate::output::commit()?;
@@ -315,34 +290,32 @@ pub fn run(c: ControlCommand) -> Result<()> {
     Ok(())
 }
 
-fn print_table(summary: &serde_json::Value) {
+/// Prints the table of measures. A value serde_json would write as `null` (none, or
+/// not finite) is a `-`, as it has always been read back from the summary.
+fn print_table(summary: &CompareSummary) {
     println!(
         "{:<18} {:<5} {:>8} {:>10} {:>9} {:>9} {:>8} {:>6} {:>10}",
         "task", "ctrl", "rise s", "overshoot%", "settle s", "peak err", "effort%", "viol", "MPC ms"
     );
-    let f = |v: &serde_json::Value| v.as_f64().map_or("-".to_string(), |x| format!("{x:.2}"));
-    for r in summary["runs"].as_array().into_iter().flatten() {
-        let m = &r["metrics"];
+    let finite = |v: Option<f64>| v.filter(|x| x.is_finite());
+    let f = |v: Option<f64>| finite(v).map_or("-".to_string(), |x| format!("{x:.2}"));
+    for r in &summary.runs {
+        let m = r.metrics.as_ref();
         println!(
             "{:<18} {:<5} {:>8} {:>10} {:>9} {:>9.4} {:>8} {:>6} {:>10}{}",
-            r["task"].as_str().unwrap_or(""),
-            r["controller"].as_str().unwrap_or(""),
-            f(&m["rise_time_s"]),
-            f(&m["overshoot_pct"]),
-            f(&m["settling_time_s"]),
-            m["peak_error"].as_f64().unwrap_or(f64::NAN),
-            f(&m["effort_rms_pct"]),
-            m["constraint_violations"]
-                .as_u64()
-                .map_or("-".into(), |x| x.to_string()),
-            r["mpc_solve_stats"]["mean_s"]
-                .as_f64()
+            r.task,
+            r.controller,
+            f(m.and_then(|m| m.rise_time_s)),
+            f(m.and_then(|m| m.overshoot_pct)),
+            f(m.and_then(|m| m.settling_time_s)),
+            finite(m.map(|m| m.peak_error)).unwrap_or(f64::NAN),
+            f(m.map(|m| m.effort_rms_pct)),
+            m.map_or("-".into(), |m| m.constraint_violations.to_string()),
+            finite(r.mpc_solve_stats.map(|s| s.mean_s))
                 .map_or(String::new(), |s| format!("{:.3}", s * 1e3)),
-            if r["diverged"].is_null() {
-                String::new()
-            } else {
-                format!("  DIVERGED: {}", r["diverged"])
-            }
+            r.diverged
+                .as_ref()
+                .map_or(String::new(), |d| format!("  DIVERGED: {}", json!(d)))
         );
     }
 }
