@@ -3,7 +3,6 @@
 //! names the flag, the value and the limit.
 
 use anyhow::{bail, Result};
-use ornithopter::limits::MAX_THREADS;
 
 /// The flag of a library request's field: `duration_s` is `--duration-s`.
 pub fn flag_of(field: &str) -> String {
@@ -19,19 +18,6 @@ pub fn request_error(
     anyhow::anyhow!("{} {}", flag(&e.field), e.render_message(flag))
 }
 
-/// Worker threads for `--threads n`: at least 1 and at most [`MAX_THREADS`]; above the
-/// machine's available parallelism a warning on stderr (the results do not change).
-pub fn threads(n: usize) -> Result<usize> {
-    if n == 0 {
-        bail!("--threads must be at least 1, got 0");
-    }
-    if n > MAX_THREADS {
-        bail!("--threads {n} is above the limit of {MAX_THREADS} threads (docs/limits.md)");
-    }
-    warn_above_cores(n);
-    Ok(n)
-}
-
 /// A warning on stderr when `n` worker threads (already checked) are more than the
 /// machine's available parallelism: the results do not change, the run only slows.
 pub fn warn_above_cores(n: usize) {
@@ -43,13 +29,15 @@ pub fn warn_above_cores(n: usize) {
     }
 }
 
-/// `--threads`: the count given (checked by [`threads`]) or the library's default,
-/// every core (`ornithopter::limits::default_threads`).
+/// `--threads`: the count given or the library's default (every core), by the library's
+/// one thread rule (`ornithopter::request::threads`); above the machine's cores a warning.
 pub fn thread_count(given: Option<usize>) -> Result<usize> {
-    match given {
-        Some(n) => threads(n),
-        None => Ok(ornithopter::limits::default_threads()),
+    let n =
+        ornithopter::request::threads("threads", given).map_err(|e| request_error(&e, &flag_of))?;
+    if given.is_some() {
+        warn_above_cores(n);
     }
+    Ok(n)
 }
 
 /// Runs `work` on a pool of `n` worker threads (the studies' parallel loops use it).
