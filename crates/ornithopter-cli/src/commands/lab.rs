@@ -26,14 +26,9 @@ use ornithopter::pipeline::model_file::read_free_flight;
 use ornithopter::studies::validate::validate as run_validation;
 use ornithopter::studies::validate::validation_report;
 use ornithopter::studies::validate::validation_text;
-use ornithopter::studies::validate::ModelValidation;
 
 use crate::args::Format;
 use crate::args::ModelArg;
-
-/// Footnote of every figure made from virtual-lab data.
-pub const SYNTHETIC_NOTE: &str =
-    "SYNTHETIC: virtual-lab measurements of the reconstructed H2Bird, not real data";
 
 /// `lab` subcommands.
 #[derive(Subcommand, Debug)]
@@ -305,11 +300,6 @@ fn free_flight_points(
     }
 }
 
-/// The validation as JSON: for each model, its rows.
-pub fn validation_json(v: &[ModelValidation]) -> Result<serde_json::Value> {
-    Ok(serde_json::to_value(validation_report(v))?)
-}
-
 /// `ornithopter validate`.
 pub fn validate(a: ValidateArgs) -> Result<()> {
     let m = crate::shared::load(&a.model)?;
@@ -330,7 +320,10 @@ pub fn validate(a: ValidateArgs) -> Result<()> {
         &ReportOptions::default(),
     )?;
     match a.format {
-        Format::Json => println!("{}", serde_json::to_string_pretty(&validation_json(&v)?)?),
+        Format::Json => println!(
+            "{}",
+            serde_json::to_string_pretty(&serde_json::to_value(validation_report(&v))?)?
+        ),
         Format::Text => {
             println!("Validation of {} ({})", m.name, m.path.display());
             if m.reconstructed {

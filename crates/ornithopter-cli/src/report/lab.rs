@@ -1,48 +1,30 @@
 //! The raw-data chapter of the report: the virtual lab's logs, the report-corrected and
-//! calibrated builds, the validation, Figures L.1 to L.4 and V.5 to V.10.
+//! calibrated builds, the validation, Figures L.1 to L.4 and V.5 to V.10, drawn from the
+//! library's chapter data.
 
 use crate::shared::stage_build;
 use std::path::Path;
 
 use anyhow::Result;
-use ornithopter::analysis::calibrate::CorrectionMethod;
-use ornithopter::analysis::calibrate::ReportOptions;
-use ornithopter::lab::lab_files::lab_files;
-use ornithopter::lab::virtual_lab::run_lab;
-use ornithopter::lab::virtual_lab::LabOutput;
-use ornithopter::lab::virtual_lab::VirtualLab;
-use ornithopter::models::reference::FreeFlightPoint;
-use ornithopter::models::sagittal::BodyParams;
-use ornithopter::pipeline::mocap::FreeFlightResult;
 use ornithopter::pipeline::mocap::MocapProcessing;
-use ornithopter::pipeline::model_build::build_model;
-use ornithopter::pipeline::model_build::BuildOptions;
-use ornithopter::pipeline::model_build::LAB_CAMPAIGNS;
-use ornithopter::pipeline::wind_tunnel::parse_trial;
-use ornithopter::studies::validate::validate as run_validation;
-use ornithopter::studies::validate::ModelValidation;
-use serde_json::json;
-
-use crate::plot::looks;
-
-use crate::plot::Look;
-
-use crate::plot::Series;
-
-use crate::plot::Style;
-use crate::report::FigureEntry;
-use crate::report::Figures;
-
-use crate::commands::lab::{validation_json, SYNTHETIC_NOTE};
+use ornithopter::studies::reproduce::lab::lab_logs;
+use ornithopter::studies::reproduce::lab::validation_csv;
+use ornithopter::studies::reproduce::lab::LabChapter;
+use ornithopter::studies::reproduce::lab::ModelPoint;
+use ornithopter::studies::reproduce::lab::ValidationPoint;
+use ornithopter::studies::reproduce::lab::LAB_FOLDER;
+use ornithopter::studies::reproduce::lab::METHODS;
+use ornithopter::studies::reproduce::lab::SYNTHETIC_NOTE;
+use ornithopter::studies::reproduce::sagittal::ReferenceRow;
 use ornithopter::studies::validate::validation_text;
 
-/// The lab's logs under `dir`, which is inside `reproduce`'s staged folder already.
-fn stage_lab_inside(dir: &Path, o: &LabOutput, seed: u64) -> Result<()> {
-    for (name, text) in lab_files(o, seed) {
-        crate::output::write(&dir.join(name), text.as_bytes())?;
-    }
-    Ok(())
-}
+use crate::plot::looks;
+use crate::plot::Look;
+use crate::plot::Series;
+use crate::plot::Style;
+use crate::report::sagittal::table;
+use crate::report::FigureEntry;
+use crate::report::Figures;
 
 fn series(label: &str, points: Vec<(f64, f64)>, style: Style) -> Series {
     Series {
@@ -70,83 +52,33 @@ fn model_look(name: &str) -> (String, Option<Look>) {
 /// calibrated builds, the validation, and Figures L.1 to L.4 and V.5 to V.10. Returns
 /// the figures and the summary's `validation` entry.
 pub fn chapter(out: &Path) -> Result<(Vec<FigureEntry>, serde_json::Value)> {
-    let lab_dir = out.join("lab");
-    let lab = VirtualLab::h2bird();
-    let o = run_lab(&lab);
-    stage_lab_inside(&lab_dir, &o, lab.seed)?;
-    let (wt, ffd) = (
-        lab_dir.join(LAB_CAMPAIGNS[0]),
-        lab_dir.join(LAB_CAMPAIGNS[1]),
-    );
-    let mut built = Vec::new();
-    for m in [CorrectionMethod::Report, CorrectionMethod::Calibrated] {
-        let b = build_model(&wt, &ffd, &BuildOptions::h2bird(m))?;
-        stage_build(
-            &lab_dir
-                .join(format!("model_{}", m.as_str()))
-                .join("model.toml"),
-            &b,
-        )?;
-        built.push(b);
+    let lab_dir = out.join(LAB_FOLDER);
+    for (name, text) in lab_logs() {
+        crate::output::write(&lab_dir.join(name), text.as_bytes())?;
     }
-    let b = &built[0];
-    let raw = ornithopter::models::aero::RawAero {
-        closed: b.wind_tunnel.closed.clone(),
-        flapping: b.wind_tunnel.flapping.clone(),
-    };
-    let ff = b.free_flight.points();
-    let v = run_validation(
-        &raw,
-        &BodyParams::h2bird(),
-        ornithopter::models::aero::Interpolation::Linear,
-        ornithopter::models::aero::Policies::default(),
-        &ff,
-        &ReportOptions::default(),
-    )?;
+    let c = LabChapter::from_logs(&lab_dir)?;
+    for (m, b) in METHODS.iter().zip(&c.builds) {
+        let file = lab_dir.join(format!("model_{}", m.as_str()));
+        stage_build(&file.join("model.toml"), b)?;
+    }
     // No comment line in the tables: summary.json says the lab data are synthetic
     // (docs/files.md).
     let mut f = Figures::new(out, Some(SYNTHETIC_NOTE));
-    raw_figures(&mut f, &wt, &b.free_flight)?;
-    validation_figures(&mut f, &v, &ff)?;
-    crate::output::write(&out.join("validation.txt"), validation_text(&v).as_bytes())?;
-    let summary = json!({
-        "note": SYNTHETIC_NOTE,
-        "raw_logs": "lab",
-        "errors": validation_json(&v)?,
-        "max_abs_speed_error_mps": v.iter().map(|m| (m.model.clone(), json!(m.max_abs_speed_error_mps()))).collect::<serde_json::Map<_, _>>(),
-        "max_abs_aoa_error_deg": v.iter().map(|m| (m.model.clone(), json!(m.max_abs_aoa_error_deg()))).collect::<serde_json::Map<_, _>>(),
-        "unsettled_flights": b.free_flight.unsettled(),
-        "calibration": built[1].provenance.calibration,
-    });
-    Ok((f.list, summary))
+    raw_figures(&mut f, &c)?;
+    validation_figures(&mut f, &c)?;
+    let text = validation_text(&c.validation);
+    crate::output::write(&out.join("validation.txt"), text.as_bytes())?;
+    Ok((f.list, serde_json::to_value(c.summary())?))
 }
 
-fn raw_figures(f: &mut Figures, wt: &Path, ff: &FreeFlightResult) -> Result<()> {
-    let trial = wt.join("trials/f_d80.csv");
-    let text = ornithopter::formats::io::read_text_limited(
-        &trial,
-        ornithopter::formats::io::MAX_TABLE_BYTES,
-    )?;
-    let log = parse_trial(&trial, &text)?;
-    let n = log.time_s.len().min(250);
-    let rows: Vec<Vec<f64>> = (0..n)
-        .map(|i| {
-            let fz = log.force_n[i];
-            vec![
-                log.time_s[i],
-                fz[0],
-                fz[1],
-                fz[2],
-                log.torque_nm[i][0] * 1e3,
-            ]
-        })
-        .collect();
-    let c = f.csv(
-        "lab_tunnel_trial_f_d80.csv",
-        "time_s,fx_n,fy_n,fz_n,tx_nmm",
-        &rows,
-    )?;
-    let col = |k: usize| rows.iter().map(|r| (r[0], r[k])).collect::<Vec<_>>();
+fn raw_figures(f: &mut Figures, ch: &LabChapter) -> Result<()> {
+    let c = table(f.out, "lab_tunnel_trial_f_d80.csv", &ch.trial)?;
+    let col = |g: fn(&ornithopter::studies::reproduce::lab::TrialRow) -> f64| {
+        ch.trial
+            .iter()
+            .map(|r| (r.time_s, g(r)))
+            .collect::<Vec<_>>()
+    };
     f.line(
         "L.1",
         "Raw force-torque log, flapping at 80 % in still air",
@@ -154,44 +86,20 @@ fn raw_figures(f: &mut Figures, wt: &Path, ff: &FreeFlightResult) -> Result<()> 
         "Time [s]",
         "Sensor force fx, fy, fz [N]",
         vec![
-            series("fx", col(1), Style::Line),
-            series("fy", col(2), Style::Line),
-            series("fz", col(3), Style::Line),
+            series("fx", col(|r| r.fx_n), Style::Line),
+            series("fy", col(|r| r.fy_n), Style::Line),
+            series("fz", col(|r| r.fz_n), Style::Line),
         ],
         &c,
     )?;
-    let Some(fl) = ff
-        .flights
-        .iter()
-        .find(|x| x.spec.flight == "ff_d80_1")
-        .or_else(|| ff.flights.first())
-    else {
+    let Some(fl) = &ch.flight else {
         return Ok(());
     };
-    let rows: Vec<Vec<f64>> = fl
-        .samples
-        .iter()
-        .map(|s| {
-            vec![
-                s.t_s,
-                s.position_m[0],
-                s.position_m[1],
-                s.position_m[2],
-                s.speed_mps,
-                s.pitch_rad.to_degrees(),
-                s.aoa_rad.to_degrees(),
-            ]
-        })
-        .collect();
-    let c = f.csv(
-        "lab_flight_ff_d80_1.csv",
-        "time_s,x_m,y_m,z_m,speed_mps,pitch_deg,aoa_deg",
-        &rows,
-    )?;
-    let col = |k: usize| rows.iter().map(|r| (r[0], r[k])).collect::<Vec<_>>();
-    let (cut, end) = fl
-        .segment
-        .map_or((f64::NAN, f64::NAN), |g| (g.start_s, g.end_s));
+    let c = table(f.out, "lab_flight_ff_d80_1.csv", &fl.rows)?;
+    let col = |g: fn(&ornithopter::studies::reproduce::lab::FlightRow) -> f64| {
+        fl.rows.iter().map(|r| (r.time_s, g(r))).collect::<Vec<_>>()
+    };
+    let (cut, end) = (fl.steady_start_s, fl.steady_end_s);
     let cfg = MocapProcessing::default();
     f.line(
         "L.2",
@@ -205,8 +113,8 @@ fn raw_figures(f: &mut Figures, wt: &Path, ff: &FreeFlightResult) -> Result<()> 
         "Time [s]",
         "Pitch and angle of attack [deg]",
         vec![
-            series("Pitch", col(5), Style::Line),
-            series("Angle of attack", col(6), Style::Line),
+            series("Pitch", col(|r| r.pitch_deg), Style::Line),
+            series("Angle of attack", col(|r| r.aoa_deg), Style::Line),
             Series::with_look("Steady segment", vec![(cut, 30.0), (cut, 70.0)], looks::EVENT),
             Series::with_look("", vec![(end, 30.0), (end, 70.0)], looks::EVENT),
         ],
@@ -219,7 +127,7 @@ fn raw_figures(f: &mut Figures, wt: &Path, ff: &FreeFlightResult) -> Result<()> 
         "Time [s]",
         "Speed [m/s]",
         vec![
-            series("Speed", col(4), Style::Line),
+            series("Speed", col(|r| r.speed_mps), Style::Line),
             Series::with_look("Steady segment", vec![(cut, 0.6), (cut, 1.6)], looks::EVENT),
             Series::with_look("", vec![(end, 0.6), (end, 1.6)], looks::EVENT),
         ],
@@ -228,42 +136,10 @@ fn raw_figures(f: &mut Figures, wt: &Path, ff: &FreeFlightResult) -> Result<()> 
     // The table is the mean of the flights at each duty, so on a speed axis the flights'
     // markers sit under the table's; what the figure shows is how far each flight lies
     // from the table, against the speed's own spread within a flight.
-    let table_at = |d: f64| {
-        ff.table
-            .iter()
-            .find(|r| (r.point.duty_pct - d).abs() < 1e-9)
-    };
-    let rows: Vec<Vec<f64>> = ff
-        .flights
-        .iter()
-        .filter_map(|x| {
-            x.equilibrium.map(|e| {
-                let diff = table_at(x.spec.duty_pct)
-                    .map_or(f64::NAN, |r| e.airspeed_mps - r.point.airspeed_mps);
-                vec![
-                    x.spec.duty_pct,
-                    e.airspeed_mps,
-                    e.airspeed_std_mps,
-                    e.aoa_rad.to_degrees(),
-                    e.pitch_rad.to_degrees(),
-                    diff,
-                ]
-            })
-        })
-        .collect();
-    let c = f.csv(
-        "lab_flight_equilibria.csv",
-        "duty_pct,airspeed_mps,airspeed_std_mps,aoa_deg,pitch_deg,airspeed_minus_table_mps",
-        &rows,
-    )?;
+    let c = table(f.out, "lab_flight_equilibria.csv", &ch.equilibria)?;
+    let ff = &ch.builds[0].free_flight;
     let zero: Vec<(f64, f64)> = ff.table.iter().map(|r| (r.point.duty_pct, 0.0)).collect();
-    let (spread_lo, spread_hi) = ff
-        .table
-        .iter()
-        .map(|r| r.airspeed_std_mps)
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-            (a.min(v), b.max(v))
-        });
+    let (spread_lo, spread_hi) = ch.speed_spread_mps;
     let table_speeds: Vec<String> = ff
         .table
         .iter()
@@ -285,7 +161,10 @@ fn raw_figures(f: &mut Figures, wt: &Path, ff: &FreeFlightResult) -> Result<()> 
             Series::with_look("Free-flight table (mean of the flights)", zero, looks::FREE_FLIGHT),
             Series::with_look(
                 "Flights",
-                rows.iter().map(|r| (r[0], r[5])).collect(),
+                ch.equilibria
+                    .iter()
+                    .map(|r| (r.duty_pct, r.airspeed_minus_table_mps))
+                    .collect(),
                 looks::SINGLE_FLIGHTS,
             ),
         ],
@@ -294,77 +173,65 @@ fn raw_figures(f: &mut Figures, wt: &Path, ff: &FreeFlightResult) -> Result<()> 
     Ok(())
 }
 
-fn validation_figures(
-    f: &mut Figures,
-    v: &[ModelValidation],
-    ff: &[FreeFlightPoint],
-) -> Result<()> {
-    let mut rows = Vec::new();
-    for (i, p) in ff.iter().enumerate() {
-        let mut r = vec![
-            p.duty_pct,
-            p.airspeed_mps,
-            p.aoa_rad.to_degrees(),
-            p.pitch_rad.to_degrees(),
-        ];
-        for m in v {
-            let row = &m.rows[i];
-            let s = row.simulated;
-            r.push(s.map_or(f64::NAN, |s| s.airspeed_mps));
-            r.push(s.map_or(f64::NAN, |s| s.aoa_rad.to_degrees()));
-            r.push(s.map_or(f64::NAN, |s| s.pitch_rad.to_degrees()));
-            r.push(row.loads_at_free_flight.horizontal_n);
-            r.push(row.loads_at_free_flight.vertical_net_n);
-            r.push(row.loads_at_free_flight.moment_nm * 1e3);
-        }
-        rows.push(r);
-    }
-    let mut header =
-        String::from("duty_pct,free_flight_airspeed_mps,free_flight_aoa_deg,free_flight_pitch_deg");
-    for m in v {
-        for q in [
-            "airspeed_mps",
-            "aoa_deg",
-            "pitch_deg",
-            "horizontal_at_free_flight_n",
-            "vertical_net_at_free_flight_n",
-            "moment_at_free_flight_nmm",
-        ] {
-            header.push_str(&format!(",{}_{q}", m.model));
-        }
-    }
-    let c = f.csv("validation.csv", &header, &rows)?;
-    let col = |k: usize| rows.iter().map(|r| (r[0], r[k])).collect::<Vec<_>>();
-    let model_cols = |k: usize| -> Vec<Series> {
-        v.iter()
+/// A quantity of a row.
+type Quantity<R> = fn(&R) -> f64;
+
+/// A figure of the validation: id, title, caption, y label, and the quantity of free
+/// flight and of the models it shows.
+type ValidationFigure = (
+    &'static str,
+    &'static str,
+    &'static str,
+    &'static str,
+    Quantity<ReferenceRow>,
+    Quantity<ModelPoint>,
+);
+
+fn validation_figures(f: &mut Figures, ch: &LabChapter) -> Result<()> {
+    let names: Vec<String> = ch.validation.iter().map(|m| m.model.clone()).collect();
+    let name = "validation.csv";
+    crate::output::write(
+        &f.out.join(name),
+        validation_csv(&names, &ch.points).as_bytes(),
+    )?;
+    let c = name.to_string();
+    let col = |g: &dyn Fn(&ValidationPoint) -> f64| {
+        ch.points
+            .iter()
+            .map(|p| (p.free_flight.duty_pct, g(p)))
+            .collect::<Vec<_>>()
+    };
+    let model_cols = |k: fn(&ModelPoint) -> f64| -> Vec<Series> {
+        ch.validation
+            .iter()
             .enumerate()
             .map(|(j, m)| {
                 let (label, look) = model_look(&m.model);
                 Series {
                     look,
-                    ..series(&label, col(4 + 6 * j + k), Style::LineMarkers)
+                    ..series(&label, col(&|p| k(&p.models[j])), Style::LineMarkers)
                 }
             })
             .collect()
     };
-    let figs: [(&str, &str, &str, &str, usize, usize); 3] = [
-        ("V.5", "Angle of attack: free flight and the three models", "Steady-state angle of attack of free flight (pipeline output) and of the simulation with the uncorrected, report-corrected and calibrated models (report Figure 3.5).", "Angle of attack [deg]", 2, 1),
-        ("V.6", "Velocity: free flight and the three models", "Steady-state speed: the report's model departs from free flight by more than 0.3 m/s above 85 % as in the report's Figure 3.6; the calibrated model stays within 0.1 m/s at every duty cycle.", "Velocity [m/s]", 1, 0),
-        ("V.7", "Pitch: free flight and the three models", "Steady-state pitch of free flight and of the three models (report Figure 3.7).", "Pitch [deg]", 3, 2),
+    let figs: [ValidationFigure; 3] = [
+        ("V.5", "Angle of attack: free flight and the three models", "Steady-state angle of attack of free flight (pipeline output) and of the simulation with the uncorrected, report-corrected and calibrated models (report Figure 3.5).", "Angle of attack [deg]", |p| p.aoa_deg, |m| m.aoa_deg),
+        ("V.6", "Velocity: free flight and the three models", "Steady-state speed: the report's model departs from free flight by more than 0.3 m/s above 85 % as in the report's Figure 3.6; the calibrated model stays within 0.1 m/s at every duty cycle.", "Velocity [m/s]", |p| p.airspeed_mps, |m| m.airspeed_mps),
+        ("V.7", "Pitch: free flight and the three models", "Steady-state pitch of free flight and of the three models (report Figure 3.7).", "Pitch [deg]", |p| p.pitch_deg, |m| m.pitch_deg),
     ];
     for (id, title, cap, y, ffk, mk) in figs {
         let mut s = vec![Series::with_look(
             "Free flight (motion capture)",
-            col(ffk),
+            col(&|p| ffk(&p.free_flight)),
             looks::FREE_FLIGHT,
         )];
         s.extend(model_cols(mk));
         f.line(id, title, cap, "Duty cycle [%]", y, s, &c)?;
     }
-    let loads: [(&str, &str, &str, &str, usize); 3] = [
-        ("V.8", "Horizontal force at the free-flight equilibria", "Net horizontal force each model gives at the free-flight equilibria (report Figure 3.8); zero where the free-flight point is an equilibrium of the model.", "Forward force [N]", 3),
-        ("V.9", "Vertical force at the free-flight equilibria", "Net vertical force (aerodynamic force minus weight) of each model at the free-flight equilibria (report Figure 3.9).", "Vertical force [N]", 4),
-        ("V.10", "Pitch moment at the free-flight equilibria", "Pitch moment of each model at the free-flight equilibria (report Figure 3.10): the report's model leaves about 1 N mm above 85 %, the calibrated one almost none.", "Pitch moment [N mm]", 5),
+    let loads: [(&str, &str, &str, &str, Quantity<ModelPoint>); 3] = [
+        ("V.8", "Horizontal force at the free-flight equilibria", "Net horizontal force each model gives at the free-flight equilibria (report Figure 3.8); zero where the free-flight point is an equilibrium of the model.", "Forward force [N]", |m| m.horizontal_at_free_flight_n),
+        ("V.9", "Vertical force at the free-flight equilibria", "Net vertical force (aerodynamic force minus weight) of each model at the free-flight equilibria (report Figure 3.9).", "Vertical force [N]", |m| m.vertical_net_at_free_flight_n),
+        ("V.10", "Pitch moment at the free-flight equilibria", "Pitch moment of each model at the free-flight equilibria (report Figure 3.10): the report's model leaves about 1 N mm above 85 %, the calibrated one almost none.", "Pitch moment [N mm]", |m| m.moment_at_free_flight_nmm),
     ];
     for (id, title, cap, y, k) in loads {
         f.line(id, title, cap, "Duty cycle [%]", y, model_cols(k), &c)?;

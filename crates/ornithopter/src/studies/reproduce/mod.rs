@@ -3,6 +3,7 @@
 //! and writes it. The figures themselves are drawn above the library (the plot crate).
 
 pub mod body3d;
+pub mod cells;
 pub mod control;
 pub mod lab;
 pub mod sagittal;
