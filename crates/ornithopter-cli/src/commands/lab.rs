@@ -5,27 +5,25 @@ use crate::output::{stage_files, stage_lab_files};
 use crate::shared::stage_build;
 use std::path::{Path, PathBuf};
 
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result};
 use clap::{Args, Subcommand, ValueEnum};
 use ornithopter::analysis::calibrate::CorrectionMethod;
-use ornithopter::analysis::calibrate::ReportOptions;
 use ornithopter::lab::lab_files::h2bird_pipeline_bundle;
 use ornithopter::lab::lab_files::lab_files;
 use ornithopter::lab::virtual_lab::run_lab;
 use ornithopter::lab::virtual_lab::LabOutput;
 use ornithopter::lab::virtual_lab::VirtualLab;
-use ornithopter::models::reference::FreeFlightPoint;
 use ornithopter::models::sagittal::BodyParams;
 use ornithopter::pipeline::build_request::BuildRequest;
 use ornithopter::pipeline::build_request::BODY_FIELDS;
-use ornithopter::pipeline::mocap::process_campaign;
-use ornithopter::pipeline::mocap::MocapProcessing;
 use ornithopter::pipeline::model_build::build_model;
 use ornithopter::pipeline::model_build::H2BIRD_MODEL_NAME;
-use ornithopter::pipeline::model_file::read_free_flight;
-use ornithopter::studies::validate::validate as run_validation;
 use ornithopter::studies::validate::validation_report;
 use ornithopter::studies::validate::validation_text;
+use ornithopter::studies::validate_request::FreeFlightSource;
+use ornithopter::studies::validate_request::SteadySettings;
+use ornithopter::studies::validate_request::ValidateError;
+use ornithopter::studies::validate_request::ValidateRequest;
 
 use crate::args::Format;
 use crate::args::ModelArg;
@@ -136,43 +134,14 @@ pub struct SteadyArgs {
 }
 
 impl SteadyArgs {
-    /// The processing settings: the library's defaults with the flags given.
-    pub fn processing(&self) -> Result<MocapProcessing> {
-        let p = self.settings();
-        if let Err(m) = p.check() {
-            bail!("{m}");
+    /// The settings given.
+    pub fn settings(&self) -> SteadySettings {
+        SteadySettings {
+            moving_mean_s: self.moving_mean_s,
+            steady_speed_tol_mps: self.steady_speed_tol_mps,
+            steady_angle_tol_deg: self.steady_angle_tol_deg,
+            min_steady_s: self.min_steady_s,
         }
-        Ok(p)
-    }
-    /// The library's defaults with the flags given, unchecked.
-    pub fn settings(&self) -> MocapProcessing {
-        let d = MocapProcessing::default();
-        MocapProcessing {
-            moving_mean_s: self.moving_mean_s.unwrap_or(d.moving_mean_s),
-            speed_tolerance_mps: self.steady_speed_tol_mps.unwrap_or(d.speed_tolerance_mps),
-            pitch_tolerance_rad: self
-                .steady_angle_tol_deg
-                .map_or(d.pitch_tolerance_rad, f64::to_radians),
-            min_steady_s: self.min_steady_s.unwrap_or(d.min_steady_s),
-            ..d
-        }
-    }
-    /// The first flag given, if any.
-    pub fn given(&self) -> Option<&'static str> {
-        [
-            (self.moving_mean_s.is_some(), "--moving-mean-s"),
-            (
-                self.steady_speed_tol_mps.is_some(),
-                "--steady-speed-tol-mps",
-            ),
-            (
-                self.steady_angle_tol_deg.is_some(),
-                "--steady-angle-tol-deg",
-            ),
-            (self.min_steady_s.is_some(), "--min-steady-s"),
-        ]
-        .into_iter()
-        .find_map(|(g, n)| g.then_some(n))
     }
 }
 
@@ -233,7 +202,7 @@ pub fn build(a: BuildArgs) -> Result<()> {
         },
         shift_duty_pct: a.shift_duty_pct,
         exact_shift_point: a.exact_shift_point,
-        mocap: a.steady.settings(),
+        mocap: a.steady.settings().processing(),
     };
     let opts = request.check().map_err(|e| {
         if BODY_FIELDS.contains(&e.field.as_str()) {
@@ -278,47 +247,17 @@ pub fn build(a: BuildArgs) -> Result<()> {
     Ok(())
 }
 
-fn free_flight_points(
-    path: Option<&Path>,
-    model_ff: Option<&[FreeFlightPoint]>,
-    steady: &SteadyArgs,
-) -> Result<Vec<FreeFlightPoint>> {
-    let campaign = path.is_some_and(|p| !p.is_file());
-    if !campaign {
-        if let Some(flag) = steady.given() {
-            bail!("{flag} applies to a free-flight campaign folder (--free-flight DIR), not to a free-flight table");
-        }
-    }
-    match path {
-        Some(p) if p.is_file() => Ok(read_free_flight(p)?),
-        Some(p) => Ok(process_campaign(p, &steady.processing()?)
-            .with_context(|| format!("cannot process the free-flight campaign {}", p.display()))?
-            .points()),
-        None => model_ff
-            .map(<[FreeFlightPoint]>::to_vec)
-            .context("the model names no free-flight table; pass --free-flight"),
-    }
-}
-
 /// `ornithopter validate`.
 pub fn validate(a: ValidateArgs) -> Result<()> {
     let m = crate::shared::load(&a.model)?;
-    let raw = m.raw.as_ref().context(
-        "validate needs a model built from the raw tables (closed_wing + flapping), not an effective table",
-    )?;
-    let ff = free_flight_points(
-        a.free_flight.as_deref(),
-        m.free_flight.as_deref(),
-        &a.steady,
-    )?;
-    let v = run_validation(
-        raw,
-        &m.body,
-        m.interpolation,
-        m.policies,
-        &ff,
-        &ReportOptions::default(),
-    )?;
+    let request = ValidateRequest {
+        free_flight: FreeFlightSource::of(a.free_flight.as_deref()),
+        steady: a.steady.settings(),
+    };
+    let v = request.run(&m).map_err(|e| match e {
+        ValidateError::Request(e) => crate::checks::request_error(&e, &crate::checks::flag_of),
+        e => anyhow::Error::new(e),
+    })?;
     match a.format {
         Format::Json => println!(
             "{}",

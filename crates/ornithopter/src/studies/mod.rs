@@ -19,4 +19,5 @@ pub mod turn_radius;
 pub mod uncertainty;
 pub mod uncertainty_request;
 pub mod validate;
+pub mod validate_request;
 pub mod window;
