@@ -11,7 +11,6 @@ use ornithopter::analysis::calibrate::CorrectionMethod;
 use ornithopter::lab::lab_files::h2bird_pipeline_bundle;
 use ornithopter::lab::lab_files::lab_files;
 use ornithopter::lab::virtual_lab::run_lab;
-use ornithopter::lab::virtual_lab::LabOutput;
 use ornithopter::lab::virtual_lab::VirtualLab;
 use ornithopter::models::sagittal::BodyParams;
 use ornithopter::pipeline::build_request::BuildRequest;
@@ -174,7 +173,8 @@ pub fn lab(a: LabArgs) -> Result<()> {
                 ..VirtualLab::h2bird()
             };
             let o = run_lab(&lab);
-            let dirs = stage_lab(&out, &o, seed)?;
+            // Each campaign folder replaces an older one of the same name as a whole at commit.
+            let dirs = stage_lab_files(&out, lab_files(&o, seed))?;
             println!(
                 "wrote {} wind-tunnel trials and {} free flights (SYNTHETIC, seed {seed}) to {}",
                 o.trials.len(),
@@ -289,10 +289,4 @@ pub fn generate_bundle(out: &Path) -> Result<()> {
         println!("wrote {}", p.display());
     }
     Ok(())
-}
-
-/// Stages the lab's two campaign folders under `dir`; each replaces an older campaign
-/// folder of the same name as a whole at commit.
-fn stage_lab(dir: &Path, o: &LabOutput, seed: u64) -> Result<Vec<PathBuf>> {
-    stage_lab_files(dir, lab_files(o, seed))
 }
