@@ -70,14 +70,6 @@ impl<'a> Figures<'a> {
         }
     }
 
-    /// Stages the table `name` (the header line, then one row per line, numbers rounded
-    /// to 1e-9, non-finite cells empty so pandas reads them as NaN) and returns its name.
-    pub fn csv(&self, name: &str, header: &str, rows: &[Vec<f64>]) -> anyhow::Result<String> {
-        let text = ornithopter::studies::reproduce::index::rounded_table(header, rows);
-        crate::output::write(&self.out.join(name), text.as_bytes())?;
-        Ok(name.to_string())
-    }
-
     /// Figure `id`: one line plot, or several stacked as panels, titled "Figure {id}:
     /// {title}", with `csv` as its data.
     pub fn panels(

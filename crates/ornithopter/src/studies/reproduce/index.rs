@@ -77,27 +77,6 @@ pub fn computed_from(m: &LoadedModel) -> String {
     )
 }
 
-/// A table of numbers: the header line, then one row per line, each number rounded to
-/// 1e-9 and written in Rust's shortest form, a non-finite one left empty so pandas reads
-/// it as NaN.
-pub fn rounded_table(header: &str, rows: &[Vec<f64>]) -> String {
-    let mut s = String::with_capacity(header.len() + 1 + rows.len() * 64);
-    s.push_str(header);
-    s.push('\n');
-    for r in rows {
-        for (i, v) in r.iter().enumerate() {
-            if i > 0 {
-                s.push(',');
-            }
-            if v.is_finite() {
-                s.push_str(&format!("{}", (v * 1e9).round() / 1e9));
-            }
-        }
-        s.push('\n');
-    }
-    s
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -108,13 +87,6 @@ mod tests {
         assert_eq!(figure_stem("3D.2"), "fig3d_2");
         assert_eq!(figure_stem("C.2"), "figC_2");
         assert_eq!(figure_stem("T"), "figT");
-    }
-
-    #[test]
-    fn a_table_rounds_to_1e_9_and_leaves_non_finite_cells_empty() {
-        let t = rounded_table("a_m,b_s", &[vec![1.0 / 3.0, f64::NAN], vec![2.0, -0.5]]);
-        assert_eq!(t, "a_m,b_s\n0.333333333,\n2,-0.5\n");
-        assert_eq!(rounded_table("x", &[]), "x\n");
     }
 
     #[test]
