@@ -50,7 +50,6 @@ fn _ornithopter(m: &Bound<'_, PyModule>) -> PyResult<()> {
             .collect::<Vec<_>>(),
     )?;
     m.add_class::<studies::WindowScenario>()?;
-    m.add_class::<window_env::WindowTask>()?;
     m.add_class::<window_env::WindowTaskBatch>()?;
     m.add_function(wrap_pyfunction!(studies::sysid, m)?)?;
     m.add_function(wrap_pyfunction!(studies::window_scenario, m)?)?;

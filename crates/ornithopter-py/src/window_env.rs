@@ -2,7 +2,8 @@
 //! `ornithopter/Window3d-v0`, one environment or a native vector of them): launches drawn
 //! as the Monte Carlo study draws them, the flight flown by the library's
 //! [`WindowEpisode`] / [`Window3dEpisode`]. One [`TaskSetup`] (scenario, start cells,
-//! action bounds) serves every environment; each holds only its own [`TaskState`].
+//! action bounds) serves every environment of a [`WindowTaskBatch`]; each holds only its
+//! own [`TaskState`].
 
 use std::sync::Arc;
 
@@ -26,15 +27,6 @@ use crate::model::{bad_arg, chain, sim_err, Model, ModelError};
 /// Length of the observation vector, 2-D and 3-D.
 const OBS2: usize = 6;
 const OBS3: usize = 9;
-
-/// (observation, reward, terminated, truncated, outcome).
-type StepResult<'py> = (
-    Bound<'py, PyArray1<f32>>,
-    f64,
-    bool,
-    bool,
-    Option<&'static str>,
-);
 
 /// The outcomes a vector step reports, as codes: `k` is `OUTCOME3D_REASONS[k - 1]`
 /// (the 2-D outcomes are among them), 0 a flight still going.
@@ -359,92 +351,8 @@ fn setup_of(
     TaskSetup::new(three_d, model, scenario_path, overrides)
 }
 
-/// The window task; see `ornithopter.envs.WindowEnv`.
-#[pyclass(module = "ornithopter._ornithopter")]
-pub struct WindowTask {
-    setup: Arc<TaskSetup>,
-    state: TaskState,
-}
-
-#[pymethods]
-impl WindowTask {
-    #[new]
-    #[pyo3(signature = (three_d=Flag::from(false), model=None, scenario_path=None, overrides=None))]
-    fn new(
-        three_d: Flag,
-        model: Option<&Bound<'_, PyAny>>,
-        scenario_path: Option<&Bound<'_, PyAny>>,
-        overrides: Option<&Bound<'_, PyAny>>,
-    ) -> PyResult<Self> {
-        Ok(Self {
-            setup: Arc::new(setup_of(three_d, model, scenario_path, overrides)?),
-            state: TaskState::default(),
-        })
-    }
-
-    /// Lowest action: [heading_command_deg] (2-D) or [heading_command_deg, duty_pct] (3-D).
-    #[getter]
-    fn action_low(&self) -> Vec<f64> {
-        self.setup.low[..self.setup.action_len()].to_vec()
-    }
-    /// Highest action.
-    #[getter]
-    fn action_high(&self) -> Vec<f64> {
-        self.setup.high[..self.setup.action_len()].to_vec()
-    }
-    /// Observation length.
-    #[getter]
-    fn obs_len(&self) -> usize {
-        self.setup.obs_len()
-    }
-    /// Guidance period (one environment step), s.
-    #[getter]
-    fn period_s(&self) -> f64 {
-        1.0 / self.setup.plane.scenario.guidance.rate_hz
-    }
-
-    /// The vehicle's position now (scenario frame: x right, y towards the window, z up), m.
-    #[getter]
-    fn position_m(&self) -> Vec<f64> {
-        self.state.position_m()
-    }
-
-    /// Starts a flight: a start cell, heading and launch noise drawn from `seed` as the
-    /// Monte Carlo study draws them; pixel noise too unless `noise` is false.
-    #[pyo3(signature = (seed, noise=Flag::from(true)))]
-    fn reset<'py>(
-        &mut self,
-        py: Python<'py>,
-        seed: Count,
-        noise: Flag,
-    ) -> PyResult<Bound<'py, PyArray1<f32>>> {
-        let seed = seed.get("seed")?;
-        let noise = noise.get("noise")?;
-        self.state.reset(&self.setup, seed, noise);
-        Ok(PyArray1::from_vec(
-            py,
-            self.state.obs(self.setup.sim3.is_some()),
-        ))
-    }
-
-    /// Flies one guidance period with `action` (see `action_low`); returns
-    /// (observation, reward, terminated, truncated, outcome or None).
-    fn step<'py>(
-        &mut self,
-        py: Python<'py>,
-        action: &Bound<'py, PyAny>,
-    ) -> PyResult<StepResult<'py>> {
-        let a = &f64_array("action", action, &[Dim::Is(self.setup.action_len())])?;
-        self.setup.refuse(a).map_err(|e| step_error(e, "action"))?;
-        let (reward, term, trunc, reason) =
-            self.state.step(a).map_err(|e| step_error(e, "action"))?;
-        let obs = PyArray1::from_vec(py, self.state.obs(self.setup.sim3.is_some()));
-        Ok((obs, reward, term, trunc, reason))
-    }
-}
-
-/// `n` window tasks stepped together (the native vector environment's engine): one call
-/// steps every environment, in parallel over the rayon threads with the GIL released;
+/// `n` window tasks stepped together (the engine of `WindowEnv`, with one, and of the
+/// native vector environments): one call steps every environment, in parallel over the rayon threads with the GIL released;
 /// each environment's flight depends only on its own seed and actions, so the results do
 /// not depend on the thread count.
 #[pyclass(module = "ornithopter._ornithopter")]

@@ -455,7 +455,9 @@ class WindowEnv(gym.Env):
         if isinstance(overrides, str):
             raise TypeError("overrides: expected a list of 'section.key=value' strings, got one string")
         self.three_d = _flag("three_d", three_d)
-        self._task = _core.WindowTask(self.three_d, model, scenario, overrides)
+        # The vector environment's engine with one environment: one code path for both.
+        self._task = _core.WindowTaskBatch(1, self.three_d, model, scenario, overrides)
+        self._names = [None] + list(self._task.outcome_names)
         lo = np.array(self._task.action_low, np.float32)
         hi = np.array(self._task.action_high, np.float32)
         self.action_space = spaces.Box(lo, hi, dtype=np.float32)
@@ -471,9 +473,9 @@ class WindowEnv(gym.Env):
             _check_keys("options", options, ("noise",))
             noise = _flag("options['noise']", options.get("noise", True))
         s = int(self.np_random.integers(0, 2**63 - 1))
-        obs = self._task.reset(s, noise)
+        obs = self._task.reset([0], [s], noise)[0]
         self._reset_needed = None
-        return obs, {"position_m": self._task.position_m}
+        return obs, {"position_m": self._task.positions_m[0]}
 
     def step(self, action):
         if self._reset_needed:
@@ -482,10 +484,12 @@ class WindowEnv(gym.Env):
         a = _real_array("action", action, ((n,),))
         if not (np.all(np.isfinite(a)) and np.all(a >= self._lo) and np.all(a <= self._hi)):
             raise ValueError(f"action: expected finite values in the action space [{self._lo}, {self._hi}], got {a}")
-        obs, reward, term, trunc, outcome = self._task.step(a)
+        obs, reward, term, trunc, code = self._task.step(a.reshape(1, n).astype(np.float64))
+        term, trunc = bool(term[0]), bool(trunc[0])
         if term or trunc:
             self._reset_needed = _AFTER_END
-        return obs, float(reward), bool(term), bool(trunc), {"outcome": outcome, "position_m": self._task.position_m}
+        info = {"outcome": self._names[int(code[0])], "position_m": self._task.positions_m[0]}
+        return obs[0], float(reward[0]), term, trunc, info
 
 
 class WindowVectorEnv(gym.vector.VectorEnv):
