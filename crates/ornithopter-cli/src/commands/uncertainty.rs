@@ -124,6 +124,10 @@ pub fn run(a: UncertaintyArgs) -> Result<()> {
         opts.samples,
         opts.duties_pct.len()
     );
+    eprintln!(
+        "free-flight point: {}",
+        ornithopter::studies::reproduce::uncertainty::point_text(opts)
+    );
     println!(
         "wrote {} in {}",
         files.join(", "),

@@ -42,10 +42,15 @@ fn y_label(q: Quantity) -> &'static str {
 fn band_series(c: &BandCurves, opts: &UncertaintyOptions, sim: Look) -> Series {
     Series::area(
         format!(
-            "5-95 % band, {} perturbed models ({}, {})",
+            "5-95 % band, {} perturbed models ({}, {}; free-flight point {})",
             opts.samples,
             opts.method.as_str(),
-            opts.spread.as_str()
+            opts.spread.as_str(),
+            if opts.point_sigma.is_some() {
+                "drawn"
+            } else {
+                "pinned"
+            }
         ),
         &c.p05,
         &c.p95,

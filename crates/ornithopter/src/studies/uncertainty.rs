@@ -9,7 +9,9 @@
 //!    the mean ([`Spread::Sem`], default) or its sample standard deviation
 //!    ([`Spread::Std`]); `z` is drawn per cell and channel ([`Method::Independent`]) or
 //!    once per table and channel ([`Method::Correlated`]: the whole surface moves
-//!    together, in units of its own cells' sigma).
+//!    together, in units of its own cells' sigma). With
+//!    [`UncertaintyOptions::point_sigma`], three more normals per sample move the
+//!    free-flight point the equilibrium shift pins (airspeed, angle of attack, pitch).
 //! 2. **Rebuild** each effective model exactly as the nominal one is built:
 //!    [`AeroModel::from_raw`] with the model's correction steps, body, interpolation and
 //!    policies. Corrections computed from the table (the equilibrium shift) are computed
@@ -46,6 +48,8 @@ use crate::limits::human_count;
 use crate::limits::MAX_UNCERTAINTY_SAMPLES;
 use crate::limits::MAX_UNCERTAINTY_STEPS;
 use crate::models::aero::AeroModel;
+use crate::models::aero::Correction;
+use crate::models::aero::CorrectionStep;
 use crate::models::aero::RawAero;
 use crate::models::sagittal::SagittalState;
 use crate::models::Vehicle;
@@ -134,6 +138,14 @@ pub struct UncertaintyOptions {
     /// The batch engine's arithmetic. Default [`BatchMath::Auto`] (the SIMD path where
     /// the processor has it, within 1e-9 of the scalar loop; `Exact` is bit for bit).
     pub math: BatchMath,
+    /// Standard deviation of the free-flight point the equilibrium shift pins,
+    /// `[airspeed m/s, angle of attack rad, pitch rad]`. Each sample draws its own point
+    /// (three normals after its table draws) and the shift is solved there, so the
+    /// point's own uncertainty reaches the band at its duty. `None` (the default): every
+    /// sample pins the nominal point, and the band at the shift's duty is zero-width by
+    /// construction. [`crate::studies::uncertainty_request::UncertaintyRequest`] fills
+    /// it from the free flights at the shift's duty.
+    pub point_sigma: Option<[f64; 3]>,
 }
 
 impl Default for UncertaintyOptions {
@@ -148,6 +160,7 @@ impl Default for UncertaintyOptions {
             sim: SimConfig::default(),
             steady_window_s: 3.0,
             math: BatchMath::Auto,
+            point_sigma: None,
         }
     }
 }
@@ -342,6 +355,35 @@ pub fn perturb(
         }
     }
     out
+}
+
+/// The correction steps with every equilibrium shift's free-flight point drawn from
+/// `N(point, sd)` (`sd`: airspeed m/s, angle of attack rad, pitch rad; three normals from
+/// `rng`, drawn even when the model has no shift, so the stream does not depend on it).
+pub fn shifted_point(
+    steps: &[CorrectionStep],
+    sd: [f64; 3],
+    rng: &mut rand_pcg::Pcg64,
+) -> Vec<CorrectionStep> {
+    let z: [f64; 3] = std::array::from_fn(|_| gaussian(rng));
+    steps
+        .iter()
+        .map(|s| {
+            let mut s = s.clone();
+            if let Correction::EquilibriumShift {
+                airspeed_mps,
+                aoa_rad,
+                pitch_rad,
+                ..
+            } = &mut s.correction
+            {
+                *airspeed_mps += sd[0] * z[0];
+                *aoa_rad += sd[1] * z[1];
+                *pitch_rad += sd[2] * z[2];
+            }
+            s
+        })
+        .collect()
 }
 
 /// How one open-loop flight ended.
@@ -705,15 +747,21 @@ pub fn run_uncertainty(
 
     // Every random number is drawn here, in sample order, before any parallel work.
     let mut rng = rand_pcg::Pcg64::seed_from_u64(opts.seed);
-    let raws: Vec<RawAero> = (0..opts.samples)
-        .map(|_| perturb(raw, &sig, opts.method, &mut rng))
+    let raws: Vec<(RawAero, Option<Vec<CorrectionStep>>)> = (0..opts.samples)
+        .map(|_| {
+            let r = perturb(raw, &sig, opts.method, &mut rng);
+            let c = opts
+                .point_sigma
+                .map(|sd| shifted_point(&model.corrections, sd, &mut rng));
+            (r, c)
+        })
         .collect();
     let built: Vec<Result<AeroModel, String>> = raws
         .par_iter()
-        .map(|r| {
+        .map(|(r, c)| {
             AeroModel::from_raw(
                 r,
-                &model.corrections,
+                c.as_deref().unwrap_or(&model.corrections),
                 &model.body,
                 model.interpolation,
                 model.policies,
@@ -980,6 +1028,54 @@ mod tests {
             }
             assert_eq!((d.finished, d.in_band), (3, 3));
         }
+    }
+
+    #[test]
+    fn val_a_drawn_free_flight_point_widens_the_band_at_its_duty() {
+        let (m, mut u) = bundled();
+        for c in [&mut u.closed, &mut u.flapping] {
+            for v in c.sem.iter_mut().chain(c.std.iter_mut()) {
+                *v = [0.0; 3];
+            }
+        }
+        // Exact tables: without the point's spread the band at 85 % has no width; with
+        // it, the steady state follows the drawn point.
+        let pinned = run_uncertainty(&m, &u, &small(20, vec![85.0]), &|_| {}).unwrap();
+        let a = pinned.duties[0].airspeed_mps;
+        assert!(a.p95 - a.p05 < 1e-6, "{a:?}");
+        let sd = [0.01, 0.5_f64.to_radians(), 0.5_f64.to_radians()];
+        let opts = UncertaintyOptions {
+            point_sigma: Some(sd),
+            ..small(20, vec![85.0])
+        };
+        let drawn = run_uncertainty(&m, &u, &opts, &|_| {}).unwrap();
+        let d = &drawn.duties[0];
+        let width = d.airspeed_mps.p95 - d.airspeed_mps.p05;
+        // 5-95 % of a normal is 3.3 sd wide; 20 samples give a rough estimate.
+        assert!(width > 1.5 * sd[0] && width < 6.0 * sd[0], "{width}");
+        assert!((d.pitch_rad.p95 - d.pitch_rad.p05) > 1.5 * sd[2]);
+        assert_eq!(d.in_band, 20);
+    }
+
+    #[test]
+    fn the_point_is_drawn_after_the_tables_and_moves_only_the_shift() {
+        let (m, _) = bundled();
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(3);
+        let steps = shifted_point(&m.corrections, [0.0; 3], &mut rng);
+        assert_eq!(steps, m.corrections);
+        let steps = shifted_point(&m.corrections, [0.1, 0.0, 0.0], &mut rng);
+        let moved: Vec<bool> = steps
+            .iter()
+            .zip(&m.corrections)
+            .map(|(a, b)| a != b)
+            .collect();
+        assert_eq!(
+            moved,
+            m.corrections
+                .iter()
+                .map(|c| matches!(c.correction, Correction::EquilibriumShift { .. }))
+                .collect::<Vec<_>>()
+        );
     }
 
     #[test]

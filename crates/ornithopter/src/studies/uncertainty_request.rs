@@ -11,7 +11,7 @@ use std::path::PathBuf;
 use serde_json::json;
 
 use crate::formats::error::DataError;
-use crate::limits::{default_threads, human_count, MAX_THREADS};
+use crate::limits::human_count;
 use crate::limits::{MAX_UNCERTAINTY_SAMPLES, MAX_UNCERTAINTY_STEPS};
 use crate::models::Vehicle;
 use crate::pipeline::uncertainty_files::{
@@ -103,19 +103,8 @@ impl UncertaintyRequest {
     /// Checks the threads and the samples against the limits and the study against
     /// `m`, and loads the tables' uncertainty and the free flights' spread.
     pub fn check(&self, m: &LoadedModel) -> Result<UncertaintyStudy, UncertaintyRequestError> {
-        let threads = match self.threads {
-            Some(0) => return Err(RequestError::new("threads", "must be at least 1, got 0").into()),
-            Some(n) if n > MAX_THREADS => {
-                return Err(RequestError::new(
-                    "threads",
-                    format!("{n} is above the limit of {MAX_THREADS} threads (docs/limits.md)"),
-                )
-                .into())
-            }
-            Some(n) => n,
-            None => default_threads(),
-        };
-        let opts = self.options();
+        let threads = crate::request::threads("threads", self.threads)?;
+        let mut opts = self.options();
         let samples = self.samples;
         if samples == 0 || samples > MAX_UNCERTAINTY_SAMPLES {
             return Err(RequestError::new(
@@ -148,6 +137,9 @@ impl UncertaintyRequest {
         })?;
         let free_flight_spread =
             free_flight_spread(m).map_err(UncertaintyRequestError::FreeFlights)?;
+        opts.point_sigma = free_flight_spread
+            .as_ref()
+            .and_then(|(_, spread)| point_sigma(m, spread, self.spread));
         Ok(UncertaintyStudy {
             opts,
             tables,
@@ -155,6 +147,27 @@ impl UncertaintyRequest {
             threads,
         })
     }
+}
+
+/// The standard deviation of the free-flight point `m`'s equilibrium shift pins, from the
+/// settled free flights at the shift's duty: their pooled spread over the square root of
+/// their number ([`Spread::Sem`], the uncertainty of their mean) or the spread itself
+/// ([`Spread::Std`]). `None` when the model has no enabled shift or no flight at its duty.
+pub fn point_sigma(m: &LoadedModel, spread: &[FlightSpread], kind: Spread) -> Option<[f64; 3]> {
+    let duty = m.corrections.iter().find_map(|c| match c.correction {
+        crate::models::aero::Correction::EquilibriumShift { duty_pct, .. } if c.enabled => {
+            Some(duty_pct)
+        }
+        _ => None,
+    })?;
+    let f = spread
+        .iter()
+        .find(|f| (f.duty_pct - duty).abs() < 1e-9 && f.flights > 0)?;
+    let scale = match kind {
+        Spread::Sem => 1.0 / (f.flights as f64).sqrt(),
+        Spread::Std => 1.0,
+    };
+    Some(f.std.map(|s| s * scale))
 }
 
 impl UncertaintyStudy {
@@ -319,7 +332,24 @@ pub fn duties_json(r: &UncertaintyResult) -> serde_json::Value {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::limits::{default_threads, MAX_THREADS};
     use crate::pipeline::load_model;
+
+    #[test]
+    fn the_bundled_model_draws_its_free_flight_point_from_the_85_pct_flights() {
+        let m = load_model(std::path::Path::new(crate::formats::io::BUNDLED_MODEL)).unwrap();
+        let study = UncertaintyRequest::default().check(&m).unwrap();
+        let (_, spread) = study.free_flight_spread.as_ref().unwrap();
+        let f = spread.iter().find(|f| f.duty_pct == 85.0).unwrap();
+        let want = f.std.map(|s| s / (f.flights as f64).sqrt());
+        assert_eq!(study.opts.point_sigma, Some(want));
+        assert!(want.iter().all(|s| *s > 0.0));
+        let std = UncertaintyRequest {
+            spread: Spread::Std,
+            ..UncertaintyRequest::default()
+        };
+        assert_eq!(std.check(&m).unwrap().opts.point_sigma, Some(f.std));
+    }
 
     fn refused(r: &UncertaintyRequest) -> RequestError {
         let m = load_model(std::path::Path::new(crate::formats::io::BUNDLED_MODEL)).unwrap();

@@ -179,6 +179,23 @@ pub struct Provenance {
     pub band_population: &'static str,
     /// What the stable probability counts.
     pub stable_probability: &'static str,
+    /// Whether each sample draws the free-flight point the equilibrium shift pins, and
+    /// with which spread, or pins the nominal point (a zero-width band at its duty).
+    pub free_flight_point: String,
+    /// The correction constants held at their values in every sample.
+    pub held_constants: &'static str,
+}
+
+/// What a study does with the free-flight point, in words for its summary.
+pub fn point_text(opts: &UncertaintyOptions) -> String {
+    match opts.point_sigma {
+        Some([v, a, p]) => format!(
+            "drawn per sample from a normal around the model's point with sd {v:.4} m/s airspeed, {:.3} deg angle of attack, {:.3} deg pitch (the settled free flights at the shift's duty: pooled spread, over the square root of their number with spread sem); the shift is solved at the drawn point",
+            a.to_degrees(),
+            p.to_degrees()
+        ),
+        None => "pinned: no free flights at the equilibrium shift's duty (or no shift), so every sample's shift puts the equilibrium on the nominal point and the band at that duty has no width by construction".into(),
+    }
 }
 
 impl Provenance {
@@ -196,7 +213,7 @@ impl Provenance {
             samples: opts.samples,
             method: opts.method.as_str(),
             spread: opts.spread.as_str(),
-            generator: "rand_pcg::Pcg64::seed_from_u64(seed); standard normals by Box-Muller (ornithopter::random::gaussian), drawn in sample order: closed-wing cells then flapping cells, thrust, lift, moment per cell (independent), or 3 closed-wing then 3 flapping draws (correlated)",
+            generator: "rand_pcg::Pcg64::seed_from_u64(seed); standard normals by Box-Muller (ornithopter::random::gaussian), drawn in sample order: closed-wing cells then flapping cells, thrust, lift, moment per cell (independent), or 3 closed-wing then 3 flapping draws (correlated); then, when the free-flight point is drawn, its airspeed, angle of attack and pitch",
             rebuild: "AeroModel::from_raw with the model's correction steps, body, interpolation and policies",
             duties_pct: opts.duties_pct.clone(),
             initial_condition: InitialCondition {
@@ -210,6 +227,8 @@ impl Provenance {
             quantiles: "5 and 95 % by linear interpolation between order statistics (numpy's default)",
             band_population: "flights that finished, settled (last 3 s: airspeed spread below 0.02 m/s, pitch spread below 0.5 deg) and made no look-up outside the grid; the others are counted (flights_failed, flights_unsettled, flights_out_of_grid) and left out",
             stable_probability: "share of the samples whose trim (analysis::trim::solve_trim) exists and is passively stable",
+            free_flight_point: point_text(opts),
+            held_constants: "the elevator-like airspeed term (7 N mm at 3 m/s) and any calibrated coefficients: their fit error is not in the files, so it is not drawn",
         }
     }
 }
