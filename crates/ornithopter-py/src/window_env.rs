@@ -482,27 +482,20 @@ impl WindowTaskBatch {
                 format!("expected environment indices 0 to {}, got {bad}", n - 1),
             ));
         }
-        let mut jobs: Vec<(usize, u64)> = indices.iter().map(|&i| i as usize).zip(seeds).collect();
-        jobs.sort_by_key(|j| j.0);
-        if jobs.windows(2).any(|w| w[0].0 == w[1].0) {
-            return Err(bad_arg("indices", "expected each environment at most once"));
+        let mut seed_of: Vec<Option<u64>> = vec![None; self.states.len()];
+        for (&i, &seed) in indices.iter().zip(&seeds) {
+            if seed_of[i as usize].replace(seed).is_some() {
+                return Err(bad_arg("indices", "expected each environment at most once"));
+            }
         }
         let setup = &self.setup;
         let states = &mut self.states;
         py.detach(|| {
-            let mut picked: Vec<(&mut TaskState, u64)> = Vec::with_capacity(jobs.len());
-            let mut it = jobs.iter().peekable();
-            for (i, s) in states.iter_mut().enumerate() {
-                if let Some(&&(j, seed)) = it.peek() {
-                    if j == i {
-                        picked.push((s, seed));
-                        it.next();
-                    }
+            states.par_iter_mut().zip(seed_of).for_each(|(s, seed)| {
+                if let Some(seed) = seed {
+                    s.reset(setup, seed, noise);
                 }
-            }
-            picked
-                .into_par_iter()
-                .for_each(|(s, seed)| s.reset(setup, seed, noise));
+            });
         });
         self.observations(py)
     }

@@ -135,6 +135,17 @@ def _real_array(name: str, x: Any, shapes: Tuple[Tuple[int, ...], ...]) -> np.nd
     return a.astype(np.float64)
 
 
+def _final_infos(infos: Dict[str, Any], obs: np.ndarray, done: np.ndarray, key: str, values: np.ndarray) -> None:
+    """The SAME_STEP autoreset's entries for the sub-environments that ended (mask
+    ``done``): their last observations and how they ended (``final_info[key]``)."""
+    final_obs = np.empty(len(done), dtype=object)
+    final_obs[np.flatnonzero(done)] = list(obs[done])
+    infos["final_obs"] = final_obs
+    infos["_final_obs"] = done
+    infos["final_info"] = {key: values, "_" + key: done}
+    infos["_final_info"] = done
+
+
 class _AltitudeHoldCore:
     """What the single and the vector environment share: the batch, the spaces, resets."""
 
@@ -406,13 +417,7 @@ class AltitudeHoldVectorEnv(_AltitudeHoldCore, gym.vector.VectorEnv):
         done = term | trunc
         if done.any():
             idx = np.flatnonzero(done)
-            final_obs = np.empty(n, dtype=object)
-            final_obs[idx] = list(obs[idx])
-            infos["final_obs"] = final_obs
-            infos["_final_obs"] = done
-            status = b.status.copy()
-            infos["final_info"] = {"status": status, "_status": done}
-            infos["_final_info"] = done
+            _final_infos(infos, obs, done, "status", b.status.copy())
             opts = self._options if self._options else None
             self._reset_envs(idx, self._np_random, opts)
             obs[idx] = b.obs[idx]
@@ -571,13 +576,7 @@ class WindowVectorEnv(gym.vector.VectorEnv):
         done = term | trunc
         if done.any():
             idx = np.flatnonzero(done)
-            final_obs = np.empty(n, dtype=object)
-            final_obs[idx] = list(obs[idx])
-            infos["final_obs"] = final_obs
-            infos["_final_obs"] = done
-            outcome = self._names[code]
-            infos["final_info"] = {"outcome": outcome, "_outcome": done}
-            infos["_final_info"] = done
+            _final_infos(infos, obs, done, "outcome", self._names[code])
             ids = [int(i) for i in idx]
             obs = self._task.reset(ids, self._launch_seeds(ids), self._noise)
         infos["position_m"] = self._task.positions_m

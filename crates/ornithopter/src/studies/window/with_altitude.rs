@@ -58,6 +58,7 @@ use crate::studies::window::scenario::ScenarioParamError;
 use crate::studies::window::scenario::WindowScenario;
 use crate::studies::window::station_loop::LoopSchedule;
 use crate::studies::window::station_loop::StationLoop;
+use crate::studies::window::with_altitude_params::is_zero;
 use crate::studies::window::with_altitude_params::Window3dParams;
 use crate::studies::window::yaw_plane::Launch;
 use crate::studies::window::yaw_plane::WindowSim;
@@ -94,12 +95,8 @@ pub struct Launch3d {
     pub body_rates_radps: [f64; 3],
 }
 
-fn is_zero(x: &f64) -> bool {
-    *x == 0.0
-}
-
 fn are_zero(x: &[f64; 3]) -> bool {
-    x.iter().all(|v| *v == 0.0)
+    x.iter().all(is_zero)
 }
 
 /// How a 3-D flight ended.

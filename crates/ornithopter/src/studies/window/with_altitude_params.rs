@@ -92,9 +92,9 @@ pub struct Window3dParams {
     pub height_grid_m: f64,
 }
 
-/// Keeps a dispersion left at its default of 0 out of a shard's settings, so the
-/// settings of a study without it read as they always have.
-fn is_zero(x: &f64) -> bool {
+/// Keeps a launch dispersion left at its default of 0 out of a shard's settings and a
+/// launch's JSON, so those of a study without it read as they always have.
+pub(crate) fn is_zero(x: &f64) -> bool {
     *x == 0.0
 }
 
